@@ -1,0 +1,33 @@
+# Shared compile settings: warnings, sanitizers and small helpers for targets and tests.
+
+add_library(calib_warnings INTERFACE)
+target_compile_options(calib_warnings INTERFACE -Wall -Wextra -Wpedantic)
+
+if(CALIB_SANITIZE)
+  string(REPLACE ";" "," _calib_san "${CALIB_SANITIZE}")
+  add_compile_options(-fsanitize=${_calib_san} -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=${_calib_san})
+endif()
+
+# calib_target_defaults(TARGET): warnings on for a first-party target.
+function(calib_target_defaults target)
+  target_link_libraries(${target} PRIVATE calib_warnings)
+endfunction()
+
+# calib_add_gtest(NAME LABEL label SOURCES ... LIBS ... [TIMEOUT s])
+# Builds one GoogleTest executable and registers its tests with ctest under LABEL.
+function(calib_add_gtest name)
+  cmake_parse_arguments(ARG "" "LABEL;TIMEOUT" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  calib_target_defaults(${name})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    CALIB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    CALIB_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 300)
+  endif()
+  gtest_discover_tests(${name}
+    PROPERTIES LABELS "${ARG_LABEL}" TIMEOUT ${ARG_TIMEOUT}
+    DISCOVERY_TIMEOUT 60)
+endfunction()

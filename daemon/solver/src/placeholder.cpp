@@ -1,0 +1,1 @@
+// Placeholder until the solver lands; remove it then.

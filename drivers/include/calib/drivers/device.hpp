@@ -1,0 +1,73 @@
+// The device abstraction the daemon sees: identity, capabilities, streaming into a ring,
+// and the calibration operations. One implementation per device family (drivers/<family>/).
+//
+// Threading: start_stream() starts one reader thread that only reads, decodes and pushes
+// into the ring. Request/response calls (read_calibration, write_calibration, set_*) may be
+// made from any one thread at a time while streaming; they block up to their deadline and
+// must never be called on the daemon's event-loop thread.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "calib/drivers/spsc_ring.hpp"
+#include "calib/proto/wire.hpp"
+#include "calib/result.hpp"
+
+namespace calib::drivers {
+
+using SampleRing = SpscRing<proto::Sample>;
+
+struct Identity {
+  std::string family;    // registry name: "calibd-wire", "text-stream", ...
+  std::string vendor;
+  std::string model;
+  std::string serial;    // stable key for the device; never the tty name
+  std::string firmware;
+};
+
+struct Capabilities {
+  bool gyro = false;
+  bool temperature = false;
+  bool calibrated_output = false;  // device can apply its flash record to its output
+  bool flash_calibration = false;  // write_calibration is supported
+  std::uint16_t range_g = 0;
+  double counts_per_g = 0.0;       // nominal sensitivity of the raw accel values in Sample
+  std::vector<std::uint32_t> rates_hz;
+  std::uint32_t rate_hz = 0;
+  int flash_slots = 0;
+};
+
+struct StreamStats {
+  std::uint64_t samples_received = 0;
+  std::uint64_t sequence_gaps = 0;    // samples missing according to wire sequence numbers
+  std::uint64_t ring_overruns = 0;
+  std::uint64_t frames_rejected = 0;  // CRC/COBS/length failures
+  std::uint64_t bytes_discarded = 0;
+};
+
+class Device {
+ public:
+  virtual ~Device() = default;
+
+  virtual const Identity& identity() const = 0;
+  virtual const Capabilities& capabilities() const = 0;
+
+  virtual Result<void> start_stream(SampleRing& ring) = 0;
+  virtual Result<void> stop_stream() = 0;
+  virtual StreamStats stats() const = 0;
+  // True once the transport reported the device gone (unplugged, pty closed).
+  virtual bool gone() const = 0;
+
+  virtual Result<void> set_rate(std::uint32_t rate_hz) = 0;
+  virtual Result<void> set_output_mode(proto::OutputMode mode) = 0;
+  virtual Result<proto::CalInfo> read_calibration() = 0;
+  // Stage → read back and compare field by field → commit → confirm (reload) → compare.
+  // On any failure the device keeps its previous calibration; the error says which step.
+  virtual Result<proto::CalInfo> write_calibration(const cal_record& record) = 0;
+};
+
+}  // namespace calib::drivers

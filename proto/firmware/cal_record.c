@@ -1,0 +1,2 @@
+/* Calibration record codec (see calib/proto/cal_record.h). To be implemented. */
+#include "calib/proto/cal_record.h"

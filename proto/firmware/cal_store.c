@@ -1,0 +1,2 @@
+/* Two-slot NOR flash calibration store. To be implemented. */
+#include "calib/proto/cal_record.h"

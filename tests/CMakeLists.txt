@@ -1,0 +1,6 @@
+# Test suite. Labels: unit, sim, replay, contract, fuzz (ctest -L LABEL).
+foreach(dir unit sim replay contract fuzz)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()

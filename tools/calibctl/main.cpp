@@ -1,0 +1,22 @@
+// calibctl: the operator and scripting client of calibd, plus offline solver tools.
+#include <cstdio>
+#include <exception>
+
+#include "commands.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"calibctl: calibrate MEMS accelerometers with calibd, or offline from recordings"};
+  app.require_subcommand(1);
+  int exit_code = 0;
+  calib::calibctl::add_offline_commands(app, exit_code);
+  calib::calibctl::add_daemon_commands(app, exit_code);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "calibctl: %s\n", e.what());
+    return 1;
+  }
+  return exit_code;
+}
