@@ -9,6 +9,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <span>
 #include <string>
 #include <vector>
@@ -172,16 +173,20 @@ struct DecoderStats {
 class FrameDecoder {
  public:
   // Invokes sink(const FrameView&) for each good frame in `bytes`.
+  // Scans for delimiters with memchr and copies whole runs, so the cost per byte is close
+  // to that of memchr + memcpy; bytes beyond kMaxEncodedFrame are counted, not stored.
   template <typename Sink>
   void feed(std::span<const std::uint8_t> bytes, Sink&& sink) {
-    for (std::uint8_t b : bytes) {
-      if (b != 0) {
-        if (len_ < buf_.size()) {
-          buf_[len_] = b;
-        }
-        ++len_;
-        continue;
+    const std::uint8_t* p = bytes.data();
+    const std::uint8_t* const end = p + bytes.size();
+    while (p != end) {
+      const auto* zero = static_cast<const std::uint8_t*>(std::memchr(p, 0, static_cast<std::size_t>(end - p)));
+      const std::uint8_t* const stop = zero != nullptr ? zero : end;
+      append(p, static_cast<std::size_t>(stop - p));
+      if (zero == nullptr) {
+        return;
       }
+      p = zero + 1;
       FrameView view;
       if (finish_frame(view)) {
         sink(static_cast<const FrameView&>(view));
@@ -194,6 +199,15 @@ class FrameDecoder {
  private:
   // Decodes the buffered COBS bytes in place; true when they form a valid frame.
   bool finish_frame(FrameView& view) noexcept;
+
+  // Buffers a run of non-zero bytes; what does not fit is only counted (oversize frame).
+  void append(const std::uint8_t* p, std::size_t n) noexcept {
+    if (len_ < buf_.size()) {
+      const std::size_t room = buf_.size() - len_;
+      std::memcpy(buf_.data() + len_, p, n < room ? n : room);
+    }
+    len_ += n;
+  }
 
   std::array<std::uint8_t, kMaxEncodedFrame> buf_{};
   std::size_t len_ = 0;
