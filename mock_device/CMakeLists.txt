@@ -1,1 +1,32 @@
 # mock_device: a simulated IMU speaking the wire protocol over a pseudo-terminal.
+
+# calib_mock_flash: the simulated NOR flash (also used by the firmware store tests).
+add_library(calib_mock_flash STATIC src/nor_flash.cpp)
+target_include_directories(calib_mock_flash PUBLIC src)
+target_link_libraries(calib_mock_flash PUBLIC calib_firmware calib_proto)
+calib_target_defaults(calib_mock_flash)
+
+# calib_mock: every module of the simulated device except main (unit-tested directly).
+add_library(calib_mock STATIC
+  src/truth_model.cpp
+  src/noise.cpp
+  src/sensor.cpp
+  src/rig.cpp
+  src/rig_server.cpp
+  src/firmware.cpp
+  src/faults.cpp
+  src/pty_endpoint.cpp
+  src/traffic_log.cpp
+  src/sim_device.cpp
+  src/replay_device.cpp
+  src/stats_writer.cpp
+  src/options.cpp
+  src/mock_app.cpp)
+target_include_directories(calib_mock PUBLIC src)
+target_link_libraries(calib_mock PUBLIC calib_mock_flash calib_proto calib_firmware
+  Eigen3::Eigen nlohmann_json::nlohmann_json CLI11::CLI11)
+calib_target_defaults(calib_mock)
+
+add_executable(mock_device src/main.cpp)
+target_link_libraries(mock_device PRIVATE calib_mock)
+calib_target_defaults(mock_device)

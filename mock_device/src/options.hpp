@@ -1,0 +1,53 @@
+// Command-line options of mock_device (every option is documented in docs/mock-device.md).
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "calib/result.hpp"
+#include "nor_flash.hpp"
+
+namespace calib::mock {
+
+struct Options {
+  std::string pty;            // symlink path (fixture: PATH0..PATH{N-1})
+  std::string rig;            // rig Unix socket
+  std::uint64_t seed = 1;
+  std::string truth_in;       // --truth FILE
+  std::string truth_out;      // --truth-out FILE
+  std::uint32_t rate_hz = 100;
+  double noise_ug_rthz = 150.0;
+  std::string flash;          // flash image (fixture: FILE0..)
+  std::uint32_t program_unit = 16;
+  double corrupt_rate = 0.0;
+  double garbage_rate = 0.0;
+  double drop_rate = 0.0;
+  bool nak_writes = false;
+  std::uint64_t power_cut_at_op = 0;  // 0: never
+  std::string torn = "none";
+  std::string stats_out;
+  int fixture = 1;
+  int fault_device = -1;      // -1: every device
+  std::string replay;
+  std::string record;
+  std::string scenario = "interactive session";
+  double range_g = 16.0;
+  double counts_per_g = 0.0;  // 0: 32768 / range_g
+  bool gyro = false;
+  bool temperature = false;
+  double temp_start_c = 25.0;
+  double temp_drift_c_per_min = 0.0;
+  bool quadratic = false;
+  double housing_rotation_deg = 0.0;
+  double mounting_rotation_deg = 3.0;  // fixture mode only
+  double tilt_error_deg = 0.0;
+  double tremor_mps2 = 0.0;
+  double g_mps2 = 9.80665;
+};
+
+// Parses argv; on --help or an error returns the exit status to use (0 for --help).
+Result<Options> parse_options(int argc, char** argv, int& exit_status);
+
+inline constexpr int kExitPowerCut = 75;  // the simulated power cut (--power-cut-at-op)
+
+}  // namespace calib::mock
