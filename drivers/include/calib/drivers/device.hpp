@@ -1,8 +1,10 @@
 // The device abstraction the daemon sees: identity, capabilities, streaming into a ring,
 // and the calibration operations. One implementation per device family (drivers/<family>/).
 //
-// Threading: start_stream() starts one reader thread that only reads, decodes and pushes
-// into the ring. Request/response calls (read_calibration, write_calibration, set_*) may be
+// Threading: each device has one reader thread that only reads, decodes, pushes into the
+// ring attached by start_stream() and routes replies (drivers start it when the device is
+// opened, because probing needs it too, and stop it in the destructor; see docs/drivers.md).
+// Request/response calls (read_calibration, write_calibration, set_*) may be
 // made from any one thread at a time while streaming; they block up to their deadline and
 // must never be called on the daemon's event-loop thread.
 #pragma once

@@ -44,10 +44,11 @@ class SpscRing {
   // Consumer side. Moves up to out.size() items into `out`; returns how many.
   std::size_t pop_bulk(std::span<T> out) noexcept {
     const std::size_t tail = tail_.load(std::memory_order_relaxed);
-    if (cached_head_ == tail) {
-      cached_head_ = head_.load(std::memory_order_acquire);
-    }
     std::size_t available = cached_head_ - tail;
+    if (available < out.size()) {  // refresh only when the cached view cannot fill `out`
+      cached_head_ = head_.load(std::memory_order_acquire);
+      available = cached_head_ - tail;
+    }
     const std::size_t n = available < out.size() ? available : out.size();
     for (std::size_t i = 0; i < n; ++i) {
       out[i] = slots_[(tail + i) & mask_];

@@ -1,0 +1,392 @@
+// The calibd-wire device class. Problem: one byte stream carries both unsolicited sample
+// batches (up to thousands per second) and replies to requests from another thread; the
+// device may be unplugged at any moment, may send garbage after hotplug, may NAK, may lose
+// or reorder nothing but can drop frames. Survives: garbage and torn frames (FrameDecoder
+// resyncs, counted as rejected), late replies after a retry (dropped by the mailbox),
+// device gone mid-request (every waiter woken with kDeviceGone), a full ring (counted
+// overrun, the reader never blocks), sequence jumps (counted gaps).
+//
+// Flash write-back runs wire::write_calibration_sequence (cal_write.hpp) over this class's
+// CAL_* requests.
+#include <sys/eventfd.h>
+#include <unistd.h>
+
+#include <array>
+#include <atomic>
+#include <mutex>
+#include <thread>
+
+#include "calib/drivers/seq_tracker.hpp"
+#include "calib/drivers/wire_device.hpp"
+#include "calibd_wire/cal_write.hpp"
+#include "calibd_wire/mailbox.hpp"
+
+namespace calib::drivers {
+namespace {
+
+using proto::MsgType;
+using wire::Reply;
+
+Error with_context(const Error& e, const std::string& context) {
+  return Error{e.code, context + ": " + e.message};
+}
+
+class WireDevice final : public Device, private wire::CalRequests {
+ public:
+  WireDevice(std::unique_ptr<Transport> transport, WireOptions options)
+      : transport_(std::move(transport)), options_(options), name_(transport_->description()) {}
+
+  ~WireDevice() override { stop_reader(); }
+
+  Result<void> start() {
+    wake_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
+    if (wake_fd_ < 0) return fail(ErrorCode::kIo, "eventfd failed");
+    if (!transport_->is_open()) {
+      if (auto r = transport_->open(); !r) return r;
+    }
+    reader_ = std::thread([this] { reader_main(); });
+    return probe();
+  }
+
+  const Identity& identity() const override { return identity_; }
+  const Capabilities& capabilities() const override { return caps_; }
+
+  Result<void> start_stream(SampleRing& ring) override {
+    if (gone_.load()) return fail(ErrorCode::kDeviceGone, name_ + ": device gone");
+    {
+      std::lock_guard lock(ring_mutex_);
+      ring_ = &ring;
+      ring_overruns_base_ = ring.overruns();
+      seq_.reset();
+    }
+    auto r = request(MsgType::kStreamStart, {}, MsgType::kAck, options_.request_timeout_ms);
+    if (!r) {
+      detach_ring();
+      return std::unexpected(with_context(r.error(), "stream start"));
+    }
+    return {};
+  }
+
+  Result<void> stop_stream() override {
+    Result<void> out;
+    if (!gone_.load()) {
+      auto r = request(MsgType::kStreamStop, {}, MsgType::kAck, options_.request_timeout_ms);
+      if (!r && r.error().code != ErrorCode::kDeviceGone) {
+        out = std::unexpected(with_context(r.error(), "stream stop"));
+      }
+    }
+    detach_ring();
+    return out;
+  }
+
+  StreamStats stats() const override {
+    StreamStats s;
+    s.samples_received = samples_received_.load(std::memory_order_relaxed);
+    s.sequence_gaps = sequence_gaps_.load(std::memory_order_relaxed);
+    s.ring_overruns = ring_overruns_.load(std::memory_order_relaxed);
+    s.frames_rejected = frames_rejected_.load(std::memory_order_relaxed);
+    s.bytes_discarded = bytes_discarded_.load(std::memory_order_relaxed);
+    return s;
+  }
+
+  bool gone() const override { return gone_.load(); }
+
+  Result<void> set_rate(std::uint32_t rate_hz) override {
+    proto::PayloadBuffer p{};
+    const std::size_t n = proto::encode_u32(rate_hz, p);
+    auto r = request(MsgType::kSetRate, std::span(p.data(), n), MsgType::kAck,
+                     options_.request_timeout_ms);
+    if (!r) return std::unexpected(with_context(r.error(), "set rate"));
+    caps_.rate_hz = rate_hz;
+    return {};
+  }
+
+  Result<void> set_output_mode(proto::OutputMode mode) override {
+    proto::PayloadBuffer p{};
+    const std::size_t n = proto::encode_output_mode(mode, p);
+    auto r = request(MsgType::kSetOutputMode, std::span(p.data(), n), MsgType::kAck,
+                     options_.request_timeout_ms);
+    if (!r) return std::unexpected(with_context(r.error(), "set output mode"));
+    return {};
+  }
+
+  Result<proto::CalInfo> read_calibration() override {
+    auto r = cal_read();
+    if (!r) return std::unexpected(with_context(r.error(), "read calibration"));
+    return r;
+  }
+
+  Result<proto::CalInfo> write_calibration(const cal_record& record) override {
+    if (!caps_.flash_calibration) {
+      return fail(ErrorCode::kUnsupported, name_ + ": device has no flash calibration");
+    }
+    return wire::write_calibration_sequence(*this, record);
+  }
+
+  // wire::CalRequests, used by the write sequence.
+  Result<proto::CalInfo> cal_read() override { return cal_request(MsgType::kCalRead, {}, options_.request_timeout_ms); }
+  Result<void> cal_stage(const cal_record& record) override {
+    proto::PayloadBuffer p{};
+    const std::size_t n = proto::encode_cal_record(record, p);
+    auto r = request(MsgType::kCalStage, std::span(p.data(), n), MsgType::kAck, options_.request_timeout_ms);
+    if (!r) return std::unexpected(r.error());
+    return {};
+  }
+  Result<proto::CalInfo> cal_read_staged() override {
+    return cal_request(MsgType::kCalReadStaged, {}, options_.request_timeout_ms);
+  }
+  Result<proto::CalInfo> cal_commit(std::uint32_t generation, int& attempts_used) override {
+    proto::PayloadBuffer p{};
+    const std::size_t n = proto::encode_u32(generation, p);
+    return cal_request(MsgType::kCalCommit, std::span(p.data(), n), options_.flash_timeout_ms, &attempts_used);
+  }
+  Result<proto::CalInfo> cal_confirm(std::uint32_t generation) override {
+    proto::PayloadBuffer p{};
+    const std::size_t n = proto::encode_u32(generation, p);
+    return cal_request(MsgType::kCalConfirm, std::span(p.data(), n), options_.flash_timeout_ms);
+  }
+
+ private:
+  Result<proto::CalInfo> cal_request(MsgType type, std::span<const std::uint8_t> payload,
+                                     int timeout_ms, int* attempts_used = nullptr) {
+    auto r = request(type, payload, MsgType::kCalInfo, timeout_ms, attempts_used);
+    if (!r) return std::unexpected(r.error());
+    auto info = proto::parse_cal_info(r->payload);
+    if (!info) return fail(ErrorCode::kProtocol, name_ + ": bad CAL_INFO: " + info.error().message);
+    return info;
+  }
+
+  // One request: sent, then re-sent with the same seq on timeout (proto/wire/README.md §6),
+  // up to 1 + request_retries attempts (every request is safe to repeat). NAK and unexpected
+  // types are errors.
+  // `attempts_used` (optional) tells the caller whether a retry happened.
+  Result<Reply> request(MsgType type, std::span<const std::uint8_t> payload, MsgType expected,
+                        int timeout_ms, int* attempts_used = nullptr) {
+    std::lock_guard call_lock(call_mutex_);
+    const int attempts = 1 + options_.request_retries;
+    auto r = exchange(type, payload, timeout_ms, attempts, attempts_used);
+    if (!r) return std::unexpected(r.error());
+    if (r->type == MsgType::kNak) {
+      auto nak = proto::parse_nak(r->payload);
+      const std::string why = nak ? std::string(proto::nak_code_name(nak->code)) +
+                                        " (code " + std::to_string(static_cast<int>(nak->code)) + ")"
+                                  : "unparsable NAK";
+      return fail(ErrorCode::kNak, std::string(proto::msg_type_name(type)) + " refused: " + why);
+    }
+    if (r->type == MsgType::kAck) {
+      auto ack = proto::parse_ack(r->payload);
+      if (!ack || ack->acked_type != type) {
+        return fail(ErrorCode::kProtocol, std::string(proto::msg_type_name(type)) + " got an ACK for another request");
+      }
+    }
+    if (r->type != expected) {
+      return fail(ErrorCode::kProtocol, std::string(proto::msg_type_name(type)) + " answered with " +
+                                            std::string(proto::msg_type_name(r->type)));
+    }
+    return r;
+  }
+
+  Result<Reply> exchange(MsgType type, std::span<const std::uint8_t> payload, int timeout_ms, int attempts,
+                         int* attempts_used) {
+    if (gone_.load()) return fail(ErrorCode::kDeviceGone, name_ + ": device gone");
+    const std::uint16_t seq = next_seq_++;
+    proto::EncodedFrame frame{};
+    auto n = proto::encode_frame(type, seq, payload, frame);
+    if (!n) return std::unexpected(n.error());
+    Error last{ErrorCode::kTimeout, "no attempt"};
+    for (int attempt = 1; attempt <= attempts; ++attempt) {
+      if (attempts_used != nullptr) *attempts_used = attempt;
+      mailbox_.expect(seq);
+      auto w = transport_->write(std::span(frame.data(), *n), options_.write_timeout_ms);
+      if (!w) {
+        mailbox_.cancel(seq);
+        if (w.error().code == ErrorCode::kDeviceGone) mark_gone(w.error());
+        return std::unexpected(w.error());
+      }
+      auto r = mailbox_.wait(seq, std::chrono::milliseconds(timeout_ms));
+      if (r || r.error().code != ErrorCode::kTimeout) return r;
+      last = r.error();
+    }
+    return fail(ErrorCode::kTimeout, name_ + ": " + std::string(proto::msg_type_name(type)) + " unanswered after " +
+                                         std::to_string(attempts) + " attempt(s) of " + std::to_string(timeout_ms) +
+                                         " ms");
+  }
+
+  Result<void> probe() {
+    // A lone delimiter terminates any partial frame the device may be holding.
+    const std::array<std::uint8_t, 1> delimiter{0};
+    if (auto w = transport_->write(delimiter, options_.write_timeout_ms); !w) {
+      return std::unexpected(with_context(w.error(), "probe"));
+    }
+    auto r = [&] {
+      std::lock_guard call_lock(call_mutex_);
+      return exchange(MsgType::kGetInfo, {}, options_.probe_timeout_ms, options_.probe_attempts, nullptr);
+    }();
+    if (!r) return fail(r.error().code, name_ + ": probe (GET_INFO): " + r.error().message);
+    if (r->type != MsgType::kInfo) {
+      return fail(ErrorCode::kProtocol, name_ + ": probe answered with " +
+                                            std::string(proto::msg_type_name(r->type)));
+    }
+    auto info = proto::parse_info(r->payload);
+    if (!info) return fail(ErrorCode::kProtocol, name_ + ": bad INFO: " + info.error().message);
+    if (info->serial.empty()) return fail(ErrorCode::kProtocol, name_ + ": INFO has no serial number");
+    identity_ = Identity{"calibd-wire", info->vendor, info->model, info->serial, info->firmware};
+    caps_.gyro = (info->capabilities & proto::kCapGyro) != 0;
+    caps_.temperature = (info->capabilities & proto::kCapTemperature) != 0;
+    caps_.calibrated_output = (info->capabilities & proto::kCapCalibratedOutput) != 0;
+    caps_.flash_calibration = (info->capabilities & proto::kCapFlashCalibration) != 0;
+    caps_.range_g = info->range_g;
+    caps_.counts_per_g = info->counts_per_g;
+    caps_.rates_hz = info->rates_hz;
+    caps_.rate_hz = info->rate_hz;
+    caps_.flash_slots = info->flash_slots;
+    return {};
+  }
+
+  void detach_ring() {
+    std::lock_guard lock(ring_mutex_);
+    ring_ = nullptr;
+  }
+
+  void mark_gone(const Error& why) {
+    if (gone_.exchange(true)) return;
+    mailbox_.fail_all(Error{ErrorCode::kDeviceGone, why.message});
+  }
+
+  void stop_reader() {
+    if (reader_.joinable()) {
+      stop_.store(true);
+      const std::uint64_t one = 1;
+      [[maybe_unused]] auto w = ::write(wake_fd_, &one, sizeof one);
+      reader_.join();
+    }
+    if (wake_fd_ >= 0) ::close(wake_fd_);
+    wake_fd_ = -1;
+    transport_->close();
+  }
+
+  void reader_main() noexcept {
+    try {
+      reader_loop();
+    } catch (const std::exception& e) {
+      mark_gone(Error{ErrorCode::kInternal, std::string("reader thread: ") + e.what()});
+    } catch (...) {
+      mark_gone(Error{ErrorCode::kInternal, "reader thread: unknown exception"});
+    }
+  }
+
+  void reader_loop() {
+    std::array<std::uint8_t, 8192> buf{};
+    while (!stop_.load(std::memory_order_relaxed)) {
+      auto ready = wait_readable(*transport_, wake_fd_, 200);
+      if (!ready) {
+        mark_gone(ready.error());
+        return;
+      }
+      if (!*ready) continue;
+      for (int burst = 0; burst < 16; ++burst) {  // drain, then go back to poll
+        auto n = transport_->read(buf);
+        if (!n) {
+          mark_gone(n.error());
+          return;
+        }
+        if (*n == 0) break;
+        std::lock_guard lock(ring_mutex_);
+        decoder_.feed(std::span<const std::uint8_t>(buf.data(), *n),
+                      [this](const proto::FrameView& f) { on_frame(f); });
+        publish_decoder_stats();
+        if (ring_ != nullptr) {
+          ring_overruns_.store(ring_->overruns() - ring_overruns_base_, std::memory_order_relaxed);
+        }
+        if (*n < buf.size()) break;
+      }
+    }
+  }
+
+  // Runs on the reader thread with ring_mutex_ held.
+  void on_frame(const proto::FrameView& f) {
+    switch (f.header.type) {
+      case MsgType::kSamples: {
+        if (!proto::parse_samples(f.payload, batch_)) {
+          frames_rejected_extra_++;
+          return;
+        }
+        std::uint64_t gaps = 0;
+        for (std::uint8_t i = 0; i < batch_.count; ++i) {
+          const proto::Sample& s = batch_.samples[i];
+          if (ring_ == nullptr) continue;  // not streaming: stale batches are dropped
+          gaps += seq_.observe(s.seq);
+          ring_->try_push(s);
+          samples_received_.fetch_add(1, std::memory_order_relaxed);
+        }
+        if (gaps != 0) sequence_gaps_.fetch_add(gaps, std::memory_order_relaxed);
+        return;
+      }
+      case MsgType::kAck: {
+        auto ack = proto::parse_ack(f.payload);
+        deliver(ack ? ack->acked_seq : f.header.seq, f);
+        return;
+      }
+      case MsgType::kNak: {
+        auto nak = proto::parse_nak(f.payload);
+        deliver(nak ? nak->refused_seq : f.header.seq, f);
+        return;
+      }
+      default:
+        deliver(f.header.seq, f);
+        return;
+    }
+  }
+
+  void publish_decoder_stats() {
+    frames_rejected_.store(decoder_.stats().frames_rejected + frames_rejected_extra_, std::memory_order_relaxed);
+    bytes_discarded_.store(decoder_.stats().bytes_discarded, std::memory_order_relaxed);
+  }
+
+  // Stats first, so a caller woken by this reply sees the counts of everything before it.
+  void deliver(std::uint16_t seq, const proto::FrameView& f) {
+    publish_decoder_stats();
+    mailbox_.deliver(seq, Reply{f.header.type, {f.payload.begin(), f.payload.end()}});
+  }
+
+  std::unique_ptr<Transport> transport_;
+  WireOptions options_;
+  std::string name_;
+  Identity identity_;
+  Capabilities caps_;
+
+  int wake_fd_ = -1;
+  std::thread reader_;
+  std::atomic<bool> stop_{false};
+  std::atomic<bool> gone_{false};
+
+  std::mutex call_mutex_;  // one request at a time
+  std::uint16_t next_seq_ = 1;
+  wire::Mailbox mailbox_;
+
+  std::mutex ring_mutex_;  // guards ring_ and the reader's use of it
+  SampleRing* ring_ = nullptr;
+  std::uint64_t ring_overruns_base_ = 0;
+  SeqTracker seq_;
+  proto::FrameDecoder decoder_;
+  proto::SampleBatch batch_{};
+  std::uint64_t frames_rejected_extra_ = 0;
+
+  std::atomic<std::uint64_t> samples_received_{0};
+  std::atomic<std::uint64_t> sequence_gaps_{0};
+  std::atomic<std::uint64_t> ring_overruns_{0};
+  std::atomic<std::uint64_t> frames_rejected_{0};
+  std::atomic<std::uint64_t> bytes_discarded_{0};
+};
+
+}  // namespace
+
+Result<std::unique_ptr<Device>> open_wire_device(std::unique_ptr<Transport> transport,
+                                                 WireOptions options) {
+  if (!transport) return fail(ErrorCode::kInvalidArgument, "open_wire_device: no transport");
+  auto dev = std::make_unique<WireDevice>(std::move(transport), options);
+  if (auto r = dev->start(); !r) return std::unexpected(r.error());
+  return std::unique_ptr<Device>(std::move(dev));
+}
+
+}  // namespace calib::drivers

@@ -1,0 +1,64 @@
+// The "text-stream" device family: a generic line-based accelerometer stream
+// ("ax,ay,az" or "t,ax,ay,az" per line; comma, space, tab or semicolon separated; values
+// in counts, g or m/s² as configured). Read-only: no identity, no flash, so the serial
+// number comes from configuration and calibration stays host-side (exported by tools).
+//
+// Samples are converted to int32 fixed point: for g and m/s² input 1e6 counts per g
+// (Capabilities::counts_per_g = 1e6); for counts input the values pass through and
+// counts_per_g is the configured nominal sensitivity.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "calib/drivers/device.hpp"
+#include "calib/drivers/transport.hpp"
+
+namespace calib::drivers {
+
+enum class TextUnits : std::uint8_t { kCounts, kG, kMps2 };
+enum class TextTimeUnits : std::uint8_t { kSeconds, kMillis, kMicros };
+
+inline constexpr double kTextFixedCountsPerG = 1e6;
+inline constexpr double kStandardGravityMps2 = 9.80665;
+
+struct TextFormat {
+  TextUnits units = TextUnits::kG;
+  TextTimeUnits time_units = TextTimeUnits::kSeconds;
+  double counts_per_g = 0.0;  // nominal sensitivity when units == kCounts (0 = unknown)
+};
+
+struct TextLine {
+  std::optional<double> t;  // in the configured time unit
+  std::array<double, 3> accel{};
+};
+
+// Parses one line (without its terminator). kNotFound for a blank or '#' comment line,
+// kProtocol for anything else that is not 3 or 4 finite numbers.
+Result<TextLine> parse_text_line(std::string_view line);
+
+// Converts parsed accel to the fixed-point counts stored in Sample::accel.
+Result<std::array<std::int32_t, 3>> text_accel_to_fixed(const TextLine& line, const TextFormat& format);
+// Converts a parsed time to µs (nullopt when the line had none or it is negative).
+std::optional<std::uint64_t> text_time_to_us(const TextLine& line, const TextFormat& format);
+
+// counts_per_g reported in Capabilities for this format.
+double text_counts_per_g(const TextFormat& format);
+
+struct TextStreamOptions {
+  TextFormat format;
+  std::string serial;            // required: the stream carries no identity
+  std::string vendor = "generic";
+  std::string model = "text-stream";
+  std::uint32_t rate_hz = 0;     // nominal rate if known (0 = unknown)
+  int probe_timeout_ms = 1000;   // wait this long for one parsable line; 0 = skip the check
+};
+
+Result<std::unique_ptr<Device>> open_text_stream_device(std::unique_ptr<Transport> transport,
+                                                        TextStreamOptions options);
+
+}  // namespace calib::drivers
