@@ -1,6 +1,159 @@
-// Offline commands (solve, compare): owned by the solver work; registered in main.cpp.
+// Offline commands, no daemon needed:
+//   calibctl solve FILE.csv    one model × method → JSON (docs/solver-json.md) or a text table
+//   calibctl compare FILE.csv  every valid model × method on the same poses (paper-style table)
+// Exit status: 0 solved and accepted (compare: ran), 1 error or rejected, 2 usage.
+#include <chrono>
+#include <cstdio>
+#include <fmt/format.h>
+#include <memory>
+
+#include "calib/solver/result_json.hpp"
 #include "commands.hpp"
+#include "offline_common.hpp"
 
 namespace calib::calibctl {
-void add_offline_commands(CLI::App& /*app*/, int& /*exit_code*/) {}
+namespace {
+
+struct SolveArgs {
+  OfflineArgs common;
+  std::string model = "m9";
+  std::string method = "autocal";
+};
+
+void print_error(const Error& e) {
+  std::fprintf(stderr, "calibctl: %s: %s\n", std::string(error_code_name(e.code)).c_str(), e.message.c_str());
+}
+
+int run_solve(const SolveArgs& a) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  auto model = solver::parse_model(a.model);
+  auto method = solver::parse_method(a.method);
+  if (!model || !method) {
+    print_error(!model ? model.error() : method.error());
+    return 2;
+  }
+  auto in = prepare_input(a.common);
+  if (!in) {
+    print_error(in.error());
+    return 1;
+  }
+  solver::SolveOptions opt = in->options;
+  opt.model = *model;
+  opt.method = *method;
+  auto r = solver::solve(in->poses, opt);
+  if (!r) {
+    print_error(r.error());
+    return 1;
+  }
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  if (a.common.format == "json") {
+    nlohmann::json j = solver::result_to_json(*r);
+    j["units"] = a.common.units;
+    j["input"] = a.common.file;
+    j["detection"] = detection_json(*in);
+    j["detection"]["total_s"] = wall_s;
+    for (std::size_t i = 0; i < in->poses.size() && i < j["poses"].size(); ++i) {
+      j["poses"][i]["t_start_s"] = in->poses[i].t_start_s;
+      j["poses"][i]["t_end_s"] = in->poses[i].t_end_s;
+    }
+    std::printf("%s\n", j.dump(2).c_str());
+  } else {
+    std::printf("%s", format_result_text(*r, *in, a.common.units).c_str());
+    std::printf("time: read %.3f s, detect %.3f s, solve %.4f s, total %.3f s\n", in->read_s, in->detect_s,
+                r->solve_time_s, wall_s);
+  }
+  return r->accepted ? 0 : 1;
+}
+
+struct MethodInfo {
+  solver::Method method;
+  const char* orientation;
+  const char* equipment;
+};
+
+constexpr MethodInfo kMethodInfo[] = {
+    {solver::Method::kSixPosition, "+-g on each axis (6 canonical poses)", "fixture with orthogonal faces"},
+    {solver::Method::kKnown, ">=4 known non-coplanar orientations", "precision fixture or rig"},
+    {solver::Method::kEllipsoid, "none", "none (hand-held still poses)"},
+    {solver::Method::kAutocal, "none", "none (hand-held still poses)"},
+    {solver::Method::kMle, "none", "none (hand-held still poses)"},
+};
+
+int run_compare(const OfflineArgs& a) {
+  auto in = prepare_input(a);
+  if (!in) {
+    print_error(in.error());
+    return 1;
+  }
+  nlohmann::json rows = nlohmann::json::array();
+  std::string text = fmt::format("{} still poses, g = {:.6f} m/s² ({})\n", in->poses.size(), in->options.g_mps2,
+                                 in->options.g_source);
+  text += fmt::format("{:<5} {:<13} {:<9} {:>11} {:>11} {:>11} {:>11} {:>9}  {:<38} {}\n", "model", "method",
+                      "verdict", "rms m/s2", "lopo m/s2", "scale 1s", "bias 1s", "time ms", "orientation knowledge",
+                      "equipment");
+  for (solver::Model model : {solver::Model::kM6, solver::Model::kM9, solver::Model::kM12, solver::Model::kM9q,
+                              solver::Model::kM12q}) {
+    for (const MethodInfo& mi : kMethodInfo) {
+      if (!solver::pair_is_valid(model, mi.method, a.temperature)) continue;
+      solver::SolveOptions opt = in->options;
+      opt.model = model;
+      opt.method = mi.method;
+      auto r = solver::solve(in->poses, opt);
+      nlohmann::json row = {{"model", solver::model_name(model)}, {"method", solver::method_name(mi.method)},
+                            {"orientation_knowledge", mi.orientation}, {"equipment", mi.equipment}};
+      if (!r) {
+        row["error"] = {{"code", error_code_name(r.error().code)}, {"message", r.error().message}};
+        text += fmt::format("{:<5} {:<13} {:<9} {}\n", solver::model_name(model), solver::method_name(mi.method),
+                            "error", r.error().message);
+        rows.push_back(row);
+        continue;
+      }
+      // Relative 1σ of the scale factors (mean over axes) and mean 1σ of the bias.
+      double scale_rel = 0.0;
+      for (int j = 0; j < 3; ++j) scale_rel += r->matrix_std(j, j) / std::abs(r->matrix(j, j)) / 3.0;
+      const double bias_sd = r->bias_std.mean();
+      row["accepted"] = r->accepted;
+      row["rms_norm_error_after"] = r->rms_norm_error_after;
+      row["lopo_rms_mps2"] = std::isfinite(r->lopo_rms_mps2) ? nlohmann::json(r->lopo_rms_mps2) : nlohmann::json();
+      row["scale_rel_std"] = scale_rel;
+      row["bias_std_mean"] = bias_sd;
+      row["solve_time_s"] = r->solve_time_s;
+      row["reasons"] = solver::result_to_json(*r)["reasons"];
+      rows.push_back(row);
+      text += fmt::format("{:<5} {:<13} {:<9} {:>11.3e} {:>11.3e} {:>11.2e} {:>11.3g} {:>9.2f}  {:<38} {}\n",
+                          solver::model_name(model), solver::method_name(mi.method),
+                          r->accepted ? "accepted" : "rejected", r->rms_norm_error_after, r->lopo_rms_mps2, scale_rel,
+                          bias_sd, 1e3 * r->solve_time_s, mi.orientation, mi.equipment);
+    }
+  }
+  if (a.format == "json") {
+    nlohmann::json j = {{"input", a.file},
+                        {"units", a.units},
+                        {"g_mps2", in->options.g_mps2},
+                        {"g_source", in->options.g_source},
+                        {"detection", detection_json(*in)},
+                        {"results", rows}};
+    std::printf("%s\n", j.dump(2).c_str());
+  } else {
+    std::printf("%s", text.c_str());
+  }
+  return 0;
+}
+
+}  // namespace
+
+void add_offline_commands(CLI::App& app, int& exit_code) {
+  auto solve_args = std::make_shared<SolveArgs>();
+  CLI::App* solve = app.add_subcommand("solve", "calibrate from a recording (CSV), no daemon needed");
+  add_offline_options(*solve, solve_args->common);
+  solve->add_option("--model", solve_args->model, "m6, m9, m12, m9q, m12q");
+  solve->add_option("--method", solve_args->method, "six-position, known, ellipsoid, autocal, mle");
+  solve->callback([solve_args, &exit_code] { exit_code = run_solve(*solve_args); });
+
+  auto compare_args = std::make_shared<OfflineArgs>();
+  CLI::App* compare = app.add_subcommand("compare", "run every valid model x method on a recording");
+  add_offline_options(*compare, *compare_args);
+  compare->callback([compare_args, &exit_code] { exit_code = run_compare(*compare_args); });
+}
+
 }  // namespace calib::calibctl

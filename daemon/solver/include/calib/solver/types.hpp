@@ -7,8 +7,10 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <limits>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "calib/result.hpp"
@@ -40,6 +42,22 @@ struct SolveOptions {
   // Sensor description used for plausibility checks (0 = unknown, skip that check).
   double nominal_units_per_g = 0.0;  // e.g. 16384 counts/g, 1 for g, 9.80665 for m/s²
   double range_units = 0.0;          // full-scale in input units (saturation check)
+
+  // Additions (solver engineer). All optional; defaults give the documented behaviour.
+  std::string g_source = "default";  // how g_mps2 was chosen: "default", "given", "wgs84"
+  double nominal_offset_units = 0.0; // raw zero used for rms_norm_error_before (e.g. 32768)
+  double ref_temp_c = std::numeric_limits<double>::quiet_NaN();  // T0 of +t; NaN = mean pose temperature
+  bool compute_lopo = true;          // leave-one-pose-out refits (cost: one refit per pose)
+  // Acceptance: residual RMS threshold = residual_k · predicted RMS + residual_allowance_mps2.
+  double residual_k = 3.0;
+  double residual_allowance_mps2 = 1.0e-3;
+  double max_condition = 1.0e6;      // of the column-normalised weighted Jacobian
+  double scale_tolerance = 0.2;      // |scale / nominal − 1| allowed
+  double max_offset_fraction = 0.25; // |b − nominal offset| allowed, as a fraction of range
+  double canonical_max_angle_deg = 20.0;  // known orientation from nearest canonical axis
+  // Size of one quantisation step in input units (counts: 1). Used as the floor 1/12 step² of
+  // a pose covariance that is singular (e.g. a quiet axis); 0 = unknown, a tiny relative floor.
+  double quantum_units = 0.0;
 };
 
 // A machine-readable reason attached to a verdict, e.g. {"residual_rms_high", "..."}.
@@ -72,12 +90,18 @@ struct CalibrationResult {
   Eigen::Vector3d bias_std = Eigen::Vector3d::Zero();
   Eigen::Matrix3d matrix_crlb = Eigen::Matrix3d::Zero(); // Cramér–Rao 1σ bound
   Eigen::Vector3d bias_crlb = Eigen::Vector3d::Zero();
+  Eigen::Vector3d quadratic_std = Eigen::Vector3d::Zero();
+  Eigen::Vector3d bias_tc_std = Eigen::Vector3d::Zero();
+  Eigen::Vector3d scale_tc_std = Eigen::Vector3d::Zero();
+  Eigen::Vector3d quadratic_crlb = Eigen::Vector3d::Zero();
+  Eigen::Vector3d bias_tc_crlb = Eigen::Vector3d::Zero();
+  Eigen::Vector3d scale_tc_crlb = Eigen::Vector3d::Zero();
   Eigen::MatrixXd covariance;                            // full, in parameter order below
   std::vector<std::string> parameter_names;              // e.g. "K00", "b0", "q1"
 
-  // m9 / m6 readable form: K = T·S with T unit lower-triangular-ish misalignment.
-  Eigen::Vector3d scale_factors = Eigen::Vector3d::Zero();       // m/s² per input unit
-  Eigen::Vector3d misalignment_deg = Eigen::Vector3d::Zero();    // three angles
+  // Readable form (every model): rows of K⁻¹ are the sensor's sensitive axes.
+  Eigen::Vector3d scale_factors = Eigen::Vector3d::Zero();       // m/s² per input unit: 1/‖row‖
+  Eigen::Vector3d misalignment_deg = Eigen::Vector3d::Zero();    // non-orthogonality xy, xz, yz
 
   std::vector<PoseResidual> poses;
   double rms_norm_error_before = 0.0;  // m/s², nominal scale
@@ -89,6 +113,15 @@ struct CalibrationResult {
 
   bool accepted = false;
   std::vector<Reason> reasons;
+
+  // Additions (solver engineer).
+  std::string g_source = "default";
+  double predicted_rms_mps2 = 0.0;       // RMS(‖a‖ − g) the pose-mean noise alone explains
+  double residual_threshold_mps2 = 0.0;  // acceptance threshold actually applied
+  double chi2_scale = 1.0;               // factor applied to the covariance (≥ 1)
+  int redundancy = 0;                    // equations − parameters
+  bool orientations_known = false;       // directions used as known (known, six-position)
+  std::vector<Reason> warnings;          // do not reject, but worth reading
 };
 
 std::string_view model_name(Model m) noexcept;    // "m6", "m9", "m12", "m9q", "m12q"

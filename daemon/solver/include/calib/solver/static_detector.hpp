@@ -1,0 +1,52 @@
+// Static-interval detection on a recording: finds the still poses and their statistics.
+//
+// Problem: a recording mixes still poses with hand/rig motion; the solver needs the still
+// parts only. Each sample gets the variance of a centred window (sum over the three axes).
+// The threshold adapts to the sensor itself: its white-noise level is measured from first
+// differences (var(Δu)/2 is barely touched by smooth motion), taken as a low quantile over
+// the recording, and multiplied by `threshold_multiplier`. Runs of still samples longer than
+// `min_still_s` become intervals, trimmed by `trim_s` at both ends.
+// Failures survived: empty or non-finite input (error), sample gaps (no interval spans a gap
+// larger than gap_factor × median spacing), saturated/pegged axes (interval dropped and
+// counted), a recording that never stands still (no intervals → the caller gets an error).
+#pragma once
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "calib/result.hpp"
+#include "calib/solver/types.hpp"
+
+namespace calib::solver {
+
+struct Recording {
+  std::vector<double> t_s;                 // seconds, increasing
+  std::vector<Eigen::Vector3d> accel;      // input units
+  std::vector<double> temp_c;              // empty or one per sample
+};
+
+struct StaticDetectorOptions {
+  double window_s = 1.0;             // variance window
+  double threshold_multiplier = 6.0; // × measured noise variance
+  double noise_quantile = 0.25;      // low quantile of the difference-based noise estimate
+  double min_still_s = 1.0;
+  double trim_s = 0.3;
+  double gap_factor = 5.0;           // a spacing above gap_factor × median is a gap
+  double range_units = 0.0;          // |u| ≥ range_units·(1 − 1e-3) counts as saturated; 0 = unknown
+};
+
+struct DetectionReport {
+  std::vector<PoseWindow> poses;
+  double noise_variance = 0.0;   // measured per-axis white-noise variance (sum of axes)
+  double threshold = 0.0;        // applied window-variance threshold
+  double median_dt_s = 0.0;
+  int gaps = 0;                  // sample gaps found
+  int saturated_intervals = 0;   // dropped because an axis was saturated or pegged
+};
+
+Result<DetectionReport> detect_static(const Recording& rec, const StaticDetectorOptions& opt);
+// Convenience: the windows only; an error when none is found.
+Result<std::vector<PoseWindow>> detect_static_intervals(const Recording& rec,
+                                                        const StaticDetectorOptions& opt);
+
+}  // namespace calib::solver

@@ -1,1 +1,0 @@
-// Placeholder until the solver lands; remove it then.

@@ -1,0 +1,178 @@
+// Static-interval detection (see static_detector.hpp for the problem and failures survived).
+// Per sample k, over a centred window of 2h+1 samples inside one gap-free segment:
+//   v_k = Σ_axes var(u)            (motion + noise)
+//   w_k = Σ_axes mean((Δu)²) / 2   (white noise; smooth motion barely contributes)
+// noise = low quantile of w over the recording, threshold = multiplier · noise;
+// still where v_k ≤ threshold. A run of still centres [k, e] is quiet over [k − h, e + h];
+// that span, trimmed by trim_s at both ends, becomes an interval when ≥ min_still_s.
+#include "calib/solver/static_detector.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fmt/format.h>
+#include <limits>
+
+namespace calib::solver {
+namespace {
+
+struct Segment {
+  std::size_t begin;
+  std::size_t end;  // exclusive
+};
+
+Result<void> check_recording(const Recording& rec) {
+  if (rec.accel.empty()) return fail(ErrorCode::kInsufficientData, "the recording has no samples");
+  if (rec.t_s.size() != rec.accel.size())
+    return fail(ErrorCode::kInvalidArgument, "time and sample counts differ");
+  if (!rec.temp_c.empty() && rec.temp_c.size() != rec.accel.size())
+    return fail(ErrorCode::kInvalidArgument, "temperature and sample counts differ");
+  for (std::size_t i = 0; i < rec.accel.size(); ++i) {
+    if (!rec.accel[i].allFinite() || !std::isfinite(rec.t_s[i]))
+      return fail(ErrorCode::kInvalidArgument, fmt::format("sample {} is not finite", i));
+    if (i > 0 && !(rec.t_s[i] > rec.t_s[i - 1]))
+      return fail(ErrorCode::kInvalidArgument, fmt::format("time does not increase at sample {}", i));
+  }
+  return {};
+}
+
+double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  const auto k = static_cast<std::size_t>(std::clamp(q, 0.0, 1.0) * static_cast<double>(v.size() - 1));
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(k), v.end());
+  return v[k];
+}
+
+bool interval_saturated(const Recording& rec, std::size_t a, std::size_t b, const StaticDetectorOptions& opt,
+                        const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  for (int j = 0; j < 3; ++j) {
+    bool constant = true;
+    for (std::size_t k = a; k < b; ++k) {
+      const double v = rec.accel[k](j);
+      if (opt.range_units > 0.0 && std::abs(v) >= opt.range_units * (1.0 - 1e-3)) return true;
+      constant = constant && v == rec.accel[a](j);
+    }
+    // Pegged: an axis frozen at the recording's extreme while another axis moves.
+    if (constant && (rec.accel[a](j) == lo(j) || rec.accel[a](j) == hi(j))) {
+      for (int o = 0; o < 3; ++o)
+        if (o != j)
+          for (std::size_t k = a + 1; k < b; ++k)
+            if (rec.accel[k](o) != rec.accel[a](o)) return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace
+
+Result<DetectionReport> detect_static(const Recording& rec, const StaticDetectorOptions& opt) {
+  if (auto ok = check_recording(rec); !ok) return std::unexpected(ok.error());
+  if (!(opt.window_s > 0.0) || !(opt.threshold_multiplier > 0.0) || !(opt.min_still_s >= 0.0) ||
+      !(opt.trim_s >= 0.0) || !(opt.gap_factor > 1.0))
+    return fail(ErrorCode::kInvalidArgument, "static detector options out of range");
+  DetectionReport rep;
+  const std::size_t n = rec.accel.size();
+  if (n < 3) return fail(ErrorCode::kInsufficientData, "the recording is too short");
+  std::vector<double> dts;
+  dts.reserve(n - 1);
+  for (std::size_t i = 1; i < n; ++i) dts.push_back(rec.t_s[i] - rec.t_s[i - 1]);
+  rep.median_dt_s = quantile(dts, 0.5);
+  std::vector<Segment> segments;
+  std::size_t seg_begin = 0;
+  for (std::size_t i = 1; i < n; ++i) {
+    if (dts[i - 1] > opt.gap_factor * rep.median_dt_s) {
+      segments.push_back({seg_begin, i});
+      seg_begin = i;
+      ++rep.gaps;
+    }
+  }
+  segments.push_back({seg_begin, n});
+  const auto h = static_cast<std::size_t>(std::max(2.0, std::round(0.5 * opt.window_s / rep.median_dt_s)));
+
+  // Prefix sums of centred values, squares and squared differences.
+  const Eigen::Vector3d ref = rec.accel[0];
+  std::vector<Eigen::Vector3d> s1(n + 1, Eigen::Vector3d::Zero()), s2(n + 1, Eigen::Vector3d::Zero());
+  std::vector<double> sd(n + 1, 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d x = rec.accel[i] - ref;
+    s1[i + 1] = s1[i] + x;
+    s2[i + 1] = s2[i] + x.cwiseProduct(x);
+    sd[i + 1] = sd[i] + (i + 1 < n ? (rec.accel[i + 1] - rec.accel[i]).squaredNorm() : 0.0);
+  }
+  std::vector<double> var(n, std::numeric_limits<double>::infinity());
+  std::vector<double> noise;
+  noise.reserve(n);
+  for (const Segment& s : segments) {
+    if (s.end - s.begin < 2 * h + 1) continue;
+    for (std::size_t k = s.begin + h; k + h < s.end; ++k) {
+      const std::size_t a = k - h, b = k + h + 1;
+      const double m = static_cast<double>(b - a);
+      const Eigen::Vector3d mean = (s1[b] - s1[a]) / m;
+      var[k] = std::max(0.0, ((s2[b] - s2[a]) / m - mean.cwiseProduct(mean)).sum());
+      noise.push_back((sd[b - 1] - sd[a]) / (m - 1.0) / 2.0);
+    }
+  }
+  rep.noise_variance = quantile(noise, opt.noise_quantile);
+  const double floor = 1e-12 * (ref.squaredNorm() + 1e-300);
+  rep.threshold = std::max(opt.threshold_multiplier * rep.noise_variance, floor);
+
+  Eigen::Vector3d lo = rec.accel[0], hi = rec.accel[0];
+  for (const auto& u : rec.accel) {
+    lo = lo.cwiseMin(u);
+    hi = hi.cwiseMax(u);
+  }
+  std::size_t k = 0;
+  while (k < n) {
+    if (!(var[k] <= rep.threshold)) {
+      ++k;
+      continue;
+    }
+    std::size_t e = k;
+    while (e + 1 < n && var[e + 1] <= rep.threshold && dts[e] <= opt.gap_factor * rep.median_dt_s) ++e;
+    // Centres [k, e] have quiet windows, so the quiet span is [k − h, e + h]; trim it by trim_s.
+    const std::size_t first = k - h, last = e + h;
+    std::size_t a = first, b = last;
+    while (a < b && rec.t_s[a] < rec.t_s[first] + opt.trim_s) ++a;
+    while (b > a && rec.t_s[b] > rec.t_s[last] - opt.trim_s) --b;
+    k = e + 1;
+    if (b <= a || rec.t_s[b] - rec.t_s[a] < opt.min_still_s) continue;
+    if (interval_saturated(rec, a, b + 1, opt, lo, hi)) {
+      ++rep.saturated_intervals;
+      continue;
+    }
+    PoseWindow w;
+    w.n = static_cast<int>(b + 1 - a);
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (std::size_t i = a; i <= b; ++i) sum += rec.accel[i] - ref;
+    const Eigen::Vector3d mc = sum / w.n;
+    Eigen::Matrix3d c = Eigen::Matrix3d::Zero();
+    for (std::size_t i = a; i <= b; ++i) {
+      const Eigen::Vector3d x = rec.accel[i] - ref - mc;
+      c += x * x.transpose();
+    }
+    w.mean = mc + ref;
+    w.cov = w.n > 1 ? Eigen::Matrix3d(c / (w.n - 1)) : Eigen::Matrix3d::Zero();
+    w.t_start_s = rec.t_s[a];
+    w.t_end_s = rec.t_s[b];
+    w.temp_c = std::numeric_limits<double>::quiet_NaN();
+    if (!rec.temp_c.empty()) {
+      double t = 0.0;
+      for (std::size_t i = a; i <= b; ++i) t += rec.temp_c[i];
+      w.temp_c = t / w.n;
+    }
+    rep.poses.push_back(w);
+  }
+  return rep;
+}
+
+Result<std::vector<PoseWindow>> detect_static_intervals(const Recording& rec, const StaticDetectorOptions& opt) {
+  auto rep = detect_static(rec, opt);
+  if (!rep) return std::unexpected(rep.error());
+  if (rep->poses.empty())
+    return fail(ErrorCode::kInsufficientData,
+                fmt::format("no still interval of at least {} s found (the recording never stands still{})",
+                            opt.min_still_s,
+                            rep->saturated_intervals > 0 ? ", or every still part is saturated" : ""));
+  return std::move(rep->poses);
+}
+
+}  // namespace calib::solver

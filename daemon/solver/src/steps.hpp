@@ -1,0 +1,38 @@
+// Internal steps of solve() besides the fits: input validation, uncertainty, acceptance.
+#pragma once
+
+#include <span>
+
+#include "calib/result.hpp"
+#include "calib/solver/types.hpp"
+#include "fit.hpp"
+
+namespace calib::solver::detail {
+
+// Finite values, n > 0, a valid model/method pair and enough poses for it.
+Result<void> validate_inputs(std::span<const PoseWindow> poses, const SolveOptions& opt);
+// Poses a method needs for a model: P for the norm methods, 6 for six-position, max(4, ⌈P/3⌉) for known.
+int poses_needed(Method method, const ModelLayout& layout);
+// Per-sample covariance with the quantisation floor (1/12 step²) or a tiny relative floor.
+Eigen::Matrix3d regularised_cov(const PoseWindow& w, double quantum_units);
+// Spread of the pose directions: smallest eigenvalue of (1/N) Σ d dᵀ (≥ 1/3 ideal, 0 = coplanar).
+double direction_spread(const std::vector<Eigen::Vector3d>& dirs, const std::vector<bool>& use);
+
+// One fit of opt.method; `start` (optional) replaces the ellipsoid start of iterative methods.
+// `dirs`: known orientations (known, six-position), ignored by the other methods.
+Result<FitOutput> run_method(const FitProblem& p, const SolveOptions& opt, const std::vector<Eigen::Vector3d>& dirs,
+                             const Eigen::VectorXd* start);
+// Leave-one-pose-out RMS of ‖a‖ − g (NaN when not possible).
+double leave_one_pose_out(const FitProblem& p, const SolveOptions& opt, const std::vector<Eigen::Vector3d>& dirs,
+                          const FitOutput& fit);
+
+// Fills covariance, 1σ, CRLB, condition, χ² scale, predicted RMS and redundancy.
+void attach_uncertainty(const FitProblem& p, const FitOutput& fit, bool known_directions,
+                        CalibrationResult& r);
+// Verdict and reasons (reads the already-filled result).
+// `use`: poses the fit used (empty = all); coverage counts those only.
+void attach_verdict(std::span<const PoseWindow> poses, const SolveOptions& opt,
+                    const std::vector<Eigen::Vector3d>& dirs, const std::vector<bool>& use,
+                    CalibrationResult& r);
+
+}  // namespace calib::solver::detail
