@@ -1,6 +1,255 @@
-// Daemon commands (devices, calibrate, ...): owned by the control-plane work.
+// calibctl's daemon commands: registration of devices, calibrate, device-info, write,
+// watch, result, export, and the short request/reply ones. calibrate and watch live in
+// daemon_calibrate.cpp / daemon_watch.cpp.
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include <fmt/format.h>
+
 #include "commands.hpp"
+#include "daemon_common.hpp"
+#include "ui_args.hpp"
+#include "ui_render.hpp"
 
 namespace calib::calibctl {
-void add_daemon_commands(CLI::App& /*app*/, int& /*exit_code*/) {}
+namespace {
+
+using nlohmann::json;
+
+void print_json(const json& j) { std::printf("%s\n", j.dump(2).c_str()); }
+
+int cmd_devices(const std::string& socket, bool as_json) {
+  auto client = connect_daemon(socket);
+  if (!client) return kExitFailed;
+  auto reply = call_daemon(*client, "io.calibd.ListDevices", json::object());
+  if (!reply) return kExitFailed;
+  const json devices = reply->value("devices", json::array());
+  if (as_json) {
+    print_json(devices);
+    return kExitOk;
+  }
+  std::printf("%-28s %-14s %-12s %-10s %10s %6s %6s %6s\n", "ID", "SERIAL", "FAMILY", "STATE", "SAMPLES", "GAPS",
+              "OVERRUN", "REJECT");
+  for (const auto& d : devices) {
+    const json st = d.value("stats", json::object());
+    std::printf("%-28s %-14s %-12s %-10s %10llu %6llu %6llu %6llu\n", d.value("id", "").c_str(),
+                d.value("serial", "").c_str(), d.value("family", "").c_str(), d.value("state", "").c_str(),
+                st.value("samples_received", 0ull), st.value("sequence_gaps", 0ull), st.value("ring_overruns", 0ull),
+                st.value("frames_rejected", 0ull));
+  }
+  return kExitOk;
+}
+
+int cmd_device_info(const std::string& socket, const std::string& device, bool as_json) {
+  auto client = connect_daemon(socket);
+  if (!client) return kExitFailed;
+  auto reply = call_daemon(*client, "io.calibd.DescribeDevice", {{"id", device}});
+  if (!reply) return kExitFailed;
+  const json dev = reply->value("device", json::object());
+  json cal = reply->contains("calibration") ? (*reply)["calibration"] : json();
+  json out{{"id", dev.value("id", device)}, {"serial", dev.value("serial", "")}, {"calibration", cal}};
+  // Everything else the daemon reports about the device is passed through.
+  for (const auto& [k, v] : dev.items()) {
+    if (!out.contains(k)) out[k] = v;
+  }
+  if (as_json) {
+    print_json(out);
+    return kExitOk;
+  }
+  std::printf("device %s  serial %s  family %s  state %s\n", out["id"].get<std::string>().c_str(),
+              out["serial"].get<std::string>().c_str(), dev.value("family", "?").c_str(), dev.value("state", "?").c_str());
+  std::printf("  vendor %s  model %s  firmware %s  transport %s\n", dev.value("vendor", "?").c_str(),
+              dev.value("model", "?").c_str(), dev.value("firmware", "?").c_str(), dev.value("transport", "?").c_str());
+  if (cal.is_object()) {
+    std::printf("  calibration: generation %s, model %s\n", cal.value("generation", json()).dump().c_str(),
+                cal.value("model", "?").c_str());
+    const json k = cal.value("matrix", json::array());
+    for (const auto& row : k) std::printf("    K %s\n", row.dump().c_str());
+    std::printf("    b %s\n", cal.value("bias", json::array()).dump().c_str());
+  } else {
+    std::printf("  calibration: none (factory state)\n");
+  }
+  return kExitOk;
+}
+
+std::string read_line_from_tty(const std::string& question) {
+  std::fprintf(stderr, "%s", question.c_str());
+  std::string line;
+  std::getline(std::cin, line);
+  return line;
+}
+
+int cmd_write(const std::string& socket, const std::string& device, const std::string& file, bool yes,
+              bool no_verify, bool as_json) {
+  std::ifstream in(file);
+  if (!in) {
+    std::fprintf(stderr, "calibctl: cannot read %s\n", file.c_str());
+    return kExitUsage;
+  }
+  std::stringstream ss;
+  ss << in.rdbuf();
+  json cal = json::parse(ss.str(), nullptr, false);
+  // Accept the solve JSON itself, or a calibrate/result device entry holding it.
+  if (cal.is_object() && cal.contains("result") && cal["result"].is_object()) cal = cal["result"];
+  if (!cal.is_object() || !cal.contains("matrix") || !cal.contains("bias")) {
+    std::fprintf(stderr, "calibctl: %s is not a solve result (needs \"matrix\" and \"bias\")\n", file.c_str());
+    return kExitUsage;
+  }
+  const auto consent = confirm_write(yes, ::isatty(STDIN_FILENO) != 0,
+                                     fmt::format("Write this {} calibration to the flash of {}?",
+                                                 cal.value("model", "?"), device),
+                                     read_line_from_tty);
+  if (consent == WriteConsent::kNoTty) {
+    std::fprintf(stderr, "calibctl: refusing to write flash without confirmation: pass --yes\n");
+    return kExitUsage;
+  }
+  if (consent == WriteConsent::kDeclined) {
+    std::fprintf(stderr, "calibctl: not written\n");
+    return kExitFailed;
+  }
+  auto client = connect_daemon(socket);
+  if (!client) return kExitFailed;
+  auto reply = call_daemon(*client, "io.calibd.WriteCalibration",
+                           {{"device", device}, {"calibration", cal}, {"verify", !no_verify}}, 120000);
+  if (!reply) return kExitFailed;
+  if (as_json) {
+    json out = *reply;
+    out["device"] = device;
+    print_json(out);
+  } else {
+    std::printf("written to %s: generation %s (previous %s), verified: %s\n", device.c_str(),
+                reply->value("generation", json()).dump().c_str(),
+                reply->value("previous_generation", json()).dump().c_str(),
+                reply->value("verified", false) ? "yes" : "no");
+  }
+  return kExitOk;
+}
+
+int cmd_result(const std::string& socket, const std::string& session, bool as_json) {
+  auto client = connect_daemon(socket);
+  if (!client) return kExitFailed;
+  auto reply = call_daemon(*client, "io.calibd.GetResult", {{"session", session}});
+  if (!reply) return kExitFailed;
+  if (as_json) {
+    print_json(*reply);
+    return kExitOk;
+  }
+  const json wall = reply->value("wall_s", json());
+  std::printf("session %s: %s%s\n", session.c_str(), reply->value("state", "?").c_str(),
+              wall.is_number() ? fmt::format(", {:.1f} s", wall.get<double>()).c_str() : "");
+  for (const auto& d : reply->value("devices", json::array())) std::printf("%s", render_outcome(d).c_str());
+  return kExitOk;
+}
+
+int cmd_export(const std::string& socket, const std::string& session, const std::string& format,
+               const std::string& output) {
+  auto client = connect_daemon(socket);
+  if (!client) return kExitFailed;
+  auto reply = call_daemon(*client, "io.calibd.Export", {{"session", session}, {"format", format}});
+  if (!reply) return kExitFailed;
+  const std::string content = reply->value("content", "");
+  if (output.empty() || output == "-") {
+    std::fwrite(content.data(), 1, content.size(), stdout);
+    if (!content.empty() && content.back() != '\n') std::fputc('\n', stdout);
+    return kExitOk;
+  }
+  std::ofstream out(output, std::ios::binary);
+  out << content;
+  if (!out) {
+    std::fprintf(stderr, "calibctl: cannot write %s\n", output.c_str());
+    return kExitFailed;
+  }
+  return kExitOk;
+}
+
+void add_socket_option(CLI::App* cmd, std::string& socket) {
+  cmd->add_option("--socket", socket, "calibd socket (default $XDG_RUNTIME_DIR/calibd/calibd.sock, else /run/calibd/calibd.sock)");
+}
+
+}  // namespace
+
+void add_daemon_commands(CLI::App& app, int& exit_code) {
+  // Options live as long as the parsed app (callbacks run during app.parse).
+  struct State {
+    std::string socket;
+    bool json = false;
+    std::string device;
+    std::string session;
+    std::string file;
+    std::string format = "json";
+    std::string output;
+    bool yes = false;
+    bool no_verify = false;
+    CalibrateArgs calibrate;
+  };
+  auto st = std::make_shared<State>();
+
+  auto* devices = app.add_subcommand("devices", "List the devices calibd knows");
+  add_socket_option(devices, st->socket);
+  devices->add_flag("--json", st->json, "JSON array of {id, serial, family, state, stats, ...}");
+  devices->callback([st, &exit_code] { exit_code = cmd_devices(st->socket, st->json); });
+
+  auto* info = app.add_subcommand("device-info", "Identity and active flash calibration of a device");
+  add_socket_option(info, st->socket);
+  info->add_option("DEVICE", st->device, "device id (see devices)")->required();
+  info->add_flag("--json", st->json, "JSON {id, serial, calibration}");
+  info->callback([st, &exit_code] { exit_code = cmd_device_info(st->socket, st->device, st->json); });
+
+  auto* cal = app.add_subcommand("calibrate", "Run a guided-pose calibration session");
+  CalibrateArgs& ca = st->calibrate;
+  add_socket_option(cal, ca.socket);
+  cal->add_option("DEVICE", ca.devices, "device ids on one fixture")->required();
+  cal->add_option("--plan", ca.plan, "6, 12, 18, 26 or FILE with poses")->capture_default_str();
+  cal->add_option("--model", ca.model, "m6, m9, m12, m9q, m12q (+t); daemon default m9");
+  cal->add_option("--method", ca.method, "six-position, known, ellipsoid, autocal, mle; daemon default autocal");
+  cal->add_option("--g", ca.g_mps2, "local gravity, m/s²");
+  cal->add_option("--collect-s", ca.collect_s, "seconds of still data per pose");
+  cal->add_option("--pose-tolerance-deg", ca.pose_tolerance_deg, "accept a pose within this angle");
+  cal->add_flag("--write", ca.write, "write accepted results to flash (admin)");
+  cal->add_flag("--yes", ca.yes, "do not ask before writing flash");
+  cal->add_flag("--no-verify", ca.no_verify, "skip the verification pose after a write");
+  cal->add_option("--rig", ca.rig, "drive an automated rig: unix:PATH");
+  cal->add_option("--rig-speed-dps", ca.rig_speed_dps, "rig rotation speed used for move durations, deg/s")
+      ->capture_default_str();
+  cal->add_flag("--json", ca.json, "print one JSON object at the end (no pictures)");
+  cal->callback([st, &exit_code] { exit_code = run_calibrate(st->calibrate); });
+
+  auto* write = app.add_subcommand("write", "Write a calibration (solve JSON) to a device's flash (admin)");
+  add_socket_option(write, st->socket);
+  write->add_option("DEVICE", st->device, "device id")->required();
+  write->add_option("--from", st->file, "calibration in the calibctl solve JSON shape")->required();
+  write->add_flag("--yes", st->yes, "do not ask for confirmation");
+  write->add_flag("--no-verify", st->no_verify, "skip the verification read-back in calibrated output");
+  write->add_flag("--json", st->json, "JSON reply");
+  write->callback([st, &exit_code] {
+    exit_code = cmd_write(st->socket, st->device, st->file, st->yes, st->no_verify, st->json);
+  });
+
+  auto* watch = app.add_subcommand("watch", "Follow a session's events (default: the newest running one)");
+  add_socket_option(watch, st->socket);
+  watch->add_option("SESSION", st->session, "session id");
+  watch->add_flag("--json", st->json, "one JSON event per line");
+  watch->callback([st, &exit_code] { exit_code = run_watch(st->socket, st->session, st->json); });
+
+  auto* result = app.add_subcommand("result", "Outcome of a session");
+  add_socket_option(result, st->socket);
+  result->add_option("SESSION", st->session, "session id")->required();
+  result->add_flag("--json", st->json, "JSON {session, state, wall_s, devices}");
+  result->callback([st, &exit_code] { exit_code = cmd_result(st->socket, st->session, st->json); });
+
+  auto* exp = app.add_subcommand("export", "Export a session's poses, results and events");
+  add_socket_option(exp, st->socket);
+  exp->add_option("SESSION", st->session, "session id")->required();
+  exp->add_option("--format", st->format, "json, yaml or csv")
+      ->check(CLI::IsMember({"json", "yaml", "csv"}))
+      ->capture_default_str();
+  exp->add_option("-o,--output", st->output, "file (default stdout)");
+  exp->callback([st, &exit_code] { exit_code = cmd_export(st->socket, st->session, st->format, st->output); });
+}
+
 }  // namespace calib::calibctl

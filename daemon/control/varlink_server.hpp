@@ -1,0 +1,189 @@
+// The varlink server of calibd: NUL-terminated JSON calls over a Unix stream socket,
+// dispatched to handlers on the event-loop thread, with the org.varlink.service
+// introspection interface built in.
+//
+// API note
+//   VarlinkServer server(loop, ServerOptions{.socket_path = "/run/calibd/calibd.sock"});
+//   server.add_interface("io.calibd", idl_text);            // served by GetInterfaceDescription
+//   server.add_method("io.calibd.ListDevices", [](const VarlinkCall& call,
+//                                                 std::shared_ptr<VarlinkReply> reply) {
+//     reply->reply({{"devices", nlohmann::json::array()}});   // final reply
+//   });
+//   server.add_method("io.calibd.WriteCalibration", handler, /*admin=*/true);
+//   if (auto ok = server.start(); !ok) { ... }               // binds and listens
+//
+// Handlers run on the event-loop thread. A handler may answer at once or keep the
+// shared_ptr<VarlinkReply> and answer later (from the loop thread; calls from another
+// thread are forwarded with EventLoop::post). For a call with "more": true, send
+// reply(params, /*continues=*/true) any number of times and finish with continues=false
+// or error(). Replies of "oneway" calls are discarded. Calls pipelined on one connection
+// are dispatched one after another, so their replies come back in order: the next call is
+// handed to its handler once the previous one has sent its final reply (or was oneway).
+//
+// Security: the socket directory is created 0750 and the socket is 0660, both chowned to
+// `socket_group` when set. SO_PEERCRED is read on accept. A method registered admin=true
+// is refused with io.calibd.PermissionDenied unless the peer is admin: uid 0 (when
+// root_is_admin), a uid in admin_uids, or a member of admin_group.
+//
+// Limits: a message (or an unterminated prefix) over max_message_bytes gets
+// io.calibd.MessageTooLarge and the connection is closed; malformed JSON, a non-object
+// or a call without "method" gets io.calibd.ProtocolError and is closed; a client whose
+// unsent output exceeds max_queued_bytes_per_client is dropped (its pending replies are
+// discarded, the server never blocks on it).
+#pragma once
+
+#include <sys/types.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "calib/result.hpp"
+#include "event_loop.hpp"
+
+namespace calib::control {
+
+// Error names used by the server itself (the interface file documents them).
+inline constexpr const char* kErrMethodNotFound = "org.varlink.service.MethodNotFound";
+inline constexpr const char* kErrInterfaceNotFound = "org.varlink.service.InterfaceNotFound";
+inline constexpr const char* kErrInvalidParameter = "org.varlink.service.InvalidParameter";
+inline constexpr const char* kErrPermissionDenied = "io.calibd.PermissionDenied";
+inline constexpr const char* kErrMessageTooLarge = "io.calibd.MessageTooLarge";
+inline constexpr const char* kErrProtocolError = "io.calibd.ProtocolError";
+
+struct PeerCredentials {
+  pid_t pid = 0;
+  uid_t uid = 0;
+  gid_t gid = 0;
+};
+
+struct VarlinkCall {
+  std::string method;             // fully qualified, e.g. "io.calibd.StartSession"
+  nlohmann::json parameters;      // always an object (empty when the call had none)
+  bool more = false;
+  bool oneway = false;
+  PeerCredentials peer{};
+  std::uint64_t client_id = 0;    // unique per connection for the server's lifetime
+  bool peer_is_admin = false;     // the admin rule above, evaluated on accept
+};
+
+class Connection;
+
+class VarlinkReply : public std::enable_shared_from_this<VarlinkReply> {
+ public:
+  VarlinkReply(EventLoop& loop, std::weak_ptr<Connection> connection, bool more,
+               bool oneway, std::uint64_t client_id);
+  VarlinkReply(const VarlinkReply&) = delete;
+  VarlinkReply& operator=(const VarlinkReply&) = delete;
+
+  // Sends {"parameters": params} (+ "continues": true). continues=true is only valid for a
+  // call with "more"; without "more" it is sent as a final reply. After the final reply or
+  // an error the reply is closed and further calls are ignored.
+  void reply(nlohmann::json params, bool continues = false);
+  void error(std::string fq_error, nlohmann::json params = nlohmann::json::object());
+  // Shorthand for org.varlink.service.InvalidParameter {"parameter": name}.
+  void invalid_parameter(std::string parameter_name);
+
+  // True while the connection is up and no final reply has been sent.
+  bool open() const;
+  bool more() const noexcept { return more_; }
+  std::uint64_t client_id() const noexcept { return client_id_; }
+
+  // Called once (on the loop thread) when the connection closes before the final reply,
+  // e.g. a subscriber went away; use it to drop subscriptions. Runs at once if already
+  // closed.
+  void on_close(std::function<void()> callback);
+
+ private:
+  friend class Connection;
+  void send(nlohmann::json message, bool final_reply);
+  void connection_closed();
+
+  EventLoop& loop_;
+  std::weak_ptr<Connection> connection_;
+  bool more_;
+  bool oneway_;
+  std::uint64_t client_id_;
+  bool finished_ = false;
+  std::function<void()> on_close_;
+};
+
+using Handler = std::function<void(const VarlinkCall&, std::shared_ptr<VarlinkReply>)>;
+
+struct ServerOptions {
+  std::string socket_path;
+  std::string socket_group;              // group name for dir + socket; empty: unchanged
+  std::vector<uid_t> admin_uids;
+  std::string admin_group;               // members are admin; empty: none
+  bool root_is_admin = true;
+  std::size_t max_message_bytes = 1u << 20;           // one call, without the NUL
+  std::size_t max_queued_bytes_per_client = 4u << 20; // unsent output before a drop
+  std::size_t max_pipelined_calls = 64;  // parsed, not yet dispatched; then stop reading
+  // org.varlink.service.GetInfo
+  std::string vendor = "calibd";
+  std::string product = "calibd";
+  std::string version = "0.1.0";
+  std::string url = "https://varlink.org";
+};
+
+struct ServerStats {
+  std::uint64_t connections_accepted = 0;
+  std::uint64_t clients_dropped_slow = 0;   // output queue over the limit
+  std::uint64_t protocol_errors = 0;        // malformed / oversize messages
+  std::uint64_t calls_dispatched = 0;
+};
+
+class VarlinkServer {
+ public:
+  VarlinkServer(EventLoop& loop, ServerOptions options);
+  ~VarlinkServer();
+  VarlinkServer(const VarlinkServer&) = delete;
+  VarlinkServer& operator=(const VarlinkServer&) = delete;
+
+  // Register before or after start(); names are fully qualified.
+  void add_interface(std::string name, std::string idl_text);
+  void add_method(std::string fq_method, Handler handler, bool admin = false);
+
+  // Creates the directory, binds, listens and registers with the loop. A stale socket
+  // file (nobody accepting) is replaced; a live one is kBusy.
+  Result<void> start();
+  // Closes every connection and the listening socket and unlinks the socket file.
+  void stop();
+
+  std::size_t client_count() const noexcept { return connections_.size(); }
+  const ServerStats& stats() const noexcept { return stats_; }
+  const ServerOptions& options() const noexcept { return options_; }
+
+ private:
+  friend class Connection;
+  struct Method {
+    Handler handler;
+    bool admin = false;
+  };
+
+  void on_accept();
+  void pause_accepting();  // EMFILE: stop polling the listen fd for a moment
+  void dispatch(VarlinkCall call, std::shared_ptr<VarlinkReply> reply);
+  void service_call(const VarlinkCall& call, const std::shared_ptr<VarlinkReply>& reply);
+  void connection_closed(std::uint64_t client_id);
+  bool peer_is_admin(const PeerCredentials& peer) const;
+
+  EventLoop& loop_;
+  ServerOptions options_;
+  int listen_fd_ = -1;
+  TimerId accept_pause_timer_ = 0;
+  bool created_socket_ = false;
+  std::map<std::string, std::string> interfaces_;  // name → IDL text
+  std::map<std::string, Method> methods_;
+  std::map<std::uint64_t, std::shared_ptr<Connection>> connections_;
+  std::uint64_t next_client_id_ = 1;
+  ServerStats stats_;
+};
+
+}  // namespace calib::control

@@ -1,0 +1,165 @@
+// Contract: the socket's permissions, SO_PEERCRED and the admin rule. Admin methods from a
+// non-admin peer get io.calibd.PermissionDenied; a live socket is never stolen; a stale one
+// is replaced.
+#include <grp.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+
+#include "test_server.hpp"
+
+namespace calib::contract {
+namespace {
+
+control::ServerOptions non_admin_options() {
+  control::ServerOptions o;
+  o.root_is_admin = false;
+  o.admin_uids = {::getuid() + 1};  // somebody else
+  return o;
+}
+
+TEST(Security, AdminMethodFromNonAdminPeerIsPermissionDenied) {
+  TestServer server(non_admin_options());
+  ASSERT_TRUE(server.start());
+  auto client = server.connect();
+  auto r = client.call("test.echo.Admin", json::object(), 2000);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->error, "io.calibd.PermissionDenied");
+  EXPECT_EQ(r->parameters.at("method"), "test.echo.Admin");
+  EXPECT_EQ(r->parameters.at("uid"), ::getuid());
+  // Ordinary methods still work and see the peer's credentials.
+  r = client.call("test.echo.Echo", {{"value", 1}}, 2000);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->parameters.at("uid"), ::getuid());
+  EXPECT_EQ(r->parameters.at("admin"), false);
+}
+
+TEST(Security, ConfiguredAdminUidMayCallAdminMethods) {
+  control::ServerOptions o;
+  o.root_is_admin = false;
+  o.admin_uids = {::getuid()};
+  TestServer server(o);
+  ASSERT_TRUE(server.start());
+  auto client = server.connect();
+  auto r = client.call("test.echo.Admin", json::object(), 2000);
+  ASSERT_TRUE(r);
+  EXPECT_TRUE(r->error.empty()) << r->error;
+  EXPECT_EQ(r->parameters.at("done"), true);
+}
+
+TEST(Security, AdminGroupMembershipGrantsAdmin) {
+  group* gr = ::getgrgid(::getgid());
+  ASSERT_NE(gr, nullptr);
+  control::ServerOptions o;
+  o.root_is_admin = false;
+  o.admin_group = gr->gr_name;
+  TestServer server(o);
+  ASSERT_TRUE(server.start());
+  auto client = server.connect();
+  auto r = client.call("test.echo.Admin", json::object(), 2000);
+  ASSERT_TRUE(r);
+  EXPECT_TRUE(r->error.empty()) << r->error;
+}
+
+TEST(Security, SocketIs0660InA0750Directory) {
+  TestServer server;
+  ASSERT_TRUE(server.start());
+  struct stat st{};
+  ASSERT_EQ(::stat(server.socket_path().c_str(), &st), 0);
+  EXPECT_TRUE(S_ISSOCK(st.st_mode));
+  EXPECT_EQ(st.st_mode & 0777, 0660u);
+  ASSERT_EQ(::stat((server.dir() / "run").c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0750u);
+}
+
+TEST(Security, UnknownSocketGroupFailsToStart) {
+  control::ServerOptions o;
+  o.socket_group = "no-such-group-calibd";
+  TestServer server(o);
+  auto ok = server.start();
+  ASSERT_FALSE(ok);
+  EXPECT_EQ(ok.error().code, ErrorCode::kNotFound);
+}
+
+TEST(Security, LiveSocketIsNotStolenStaleSocketIsReplaced) {
+  TestServer first;
+  ASSERT_TRUE(first.start());
+  control::EventLoop loop;
+  control::ServerOptions o;
+  o.socket_path = first.socket_path();
+  {
+    control::VarlinkServer second(loop, o);
+    auto ok = second.start();
+    ASSERT_FALSE(ok);
+    EXPECT_EQ(ok.error().code, ErrorCode::kBusy);
+  }
+  EXPECT_TRUE(std::filesystem::exists(first.socket_path())) << "refused server removed the live socket";
+  // A socket file nobody listens on (crashed daemon) is replaced.
+  const std::string stale = (first.dir() / "stale.sock").string();
+  {
+    const int fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
+    sockaddr_un addr{};
+    addr.sun_family = AF_UNIX;
+    std::memcpy(addr.sun_path, stale.c_str(), stale.size() + 1);
+    ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+    ::close(fd);
+  }
+  o.socket_path = stale;
+  control::VarlinkServer third(loop, o);
+  EXPECT_TRUE(third.start());
+  third.stop();
+  EXPECT_FALSE(std::filesystem::exists(stale)) << "stop() leaves the socket file behind";
+}
+
+// With root privileges, a real unprivileged peer (uid/gid nobody, allowed in through the
+// socket group) is refused admin methods even though root_is_admin is on.
+TEST(Security, RealUnprivilegedPeerIsRefusedAdmin) {
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root to create an unprivileged peer";
+  group* nog = ::getgrnam("nogroup");
+  if (nog == nullptr) GTEST_SKIP() << "no 'nogroup' group";
+  control::ServerOptions o;
+  o.socket_group = "nogroup";
+  TestServer server(o);
+  ASSERT_TRUE(server.start());
+  // The temp dir itself must be traversable by the child.
+  ::chmod(server.dir().c_str(), 0755);
+  const std::string path = server.socket_path();
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    if (::setgroups(0, nullptr) != 0 || ::setgid(nog->gr_gid) != 0 || ::setuid(65534) != 0) _exit(10);
+    auto client = calibctl::VarlinkClient::connect(path);
+    if (!client) _exit(11);
+    auto denied = client->call("test.echo.Admin", json::object(), 2000);
+    if (!denied || denied->error != "io.calibd.PermissionDenied") _exit(12);
+    auto echo = client->call("test.echo.Echo", json::object(), 2000);
+    if (!echo || echo->parameters.value("uid", -1) != 65534) _exit(13);
+    _exit(0);
+  }
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << "10 setuid, 11 connect, 12 not denied, 13 wrong uid";
+}
+
+// Without the socket group, an unprivileged peer cannot even connect (0660 root:root).
+TEST(Security, PeerOutsideTheSocketGroupCannotConnect) {
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root to create an unprivileged peer";
+  TestServer server;
+  ASSERT_TRUE(server.start());
+  ::chmod(server.dir().c_str(), 0755);
+  const std::string path = server.socket_path();
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    if (::setgroups(0, nullptr) != 0 || ::setgid(65534) != 0 || ::setuid(65534) != 0) _exit(10);
+    auto client = calibctl::VarlinkClient::connect(path);
+    _exit(client ? 1 : 0);
+  }
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+}
+
+}  // namespace
+}  // namespace calib::contract

@@ -1,0 +1,61 @@
+// calibctl ↔ calibd plumbing shared by the daemon commands: connect, call, and readable
+// messages for the typed errors of proto/control/io.calibd.varlink.
+#include <cstdio>
+
+#include "daemon_common.hpp"
+
+namespace calib::calibctl {
+
+std::optional<VarlinkClient> connect_daemon(const std::string& socket) {
+  const std::string path = socket.empty() ? default_socket_path() : socket;
+  auto client = VarlinkClient::connect(path);
+  if (!client) {
+    std::fprintf(stderr, "calibctl: cannot reach calibd at %s: %s\n", path.c_str(), client.error().message.c_str());
+    return std::nullopt;
+  }
+  return std::move(*client);
+}
+
+std::optional<nlohmann::json> call_daemon(VarlinkClient& client, const std::string& method,
+                                          const nlohmann::json& parameters, int timeout_ms) {
+  auto reply = client.call(method, parameters, timeout_ms);
+  if (!reply) {
+    std::fprintf(stderr, "calibctl: %s: %s\n", method.c_str(), reply.error().message.c_str());
+    return std::nullopt;
+  }
+  if (!reply->error.empty()) {
+    std::fprintf(stderr, "calibctl: %s\n", describe_error(reply->error, reply->parameters).c_str());
+    return std::nullopt;
+  }
+  return std::move(reply->parameters);
+}
+
+std::string describe_error(const std::string& fq_error, const nlohmann::json& p) {
+  auto s = [&p](const char* key) {
+    auto it = p.find(key);
+    if (it == p.end() || it->is_null()) return std::string("?");
+    return it->is_string() ? it->get<std::string>() : it->dump();
+  };
+  if (fq_error == "io.calibd.DeviceNotFound") return "no such device: " + s("id");
+  if (fq_error == "io.calibd.SessionNotFound") return "no such session: " + s("session");
+  if (fq_error == "io.calibd.InvalidParameter") return "invalid " + s("parameter") + ": " + s("reason");
+  if (fq_error == "io.calibd.PermissionDenied") {
+    return "permission denied: " + s("method") + " needs admin rights (your uid " + s("uid") + ")";
+  }
+  if (fq_error == "io.calibd.DeviceBusy") return "device " + s("id") + " is busy (session " + s("session") + ")";
+  if (fq_error == "io.calibd.DeviceGone") return "device " + s("id") + " is unplugged";
+  if (fq_error == "io.calibd.WriteFailed") {
+    return "flash write to " + s("device") + " failed at " + s("step") + ": " + s("reason") +
+           " (device keeps generation " + s("generation_kept") + ")";
+  }
+  if (fq_error == "io.calibd.VerifyFailed") {
+    return "verification of " + s("device") + " failed: ‖a‖ − g = " + s("norm_error_mps2") + " m/s² > " +
+           s("tolerance_mps2") + " m/s²";
+  }
+  if (fq_error == "io.calibd.WrongState") return "session " + s("session") + " is " + s("state") + ": " + s("reason");
+  if (fq_error == "org.varlink.service.MethodNotFound") return "calibd does not implement " + s("method");
+  if (fq_error == "org.varlink.service.InvalidParameter") return "invalid parameter: " + s("parameter");
+  return fq_error + " " + p.dump();
+}
+
+}  // namespace calib::calibctl

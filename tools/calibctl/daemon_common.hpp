@@ -1,0 +1,55 @@
+// Shared pieces of calibctl's daemon commands: connecting to calibd, turning a varlink
+// error reply into a message, and the arguments of the long-running commands
+// (calibrate, watch) that live in their own files.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "calib/result.hpp"
+#include "varlink_client.hpp"
+
+namespace calib::calibctl {
+
+// Exit codes of every command.
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailed = 1;
+inline constexpr int kExitUsage = 2;
+
+// Connects to `socket` (empty: default_socket_path()); prints the reason on failure.
+std::optional<VarlinkClient> connect_daemon(const std::string& socket);
+
+// Calls `method`; on transport failure or a varlink error prints "calibctl: ..." to
+// stderr and returns nullopt, else the reply parameters.
+std::optional<nlohmann::json> call_daemon(VarlinkClient& client, const std::string& method,
+                                          const nlohmann::json& parameters, int timeout_ms = 60000);
+
+// "io.calibd.DeviceNotFound {"id":"x"}" → "device not found: x" (known errors), or the
+// raw name and parameters.
+std::string describe_error(const std::string& fq_error, const nlohmann::json& parameters);
+
+struct CalibrateArgs {
+  std::string socket;
+  std::vector<std::string> devices;
+  std::string plan = "12";
+  std::string model;
+  std::string method;
+  std::optional<double> g_mps2;
+  std::optional<double> collect_s;
+  std::optional<double> pose_tolerance_deg;
+  bool write = false;
+  bool yes = false;
+  bool no_verify = false;
+  std::string rig;             // "unix:PATH" or empty
+  double rig_speed_dps = 90.0; // rig rotation speed used to choose move durations
+  bool json = false;
+};
+int run_calibrate(const CalibrateArgs& args);
+
+// Follows a session's events (newest running session when `session` is empty).
+int run_watch(const std::string& socket, const std::string& session, bool json);
+
+}  // namespace calib::calibctl

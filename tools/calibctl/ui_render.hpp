@@ -1,0 +1,33 @@
+// Text rendering for calibctl's human mode: the pose picture (a Unicode drawing of the
+// device with the up arrow for the requested gravity direction), the stillness /
+// collection progress bar, and the final table of parameters ± 1σ with the verdict.
+// Pure functions of their inputs (testable, no I/O).
+#pragma once
+
+#include <array>
+#include <string>
+#include <string_view>
+
+#include <nlohmann/json.hpp>
+
+namespace calib::calibctl {
+
+using Vec3 = std::array<double, 3>;
+
+// Gravity "up" direction in the device frame → multi-line picture: the device face that
+// must point up, the edges/corners it leans toward, and an up arrow. `label` is printed
+// under it ("+Z up", "X down, tilted 45° about Y").
+std::string render_pose_picture(const Vec3& gravity_up, std::string_view label, int pose_index,
+                                int pose_count);
+
+// "[██████░░░░]  60%": fraction clamped to [0, 1]; width in cells.
+std::string render_bar(double fraction, int width);
+
+// One status line for a prompt: stillness and collection bars.
+std::string render_progress_line(double stillness, double progress, int width);
+
+// The per-device result table: K and b with ± 1σ (from a solve-shaped JSON result),
+// RMS before/after, verdict with reasons; then written / verified / generation / error.
+std::string render_outcome(const nlohmann::json& outcome);
+
+}  // namespace calib::calibctl
