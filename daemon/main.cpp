@@ -1,0 +1,235 @@
+// calibd: the calibration daemon. Parses options and the JSON config file, opens the store,
+// wires the event loop, varlink server, worker thread, device pool and io.calibd service,
+// restores unfinished sessions and runs until SIGTERM / SIGINT.
+//
+// Threads: the event loop (this thread) owns all device and session state; the drivers'
+// reader threads only fill ring buffers; one worker runs the solver and blocking device
+// requests; the pool's opener thread opens and releases devices. Every thread entry point
+// catches everything; an error at start-up is printed and exits with status 1.
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include "calib/session/device_pool.hpp"
+#include "calib/session/executor.hpp"
+#include "calib/store/store.hpp"
+#include "calibd_service.hpp"
+#include "event_loop.hpp"
+#include "varlink_idl.hpp"
+#include "varlink_server.hpp"
+
+namespace {
+
+struct Options {
+  std::string socket;
+  std::string db;
+  std::vector<std::string> devices;
+  bool no_discover = false;
+  std::string config;
+  std::string log_level = "info";
+  std::string socket_group;
+  std::string admin_group;
+  std::vector<uid_t> admin_uids;
+  calib::session::SessionOptions defaults;
+};
+
+std::string default_socket() {
+  if (geteuid() == 0) return "/run/calibd/calibd.sock";
+  if (const char* xdg = std::getenv("XDG_RUNTIME_DIR"); xdg != nullptr && *xdg != '\0') {
+    return std::string(xdg) + "/calibd/calibd.sock";
+  }
+  return "/tmp/calibd-" + std::to_string(geteuid()) + "/calibd.sock";
+}
+
+std::string default_db() {
+  if (geteuid() == 0) return "/var/lib/calibd/calibd.db";
+  if (const char* state = std::getenv("XDG_STATE_HOME"); state != nullptr && *state != '\0') {
+    return std::string(state) + "/calibd/calibd.db";
+  }
+  if (const char* home = std::getenv("HOME"); home != nullptr && *home != '\0') {
+    return std::string(home) + "/.local/state/calibd/calibd.db";
+  }
+  return "/tmp/calibd-" + std::to_string(geteuid()) + "/calibd.db";
+}
+
+// Applies the JSON config file; command-line options given explicitly win (the caller
+// applies them afterwards).
+bool apply_config(const std::string& path, Options& o) {
+  std::ifstream in(path);
+  if (!in) {
+    std::fprintf(stderr, "calibd: cannot read config %s\n", path.c_str());
+    return false;
+  }
+  try {
+    const auto j = nlohmann::json::parse(in);
+    o.socket = j.value("socket", o.socket);
+    o.db = j.value("db", o.db);
+    if (j.contains("devices")) o.devices = j["devices"].get<std::vector<std::string>>();
+    if (j.contains("discover")) o.no_discover = !j["discover"].get<bool>();
+    o.log_level = j.value("log_level", o.log_level);
+    o.socket_group = j.value("socket_group", o.socket_group);
+    o.admin_group = j.value("admin_group", o.admin_group);
+    if (j.contains("admin_uids")) o.admin_uids = j["admin_uids"].get<std::vector<uid_t>>();
+    if (j.contains("session")) {
+      const auto& s = j["session"];
+      auto& d = o.defaults;
+      d.collect_s = s.value("collect_s", d.collect_s);
+      d.verify_s = s.value("verify_s", d.verify_s);
+      d.verify_timeout_s = s.value("verify_timeout_s", d.verify_timeout_s);
+      d.block_s = s.value("block_s", d.block_s);
+      d.drift_k = s.value("drift_k", d.drift_k);
+      d.solve.g_mps2 = s.value("g_mps2", d.solve.g_mps2);
+      if (s.contains("g_mps2")) d.solve.g_source = "given";
+      if (s.contains("thresholds")) {
+        const auto& t = s["thresholds"];
+        auto& th = d.thresholds;
+        th.still_factor = t.value("still_factor", th.still_factor);
+        th.still_threshold_mps2 = t.value("still_threshold_mps2", th.still_threshold_mps2);
+        th.still_s = t.value("still_s", th.still_s);
+        th.pose_tolerance_deg = t.value("pose_tolerance_deg", th.pose_tolerance_deg);
+        th.pose_timeout_s = t.value("pose_timeout_s", th.pose_timeout_s);
+      }
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "calibd: config %s: %s\n", path.c_str(), e.what());
+    return false;
+  }
+  return true;
+}
+
+int run(Options& o) {
+  using namespace calib;
+  spdlog::set_default_logger(spdlog::stderr_color_mt("calibd"));
+  spdlog::set_level(spdlog::level::from_str(o.log_level));
+  spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ %v");
+
+  control::EventLoop loop;
+  if (!loop.valid()) {
+    std::fprintf(stderr, "calibd: event loop: %s\n", loop.error().message.c_str());
+    return 1;
+  }
+  // Before any other thread starts, so every thread has the signals blocked.
+  if (auto ok = loop.watch_signals({SIGTERM, SIGINT}, [&loop](int signo) {
+        spdlog::info("signal {}: shutting down", signo);
+        loop.stop();
+      });
+      !ok) {
+    std::fprintf(stderr, "calibd: signals: %s\n", ok.error().message.c_str());
+    return 1;
+  }
+  std::signal(SIGPIPE, SIG_IGN);
+
+  std::error_code ec;
+  const auto db_dir = std::filesystem::path(o.db).parent_path();
+  if (!db_dir.empty()) std::filesystem::create_directories(db_dir, ec);
+  auto store = store::Store::open(o.db);
+  if (!store) {
+    std::fprintf(stderr, "calibd: store: %s\n", store.error().message.c_str());
+    return 1;
+  }
+
+  control::ServerOptions so;
+  so.socket_path = o.socket;
+  so.socket_group = o.socket_group;
+  so.admin_group = o.admin_group;
+  so.admin_uids = o.admin_uids;
+  // The user who runs a personal daemon administers it.
+  if (geteuid() != 0) so.admin_uids.push_back(geteuid());
+  control::VarlinkServer server(loop, so);
+  server.add_interface(std::string(control::kCalibdInterfaceName), std::string(control::calibd_interface_idl()));
+
+  auto worker = std::make_unique<session::WorkerThread>(loop);
+  auto service = std::make_unique<control::CalibdService>(loop, server, **store, *worker,
+                                                          control::ServiceOptions{o.defaults});
+  service->register_methods();
+
+  session::DevicePoolOptions po;
+  po.specs = o.devices;
+  po.discover = !o.no_discover;
+  auto* svc = service.get();
+  session::DevicePool pool(loop, po,
+                           {[svc](const session::PoolDevice& d) { svc->on_attached(d); },
+                            [svc](const std::string& serial) { svc->on_detached(serial); },
+                            [svc](const std::string& serial, std::span<const proto::Sample> s) {
+                              svc->on_samples(serial, s);
+                            }});
+  service->set_pool(&pool);
+
+  if (auto restored = service->restore_sessions(); !restored) {
+    spdlog::error("restoring sessions: {}", restored.error().message);
+  } else if (*restored > 0) {
+    spdlog::info("{} unfinished session(s) restored; they resume when their devices attach", *restored);
+  }
+  if (auto ok = server.start(); !ok) {
+    std::fprintf(stderr, "calibd: socket %s: %s\n", o.socket.c_str(), ok.error().message.c_str());
+    return 1;
+  }
+  if (auto ok = pool.start(); !ok) {
+    std::fprintf(stderr, "calibd: devices: %s\n", ok.error().message.c_str());
+    server.stop();
+    return 1;
+  }
+  auto tick = loop.add_timer(std::chrono::milliseconds(100), [svc] { svc->tick(); }, true);
+  if (!tick) {
+    std::fprintf(stderr, "calibd: timer: %s\n", tick.error().message.c_str());
+    return 1;
+  }
+  spdlog::info("calibd listening on {} (db {})", o.socket, o.db);
+  auto ran = loop.run();
+  pool.stop();
+  worker.reset();  // joins; queued jobs are dropped, continuations never run
+  server.stop();
+  service.reset();
+  if (!ran) {
+    std::fprintf(stderr, "calibd: event loop: %s\n", ran.error().message.c_str());
+    return 1;
+  }
+  spdlog::info("calibd stopped");
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  CLI::App app{"calibd: calibration daemon for MEMS accelerometers"};
+  std::string socket;
+  std::string db;
+  std::vector<std::string> devices;
+  std::string level;
+  bool no_discover = false;
+  app.add_option("--socket", socket, "varlink socket path (default: $XDG_RUNTIME_DIR/calibd/calibd.sock, "
+                                     "/run/calibd/calibd.sock as root)");
+  app.add_option("--db", db, "SQLite database (default: ~/.local/state/calibd/calibd.db, "
+                             "/var/lib/calibd/calibd.db as root)");
+  app.add_option("--device", devices, "device spec, repeatable: /dev/ttyACM0, usb:VID:PID[:SERIAL], hid:PATH, "
+                                      "text:PATH?...");
+  app.add_flag("--no-discover", no_discover, "only use the --device specs");
+  app.add_option("--config", o.config, "JSON configuration file (docs/daemon.md)");
+  app.add_option("--log-level", level, "trace, debug, info, warn, error, critical, off")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (!o.config.empty() && !apply_config(o.config, o)) return 1;
+    if (!socket.empty()) o.socket = socket;
+    if (!db.empty()) o.db = db;
+    if (!devices.empty()) o.devices = devices;
+    if (no_discover) o.no_discover = true;
+    if (!level.empty()) o.log_level = level;
+    if (o.socket.empty()) o.socket = default_socket();
+    if (o.db.empty()) o.db = default_db();
+    return run(o);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "calibd: %s\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,198 @@
+// One guided-pose calibration session for a group of devices on one fixture.
+//
+// Problem: turn a stream of raw samples from N devices that move together into one still,
+// correctly classified window per planned pose and device, robustly against an operator or
+// rig that moves too early, goes to a wrong or finished pose, unplugs a device, or a daemon
+// restart; then solve, accept, write and verify every device independently.
+//
+// FSM (session level):
+//   starting → waiting_still ⇄ collecting → … → solving → [writing → verifying] → done
+//   any running state → paused (a device gone) → back where it was when all are attached
+//   any → aborted (Abort) ; solving/writing/verifying → failed when every device failed.
+// Per device: each still block (StillDetector) is classified (classify_pose); an accepted,
+// pending pose starts a collection that later still blocks extend as long as their mean
+// stays within drift_k·σ of the collection's mean; a moving block, a drifting mean or a
+// sample-sequence gap restarts it with a retry event. A pose is done for the group when
+// every device holds a collected window for it; refused orientations emit one retry per
+// still episode (already_done / off_plan / devices_disagree). After the last pose each
+// device is solved on the worker, and (if accepted and write was asked) written on the
+// worker, switched to calibrated output, verified from its own still samples
+// (check_verification) and switched back to raw. A failure ends only that device's outcome.
+//
+// Threading: every method runs on the event-loop thread; blocking work goes through the
+// Executor and comes back as a continuation that holds only a weak_ptr to the session.
+#pragma once
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "calib/drivers/device.hpp"
+#include "calib/session/executor.hpp"
+#include "calib/session/pose_classifier.hpp"
+#include "calib/session/session_types.hpp"
+#include "calib/session/still_detector.hpp"
+#include "calib/session/verification_window.hpp"
+#include "calib/solver/types.hpp"
+
+namespace calib::session {
+
+// What the session reports to the outside world (the service persists and broadcasts).
+class SessionObserver {
+ public:
+  virtual ~SessionObserver() = default;
+  // A complete io.calibd Event object (seq, state, type, time_s, ...).
+  virtual void on_event(const std::string& session_id, const nlohmann::json& event) = 0;
+  virtual void on_pose_window(const std::string& session_id, const std::string& serial, int pose_index,
+                              const solver::PoseWindow& window) = 0;
+  virtual void on_pose_status(const std::string& session_id, int pose_index, PoseStatus status) = 0;
+  virtual void on_outcome(const std::string& session_id, const DeviceOutcome& outcome) = 0;
+  virtual void on_flash_write(const std::string& session_id, const std::string& serial, std::uint32_t uid,
+                              std::optional<std::uint32_t> old_generation,
+                              std::optional<std::uint32_t> new_generation, const std::string& error) = 0;
+  virtual void on_state(const std::string& session_id, SessionState state, double wall_s) = 0;
+};
+
+struct SolverApi {
+  std::function<Result<solver::CalibrationResult>(std::span<const solver::PoseWindow>,
+                                                  const solver::SolveOptions&)>
+      solve;
+  std::function<nlohmann::json(const solver::CalibrationResult&)> to_json;
+};
+
+struct SessionDeps {
+  Executor* executor = nullptr;
+  SessionObserver* observer = nullptr;
+  SolverApi solver;
+  std::function<double()> now_s;  // wall clock, seconds since the epoch
+};
+
+struct SlotSpec {
+  std::string id;
+  std::string serial;
+};
+
+// State restored from the store after a daemon restart.
+struct RestoredState {
+  std::vector<PoseStatus> status;                                    // per plan pose
+  std::map<std::string, std::map<int, solver::PoseWindow>> windows;  // serial → pose → window
+  std::uint64_t last_seq = 0;
+  double created_s = 0.0;
+};
+
+class Session : public std::enable_shared_from_this<Session> {
+ public:
+  Session(std::string id, SessionOptions options, std::vector<SlotSpec> slots, SessionDeps deps);
+
+  // Begins (emits state + first prompt). Devices are attached before or after.
+  void start(std::optional<RestoredState> restored = std::nullopt);
+
+  // Device plumbing (event-loop thread).
+  void attach(const std::string& serial, std::shared_ptr<drivers::Device> device);
+  void detach(const std::string& serial);
+  void feed(const std::string& serial, std::span<const proto::Sample> samples);
+  void tick();  // timeouts; call periodically
+
+  // Operator requests; errors map to io.calibd errors (kState → WrongState, ...).
+  Result<void> confirm(std::optional<int> pose_index);
+  Result<void> skip(int pose_index);
+  Result<void> redo(int pose_index);
+  void abort();
+
+  const std::string& id() const noexcept { return id_; }
+  SessionState state() const noexcept { return state_; }
+  const SessionOptions& options() const noexcept { return options_; }
+  const std::vector<PoseStatus>& pose_status() const noexcept { return status_; }
+  int poses_done() const;
+  std::vector<DeviceOutcome> outcomes() const;
+  std::vector<std::string> serials() const;
+  bool uses(const std::string& serial) const;
+  double created_s() const noexcept { return created_s_; }
+  std::optional<double> wall_s() const;
+  std::uint64_t last_seq() const noexcept { return seq_; }
+  nlohmann::json outcome_json(const DeviceOutcome& o) const;
+
+ private:
+  enum class Phase { kCollect, kSolving, kSolved, kWriting, kVerifying, kRestoring, kFinal };
+
+  struct Slot {
+    SlotSpec spec;
+    std::shared_ptr<drivers::Device> device;
+    std::unique_ptr<StillDetector> detector;
+    double units_per_g = 0.0;
+    double rate_hz = 100.0;
+    int collect_samples = 200;
+      // collection
+    int collecting = -1;
+    BlockStats acc;
+    int hold_pose = -1;          // window just finished; suppress already_done until it moves
+    bool retry_sent = false;     // one retry per still episode
+    bool moving_since_retry = true;
+    std::optional<std::uint32_t> last_seq;
+    double stillness = 0.0;
+    std::optional<Eigen::Vector3d> last_still_mean;
+    int matched = -1;
+    std::map<int, solver::PoseWindow> windows;  // collected, pose → window
+    // after collection
+    Phase phase = Phase::kCollect;
+    DeviceOutcome outcome;
+    std::optional<cal_record> previous_record;
+    std::unique_ptr<VerificationWindow> verify;
+    double verify_deadline_s = 0.0;
+  };
+
+  // FSM steps
+  void set_state(SessionState s);
+  void on_block(Slot& slot, const BlockVerdict& v);
+  void restart_collection(Slot& slot, const std::string& reason_code, const std::string& detail);
+  void start_collection(Slot& slot, int pose, const BlockStats& first);
+  void finish_collection(Slot& slot);
+  void check_pose_complete(int pose);
+  void after_pose_change();
+  void prompt();
+  void progress(const Slot& slot, std::uint64_t t_us);
+  void begin_solve();
+  void on_solved(std::size_t slot_index, Result<solver::CalibrationResult> result);
+  void begin_write(std::size_t slot_index);
+  void on_written(std::size_t slot_index, nlohmann::json failure, std::optional<std::uint32_t> old_gen,
+                  std::optional<std::uint32_t> new_gen, std::optional<cal_record> previous,
+                  bool calibrated_mode);
+  void on_verify_check(std::size_t slot_index, const flash::VerifyCheck& check);
+  void end_verification(std::size_t slot_index, bool passed, const std::string& error);
+  void finalize(std::size_t slot_index);
+  void maybe_finish();
+  void pause_if_detached();
+  void resume_if_attached();
+  void configure_slot(Slot& slot);
+  bool collecting_phase() const;
+  void reset_all_collections();
+
+  // events
+  nlohmann::json new_event(std::string_view type);
+  void emit(nlohmann::json event);
+  void emit_retry(const std::string& reason, const std::string& detail, int closest, double angle_deg);
+  nlohmann::json prompt_json(int pose) const;
+  int prompt_pose() const;
+
+  Slot* find(const std::string& serial);
+  std::string id_;
+  SessionOptions options_;
+  SessionDeps deps_;
+  std::vector<Slot> slots_;
+  std::vector<PoseStatus> status_;
+  SessionState state_ = SessionState::kStarting;
+  SessionState resume_state_ = SessionState::kWaitingStill;
+  std::uint64_t seq_ = 0;
+  double created_s_ = 0.0;
+  double finished_s_ = 0.0;
+  double prompt_since_s_ = 0.0;
+  std::uint64_t last_progress_us_ = 0;
+  int last_prompted_ = -1;
+};
+
+}  // namespace calib::session

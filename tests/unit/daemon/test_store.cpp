@@ -1,0 +1,142 @@
+// Store: every table round-trips, and the data survives closing and reopening the file.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <unistd.h>
+
+#include "calib/store/store.hpp"
+
+using namespace calib;
+using namespace calib::store;
+
+namespace {
+struct TempDir {
+  std::filesystem::path path;
+  TempDir() {
+    char tmpl[] = "/tmp/calibd-store-XXXXXX";
+    path = mkdtemp(tmpl);
+  }
+  ~TempDir() { std::filesystem::remove_all(path); }
+};
+
+SessionRow session_row(const std::string& id, double created) {
+  SessionRow r;
+  r.id = id;
+  r.state = "waiting_still";
+  r.options = {{"plan", "12"}, {"poses", nlohmann::json::array({{{"up", {0, 0, 1}}, {"label", "+Z up"}}})}};
+  r.serials = {"S1", "S2"};
+  r.ids = {"S1", "S2"};
+  r.created_s = created;
+  return r;
+}
+}  // namespace
+
+TEST(Store, SessionsPosesEventsSurviveReopen) {
+  TempDir dir;
+  const std::string db = (dir.path / "calibd.db").string();
+  solver::PoseWindow w;
+  w.mean = Eigen::Vector3d(1.5, -2.25, 16384.125);
+  w.cov = Eigen::Matrix3d::Identity() * 16.0;
+  w.cov(0, 1) = w.cov(1, 0) = 0.5;
+  w.n = 200;
+  w.temp_c = std::numeric_limits<double>::quiet_NaN();
+  w.t_start_s = 10.0;
+  w.t_end_s = 12.0;
+  w.gravity_dir = Eigen::Vector3d::UnitZ();
+  {
+    auto store = Store::open(db);
+    ASSERT_TRUE(store) << store.error().message;
+    ASSERT_TRUE((*store)->create_session(session_row("a", 100.0)));
+    ASSERT_TRUE((*store)->create_session(session_row("b", 200.0)));
+    ASSERT_TRUE((*store)->put_pose_window("a", "S1", 3, w));
+    ASSERT_TRUE((*store)->put_pose_window("a", "S2", 3, w));
+    ASSERT_TRUE((*store)->set_pose_status("a", 3, "done"));
+    ASSERT_TRUE((*store)->set_pose_status("a", 4, "skipped"));
+    for (std::uint64_t seq = 1; seq <= 5; ++seq) {
+      ASSERT_TRUE((*store)->add_event("a", seq, {{"seq", seq}, {"type", "progress"}}));
+    }
+    ASSERT_TRUE((*store)->set_session_state("b", "done", 42.5));
+    ASSERT_TRUE((*store)->put_result("b", "S2", {{"serial", "S2"}, {"written", true}}));
+    ASSERT_TRUE((*store)->put_result("b", "S1", {{"serial", "S1"}, {"written", false}}));
+    ASSERT_TRUE((*store)->add_flash_write({"b", "S1", 1000, 300.0, 4U, 5U, ""}));
+    ASSERT_TRUE((*store)->add_flash_write({"", "S1", 0, 301.0, 5U, std::nullopt, "commit: NAK"}));
+    ASSERT_TRUE((*store)->upsert_device({"S1", "S1", "calibd-wire", "v", "m", "1.0", "/dev/x"}, 1.0));
+    ASSERT_TRUE((*store)->upsert_device({"S1", "S1", "calibd-wire", "v", "m", "1.1", "/dev/y"}, 2.0));
+  }
+  auto store = Store::open(db);
+  ASSERT_TRUE(store);
+  auto& s = **store;
+  auto unfinished = s.unfinished_sessions();
+  ASSERT_TRUE(unfinished);
+  ASSERT_EQ(unfinished->size(), 1U);
+  EXPECT_EQ((*unfinished)[0].id, "a");
+  EXPECT_EQ((*unfinished)[0].serials, (std::vector<std::string>{"S1", "S2"}));
+  EXPECT_EQ((*unfinished)[0].options["plan"], "12");
+
+  auto windows = s.pose_windows("a");
+  ASSERT_TRUE(windows);
+  const auto& back = (*windows)["S2"][3];
+  EXPECT_EQ(back.n, 200);
+  EXPECT_EQ(back.mean, w.mean);
+  EXPECT_EQ(back.cov, w.cov);
+  EXPECT_TRUE(std::isnan(back.temp_c));
+  ASSERT_TRUE(back.gravity_dir);
+  EXPECT_EQ(*back.gravity_dir, Eigen::Vector3d::UnitZ());
+
+  auto status = s.pose_status("a");
+  ASSERT_TRUE(status);
+  EXPECT_EQ((*status)[3], "done");
+  EXPECT_EQ((*status)[4], "skipped");
+
+  auto events = s.events("a", 2);
+  ASSERT_TRUE(events);
+  ASSERT_EQ(events->size(), 3U);
+  EXPECT_EQ((*events)[0]["seq"], 3);
+  EXPECT_EQ(*s.last_event_seq("a"), 5U);
+  EXPECT_EQ(*s.last_event_seq("b"), 0U);
+
+  auto all = s.sessions("", 10);
+  ASSERT_TRUE(all);
+  ASSERT_EQ(all->size(), 2U);
+  EXPECT_EQ((*all)[0].id, "b");  // newest first
+  ASSERT_TRUE((*all)[0].wall_s);
+  EXPECT_DOUBLE_EQ(*(*all)[0].wall_s, 42.5);
+  EXPECT_EQ(s.sessions("done", 10)->size(), 1U);
+
+  auto results = s.results("b");
+  ASSERT_TRUE(results);
+  ASSERT_EQ(results->size(), 2U);
+  EXPECT_EQ((*results)[0]["serial"], "S1");  // slot order
+
+  auto writes = s.flash_writes("S1");
+  ASSERT_TRUE(writes);
+  ASSERT_EQ(writes->size(), 2U);
+  EXPECT_EQ((*writes)[0].uid, 1000U);
+  EXPECT_EQ((*writes)[0].old_generation, 4U);
+  EXPECT_EQ((*writes)[0].new_generation, 5U);
+  EXPECT_FALSE((*writes)[1].new_generation);
+  EXPECT_EQ((*writes)[1].error, "commit: NAK");
+
+  auto devices = s.devices();
+  ASSERT_TRUE(devices);
+  ASSERT_EQ(devices->size(), 1U);
+  EXPECT_EQ((*devices)[0].firmware, "1.1");
+
+  ASSERT_TRUE(s.delete_pose_windows("a", 3));
+  EXPECT_TRUE(s.pose_windows("a")->empty());
+}
+
+TEST(Store, DuplicateSessionIsAnErrorAndLeavesNoHalfRow) {
+  auto store = Store::open(":memory:");
+  ASSERT_TRUE(store);
+  ASSERT_TRUE((*store)->create_session(session_row("a", 1.0)));
+  auto again = (*store)->create_session(session_row("a", 2.0));
+  EXPECT_FALSE(again);
+  EXPECT_EQ((*store)->sessions("", 10)->size(), 1U);
+}
+
+TEST(Store, OpenFailureIsAValue) {
+  auto store = Store::open("/nonexistent-dir/x/y.db");
+  ASSERT_FALSE(store);
+  EXPECT_EQ(store.error().code, ErrorCode::kIo);
+}
