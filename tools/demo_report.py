@@ -21,9 +21,11 @@ def main() -> int:
     for i in range(3):
         for j in range(3):
             f, s, t = fit["matrix"][i][j], fit["matrix_std"][i][j], truth["matrix"][i][j]
-            z = abs(f - t) / s if s > 0 else float("nan")
-            if s > 0:
-                worst = max(worst, z)
+            if s == 0:  # held at zero by the model's gauge (m9: K lower-triangular)
+                print(f"K[{i}][{j}]    {f:>16.9f}{'fixed':>12}{t:>16.9f}{'-':>13}")
+                continue
+            z = abs(f - t) / s
+            worst = max(worst, z)
             print(f"K[{i}][{j}]    {f:>16.9f}{s:>12.2e}{t:>16.9f}{z:>13.2f}")
     for i in range(3):
         f, s, t = fit["bias"][i], fit["bias_std"][i], truth["bias"][i]

@@ -19,18 +19,20 @@ cleanup() {
 trap cleanup EXIT INT TERM
 
 echo "== starting mock_device (seed 7) in $work"
-"$bin/mock_device" --pty "$work/imu0" --rig "$work/rig.sock" --seed 7 \
+"$bin/mock_device/mock_device" --pty "$work/imu0" --rig "$work/rig.sock" --seed 7 \
   --flash "$work/flash.bin" --truth-out "$work/truth.json" &
 pids+=($!)
 for _ in $(seq 50); do [ -e "$work/imu0" ] && [ -e "$work/truth.json" ] && break; sleep 0.1; done
+[ -e "$work/truth.json" ] || { echo "mock_device did not start" >&2; exit 1; }
 
 echo "== starting calibd"
-"$bin/calibd" --socket "$work/calibd.sock" --db "$work/calibd.db" \
+"$bin/daemon/calibd" --socket "$work/calibd.sock" --db "$work/calibd.db" \
   --device "$work/imu0" --no-discover --log-level warn &
 pids+=($!)
 for _ in $(seq 50); do [ -S "$work/calibd.sock" ] && break; sleep 0.1; done
+[ -S "$work/calibd.sock" ] || { echo "calibd did not start" >&2; exit 1; }
 
-ctl=("$bin/calibctl" --socket "$work/calibd.sock")
+ctl=("$bin/tools/calibctl" --socket "$work/calibd.sock")
 serial=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["serial"])' "$work/truth.json")
 for _ in $(seq 50); do "${ctl[@]}" devices --json | grep -q "$serial" && break; sleep 0.1; done
 

@@ -186,19 +186,25 @@ void add_daemon_commands(CLI::App& app, int& exit_code) {
     bool yes = false;
     bool no_verify = false;
     CalibrateArgs calibrate;
+    std::string global_socket;  // --socket given before the sub-command
+    const std::string& socket_path() {
+      if (socket.empty()) socket = global_socket;
+      return socket;
+    }
   };
   auto st = std::make_shared<State>();
+  add_socket_option(&app, st->global_socket);
 
   auto* devices = app.add_subcommand("devices", "List the devices calibd knows");
   add_socket_option(devices, st->socket);
   devices->add_flag("--json", st->json, "JSON array of {id, serial, family, state, stats, ...}");
-  devices->callback([st, &exit_code] { exit_code = cmd_devices(st->socket, st->json); });
+  devices->callback([st, &exit_code] { exit_code = cmd_devices(st->socket_path(), st->json); });
 
   auto* info = app.add_subcommand("device-info", "Identity and active flash calibration of a device");
   add_socket_option(info, st->socket);
   info->add_option("DEVICE", st->device, "device id (see devices)")->required();
   info->add_flag("--json", st->json, "JSON {id, serial, calibration}");
-  info->callback([st, &exit_code] { exit_code = cmd_device_info(st->socket, st->device, st->json); });
+  info->callback([st, &exit_code] { exit_code = cmd_device_info(st->socket_path(), st->device, st->json); });
 
   auto* cal = app.add_subcommand("calibrate", "Run a guided-pose calibration session");
   CalibrateArgs& ca = st->calibrate;
@@ -217,7 +223,10 @@ void add_daemon_commands(CLI::App& app, int& exit_code) {
   cal->add_option("--rig-speed-dps", ca.rig_speed_dps, "rig rotation speed used for move durations, deg/s")
       ->capture_default_str();
   cal->add_flag("--json", ca.json, "print one JSON object at the end (no pictures)");
-  cal->callback([st, &exit_code] { exit_code = run_calibrate(st->calibrate); });
+  cal->callback([st, &exit_code] {
+    if (st->calibrate.socket.empty()) st->calibrate.socket = st->global_socket;
+    exit_code = run_calibrate(st->calibrate);
+  });
 
   auto* write = app.add_subcommand("write", "Write a calibration (solve JSON) to a device's flash (admin)");
   add_socket_option(write, st->socket);
@@ -227,20 +236,20 @@ void add_daemon_commands(CLI::App& app, int& exit_code) {
   write->add_flag("--no-verify", st->no_verify, "skip the verification read-back in calibrated output");
   write->add_flag("--json", st->json, "JSON reply");
   write->callback([st, &exit_code] {
-    exit_code = cmd_write(st->socket, st->device, st->file, st->yes, st->no_verify, st->json);
+    exit_code = cmd_write(st->socket_path(), st->device, st->file, st->yes, st->no_verify, st->json);
   });
 
   auto* watch = app.add_subcommand("watch", "Follow a session's events (default: the newest running one)");
   add_socket_option(watch, st->socket);
   watch->add_option("SESSION", st->session, "session id");
   watch->add_flag("--json", st->json, "one JSON event per line");
-  watch->callback([st, &exit_code] { exit_code = run_watch(st->socket, st->session, st->json); });
+  watch->callback([st, &exit_code] { exit_code = run_watch(st->socket_path(), st->session, st->json); });
 
   auto* result = app.add_subcommand("result", "Outcome of a session");
   add_socket_option(result, st->socket);
   result->add_option("SESSION", st->session, "session id")->required();
   result->add_flag("--json", st->json, "JSON {session, state, wall_s, devices}");
-  result->callback([st, &exit_code] { exit_code = cmd_result(st->socket, st->session, st->json); });
+  result->callback([st, &exit_code] { exit_code = cmd_result(st->socket_path(), st->session, st->json); });
 
   auto* exp = app.add_subcommand("export", "Export a session's poses, results and events");
   add_socket_option(exp, st->socket);
@@ -249,7 +258,7 @@ void add_daemon_commands(CLI::App& app, int& exit_code) {
       ->check(CLI::IsMember({"json", "yaml", "csv"}))
       ->capture_default_str();
   exp->add_option("-o,--output", st->output, "file (default stdout)");
-  exp->callback([st, &exit_code] { exit_code = cmd_export(st->socket, st->session, st->format, st->output); });
+  exp->callback([st, &exit_code] { exit_code = cmd_export(st->socket_path(), st->session, st->format, st->output); });
 }
 
 }  // namespace calib::calibctl
