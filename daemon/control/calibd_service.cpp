@@ -706,16 +706,28 @@ void reply_session_error(const std::shared_ptr<VarlinkReply>& reply, const sessi
 }
 }  // namespace
 
-void CalibdService::confirm_pose(const VarlinkCall& call, ReplyPtr reply) {
+std::shared_ptr<session::Session> CalibdService::pose_call_session(const VarlinkCall& call, const ReplyPtr& reply,
+                                                                 std::optional<int>& pose,
+                                                                 bool pose_required) const {
   std::string id;
-  if (!get_string(call.parameters, "session", id, reply)) return;
-  std::optional<int> pose;
-  if (!get_opt(call.parameters, "pose_index", pose, reply)) return;
+  if (!get_string(call.parameters, "session", id, reply)) return nullptr;
+  if (!get_opt(call.parameters, "pose_index", pose, reply)) return nullptr;
   auto s = find_session(id);
   if (!s) {
     reply->error(kErrSessionNotFound, {{"session", id}});
-    return;
+    return nullptr;
   }
+  if (pose_required && !pose) {
+    reply->error(kErrInvalidParameter, {{"parameter", "pose_index"}});
+    return nullptr;
+  }
+  return s;
+}
+
+void CalibdService::confirm_pose(const VarlinkCall& call, ReplyPtr reply) {
+  std::optional<int> pose;
+  auto s = pose_call_session(call, reply, pose, false);
+  if (!s) return;
   if (auto ok = s->confirm(pose); !ok) {
     reply_session_error(reply, *s, ok.error());
     return;
@@ -724,37 +736,17 @@ void CalibdService::confirm_pose(const VarlinkCall& call, ReplyPtr reply) {
 }
 
 void CalibdService::skip_pose(const VarlinkCall& call, ReplyPtr reply) {
-  std::string id;
-  if (!get_string(call.parameters, "session", id, reply)) return;
   std::optional<int> pose;
-  if (!get_opt(call.parameters, "pose_index", pose, reply)) return;
-  auto s = find_session(id);
-  if (!s) {
-    reply->error(kErrSessionNotFound, {{"session", id}});
-    return;
-  }
-  if (!pose) {
-    reply->error(kErrInvalidParameter, {{"parameter", "pose_index"}});
-    return;
-  }
+  auto s = pose_call_session(call, reply, pose, true);
+  if (!s) return;
   reply->reply(json::object());  // answer first: the skip may complete the plan and start solving
-  if (auto ok = s->skip(*pose); !ok) spdlog::warn("SkipPose {}: {}", id, ok.error().message);
+  if (auto ok = s->skip(*pose); !ok) spdlog::warn("SkipPose {}: {}", s->id(), ok.error().message);
 }
 
 void CalibdService::redo_pose(const VarlinkCall& call, ReplyPtr reply) {
-  std::string id;
-  if (!get_string(call.parameters, "session", id, reply)) return;
   std::optional<int> pose;
-  if (!get_opt(call.parameters, "pose_index", pose, reply)) return;
-  auto s = find_session(id);
-  if (!s) {
-    reply->error(kErrSessionNotFound, {{"session", id}});
-    return;
-  }
-  if (!pose) {
-    reply->error(kErrInvalidParameter, {{"parameter", "pose_index"}});
-    return;
-  }
+  auto s = pose_call_session(call, reply, pose, true);
+  if (!s) return;
   if (auto ok = s->redo(*pose); !ok) {
     reply_session_error(reply, *s, ok.error());
     return;

@@ -8,6 +8,7 @@
 
 #include <map>
 #include <memory>
+#include <optional>
 #include <set>
 #include <span>
 #include <string>
@@ -91,6 +92,10 @@ class CalibdService final : public session::SessionObserver {
                                                  std::vector<session::SlotSpec> slots);
   std::shared_ptr<session::Session> active_session_of(const std::string& serial) const;
   std::shared_ptr<session::Session> find_session(const std::string& id) const;
+  // Reads "session" and "pose_index" of ConfirmPose/SkipPose/RedoPose and finds the live
+  // session; on any failure it has already replied with the error and returns null.
+  std::shared_ptr<session::Session> pose_call_session(const VarlinkCall& call, const ReplyPtr& reply,
+                                                      std::optional<int>& pose, bool pose_required) const;
   nlohmann::json device_json(const session::PoolDevice& d) const;
   void finish_direct_verify(const std::string& serial, bool passed, const std::string& error,
                             const flash::VerifyCheck& check);
