@@ -1,5 +1,12 @@
 # Shared compile settings: warnings, sanitizers and small helpers for targets and tests.
 
+# ccache, when installed, makes rebuilds and the sanitizer stages cheap; it never changes a result.
+find_program(CALIB_CCACHE ccache)
+if(CALIB_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_C_COMPILER_LAUNCHER ${CALIB_CCACHE})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CALIB_CCACHE})
+endif()
+
 add_library(calib_warnings INTERFACE)
 target_compile_options(calib_warnings INTERFACE -Wall -Wextra -Wpedantic)
 
