@@ -27,6 +27,7 @@ function(calib_add_gtest name)
   cmake_parse_arguments(ARG "" "LABEL;TIMEOUT" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   calib_target_defaults(${name})
+  set_property(GLOBAL APPEND PROPERTY CALIB_TEST_TARGETS_${ARG_LABEL} ${name})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     CALIB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -37,4 +38,14 @@ function(calib_add_gtest name)
   gtest_discover_tests(${name}
     PROPERTIES LABELS "${ARG_LABEL}" TIMEOUT ${ARG_TIMEOUT}
     DISCOVERY_TIMEOUT 60)
+endfunction()
+
+# calib_write_test_target_lists(): writes BUILD/test-targets/LABEL.txt, one test executable per
+# line, so CI's sanitizer stages build only the executables of the labels they run.
+function(calib_write_test_target_lists)
+  foreach(label unit sim replay contract fuzz)
+    get_property(targets GLOBAL PROPERTY CALIB_TEST_TARGETS_${label})
+    list(JOIN targets "\n" text)
+    file(WRITE ${PROJECT_BINARY_DIR}/test-targets/${label}.txt "${text}\n")
+  endforeach()
 endfunction()

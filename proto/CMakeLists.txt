@@ -8,7 +8,6 @@ target_compile_options(calib_firmware PRIVATE -Wall -Wextra -Wpedantic)
 
 # calib_proto: the wire codec (COBS, CRC-32C, messages, HID reports). Pure functions, no I/O.
 add_library(calib_proto STATIC
-  src/result.cpp
   src/cobs.cpp
   src/frame.cpp
   src/msg_info.cpp
@@ -18,7 +17,7 @@ add_library(calib_proto STATIC
   src/names.cpp
   src/hid_report.cpp)
 target_include_directories(calib_proto PUBLIC include)
-target_link_libraries(calib_proto PUBLIC calib_firmware)
+target_link_libraries(calib_proto PUBLIC calib_common calib_firmware)
 calib_target_defaults(calib_proto)
 
 # calib_proto_golden: loads the frozen example frames (proto/wire/examples) for tests.

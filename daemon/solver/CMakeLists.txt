@@ -16,7 +16,7 @@ add_library(calib_solver STATIC
   src/result_json.cpp
   src/static_detector.cpp)
 target_include_directories(calib_solver PUBLIC include)
-target_link_libraries(calib_solver PUBLIC calib_proto Eigen3::Eigen nlohmann_json::nlohmann_json
+target_link_libraries(calib_solver PUBLIC calib_common Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE Ceres::ceres fmt::fmt)
 calib_target_defaults(calib_solver)
 

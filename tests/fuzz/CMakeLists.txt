@@ -41,8 +41,9 @@ if(CALIB_BUILD_FUZZ)
       ${_calib_proto_dir}/src/msg_info.cpp ${_calib_proto_dir}/src/msg_samples.cpp
       ${_calib_proto_dir}/src/msg_cal.cpp ${_calib_proto_dir}/src/msg_control.cpp
       ${_calib_proto_dir}/src/names.cpp ${_calib_proto_dir}/src/hid_report.cpp
-      ${_calib_proto_dir}/src/result.cpp)
-    target_include_directories(fuzz_wire PRIVATE ${_calib_proto_dir}/include ${_calib_proto_dir}/src)
+      ${_calib_proto_dir}/../common/src/result.cpp)
+    target_include_directories(fuzz_wire PRIVATE ${_calib_proto_dir}/include ${_calib_proto_dir}/../common/include
+      ${_calib_proto_dir}/src)
     target_link_libraries(fuzz_wire PRIVATE calib_firmware)
     target_compile_options(fuzz_wire PRIVATE ${_calib_fuzz_flags})
     target_link_options(fuzz_wire PRIVATE ${_calib_fuzz_flags})

@@ -1,0 +1,6 @@
+# SPDX-License-Identifier: MIT
+# calib_common: the project-wide error type (calib::Error, calib::Result<T>). Every library sits on it;
+# it depends on nothing but the C++ standard library.
+add_library(calib_common STATIC src/result.cpp)
+target_include_directories(calib_common PUBLIC include)
+calib_target_defaults(calib_common)
