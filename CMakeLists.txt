@@ -26,6 +26,7 @@ add_subdirectory(drivers)
 add_subdirectory(daemon)
 add_subdirectory(mock_device)
 add_subdirectory(tools)
+add_subdirectory(dist)
 
 if(CALIB_BUILD_TESTS)
   enable_testing()

@@ -1,5 +1,5 @@
-# Test suite. Labels: unit, sim, replay, contract, fuzz (ctest -L LABEL).
-foreach(dir unit sim replay contract fuzz)
+# Test suite. Labels: unit, sim, replay, contract, fuzz, install (ctest -L LABEL).
+foreach(dir unit sim replay contract fuzz install)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -9,8 +9,10 @@ packages=(
   libusb-1.0-0-dev libhidapi-dev libudev-dev
   nlohmann-json3-dev libsqlite3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libcli11-dev libspdlog-dev libfmt-dev
-  python3
+  libcli11-dev libspdlog-dev libfmt-dev libsystemd-dev
+  python3 help2man ccache
+  clang-16 clang-format-16 clang-tidy-16 libclang-rt-16-dev
+  systemd udev
 )
 
 missing=()
