@@ -25,3 +25,14 @@ target_link_libraries(calib_drivers PUBLIC calib_proto Threads::Threads
 # libusb is public: usb_error() takes libusb codes and tests include its header.
 target_link_libraries(calib_drivers PUBLIC PkgConfig::LIBUSB)
 calib_target_defaults(calib_drivers)
+
+# calib_family_protocols: pure protocol codecs of the x-IMU3, MAVLink and WitMotion families
+# (no I/O, no threads; the device classes on top of them live with the family seam).
+add_library(calib_family_protocols STATIC
+  mavlink/frame.cpp
+  mavlink/messages.cpp
+  mavlink/params.cpp
+  mavlink/probe.cpp)
+target_include_directories(calib_family_protocols PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(calib_family_protocols PUBLIC calib_proto nlohmann_json::nlohmann_json)
+calib_target_defaults(calib_family_protocols)
