@@ -1,0 +1,58 @@
+// SPDX-License-Identifier: MIT
+// x-IMU3 JSON commands: one key/value object per LF-terminated message, acknowledged by
+// the device echoing the key exactly as received, with the value it actually stored, or
+// with {"<key>":{"error":"<text>"}}. Problem: replies interleave with data messages and
+// may belong to an earlier, timed-out command; they are matched to the request by the
+// byte-exact key, and any error object is a refusal (kNak). Also: the ping reply, the
+// calibration settings and the inverse of the device's own correction
+// i_c = M·diag(s)·(i_u − b), so raw values can be recovered from calibrated output.
+#pragma once
+
+#include <array>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "calib/result.hpp"
+
+namespace calib::drivers::ximu3 {
+
+inline constexpr std::string_view kKeyMisalignment = "accelerometer_misalignment";
+inline constexpr std::string_view kKeySensitivity = "accelerometer_sensitivity";
+inline constexpr std::string_view kKeyOffset = "accelerometer_offset";
+
+// {"key":value}\n (value null for a read or a plain command).
+std::vector<std::uint8_t> encode_command(std::string_view key, const nlohmann::json& value = nullptr);
+
+struct CommandResponse {
+  std::string key;
+  nlohmann::json value;
+};
+
+// Parses a command message (without its LF). kProtocol for malformed JSON or not exactly
+// one member; kNak (message = the device's text) for an error object.
+Result<CommandResponse> parse_response(std::span<const std::uint8_t> message);
+
+struct PingReply {
+  std::string interface;  // "USB", "Serial", "Bluetooth", "TCP", "UDP"
+  std::string name;
+  std::string serial;
+};
+Result<PingReply> parse_ping(const CommandResponse& response);
+
+struct AccelCalibration {
+  std::array<double, 9> misalignment{1, 0, 0, 0, 1, 0, 0, 0, 1};  // row-major
+  std::array<double, 3> sensitivity{1, 1, 1};
+  std::array<double, 3> offset_g{0, 0, 0};
+};
+
+// Stores one of the three calibration responses into cal (kProtocol: wrong shape).
+Result<void> apply_calibration_response(const CommandResponse& response, AccelCalibration& cal);
+// The device's correction and its inverse, u = (M·diag(s))⁻¹·a + b.
+std::array<double, 3> calibrate(const std::array<double, 3>& raw_g, const AccelCalibration& cal) noexcept;
+Result<std::array<double, 3>> uncalibrate(const std::array<double, 3>& calibrated_g, const AccelCalibration& cal);
+
+}  // namespace calib::drivers::ximu3
