@@ -36,7 +36,9 @@ add_library(calib_family_protocols STATIC
   x_imu3/framing.cpp
   x_imu3/data_messages.cpp
   x_imu3/commands.cpp
-  x_imu3/probe.cpp)
+  x_imu3/probe.cpp
+  witmotion/packets.cpp
+  witmotion/probe.cpp)
 target_include_directories(calib_family_protocols PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(calib_family_protocols PUBLIC calib_proto nlohmann_json::nlohmann_json)
 calib_target_defaults(calib_family_protocols)
