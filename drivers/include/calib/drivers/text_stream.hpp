@@ -1,5 +1,6 @@
 // The "text-stream" device family: a generic line-based accelerometer stream
-// ("ax,ay,az" or "t,ax,ay,az" per line; comma, space, tab or semicolon separated; values
+// ("ax,ay,az" or "t,ax,ay,az" per line, or a hobby layout recognise_text_line() names;
+// comma, space, tab or semicolon separated; values
 // in counts, g or m/s² as configured). Read-only: no identity, no flash, so the serial
 // number comes from configuration and calibration stays host-side (exported by tools).
 //
@@ -40,6 +41,32 @@ struct TextLine {
 // Parses one line (without its terminator). kNotFound for a blank or '#' comment line,
 // kProtocol for anything else that is not 3 or 4 finite numbers.
 Result<TextLine> parse_text_line(std::string_view line);
+
+// The hobby layouts recognise_text_line() accepts beyond parse_text_line()'s 3/4 numbers.
+enum class TextLayout : std::uint8_t {
+  kXyz,          // ax ay az
+  kTimeXyz,      // t ax ay az
+  kSixAxis,      // ax ay az gx gy gz (the common Arduino sketch)
+  kTimeSixAxis,  // t ax ay az gx gy gz
+  kI2cdevlibAg,  // i2cdevlib MPU6050_raw: "a/g:\tax\tay\taz\tgx\tgy\tgz"
+  kLabelled,     // "ax:296 ay:-442 az:17344" (':' or '=', any order, optional gx/gy/gz and t)
+};
+std::string_view text_layout_name(TextLayout layout) noexcept;
+
+struct RecognisedLine {
+  TextLayout layout = TextLayout::kXyz;
+  TextLine line;
+  std::optional<std::array<double, 3>> gyro;  // in the sender's units
+};
+
+// Like parse_text_line, plus the hobby layouts above; kNotFound also for a header line of
+// labels only ("ax,ay,az,gx,gy,gz"), kProtocol for anything else unrecognised.
+Result<RecognisedLine> recognise_text_line(std::string_view line);
+
+// A hint when the magnitude of a (still) sample contradicts the configured units: counts
+// sent without units=counts (with the nearest usual counts/g), g read as m/s² or the
+// reverse, or counts_per_g off by more than 2×. nullopt when the magnitude fits.
+std::optional<std::string> text_units_hint(const std::array<double, 3>& accel, const TextFormat& format);
 
 // Converts parsed accel to the fixed-point counts stored in Sample::accel.
 Result<std::array<std::int32_t, 3>> text_accel_to_fixed(const TextLine& line, const TextFormat& format);
