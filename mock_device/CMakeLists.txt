@@ -27,6 +27,19 @@ target_link_libraries(calib_mock PUBLIC calib_mock_flash calib_proto calib_firmw
   Eigen3::Eigen nlohmann_json::nlohmann_json CLI11::CLI11)
 calib_target_defaults(calib_mock)
 
+# calib_mock_families: simulators of third-party devices (--family), written from
+# docs/device-protocols facts with their own device-side codecs.
+add_library(calib_mock_families STATIC
+  src/families/family_sim.cpp
+  src/families/ximu3_sim.cpp
+  src/families/mavlink_sim_wire.cpp
+  src/families/mavlink_sim.cpp
+  src/families/witmotion_sim.cpp
+  src/families/family_app.cpp)
+target_include_directories(calib_mock_families PUBLIC src)
+target_link_libraries(calib_mock_families PUBLIC calib_mock)
+calib_target_defaults(calib_mock_families)
+
 add_executable(mock_device src/main.cpp)
-target_link_libraries(mock_device PRIVATE calib_mock)
+target_link_libraries(mock_device PRIVATE calib_mock calib_mock_families)
 calib_target_defaults(mock_device)

@@ -13,6 +13,7 @@
 #include <memory>
 #include <vector>
 
+#include "families/family_app.hpp"
 #include "replay_device.hpp"
 #include "rig_server.hpp"
 #include "sim_device.hpp"
@@ -270,6 +271,7 @@ struct App {
 }  // namespace
 
 int run_mock(const Options& options) {
+  if (options.family != "calibd-wire") return families::run_family_mock(options);
   const int sig_fd = make_signal_fd();
   App app(options);
   if (auto r = app.build(); !r) {

@@ -44,6 +44,15 @@ Result<Options> parse_options(int argc, char** argv, int& exit_status) {
   app.add_option("--tilt-error-deg", o.tilt_error_deg, "initial rig placement tilt error")->check(CLI::Range(0.0, 45.0));
   app.add_option("--tremor-mps2", o.tremor_mps2, "initial background tremor RMS")->check(CLI::Range(0.0, 50.0));
   app.add_option("--g", o.g_mps2, "local gravity, m/s²")->check(CLI::Range(9.7, 9.9));
+  app.add_option("--family", o.family, "protocol spoken on the pty (default calibd-wire)")
+      ->check(CLI::IsMember({"calibd-wire", "x-imu3", "mavlink-ardupilot", "mavlink-px4", "witmotion"}));
+  app.add_option("--imus", o.imus, "mavlink families: IMU instances on the board")->check(CLI::Range(1, 3));
+  app.add_option("--lost-reply-rate", o.lost_reply_rate, "families: probability a reply/echo is lost")
+      ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--reset-at-write", o.reset_at_write, "families: the device resets at the N-th write");
+  app.add_option("--witmotion-offset-lsb-counts", o.witmotion_offset_lsb_counts,
+                 "witmotion: counts per offset-register LSB (undocumented on real devices)")
+      ->check(CLI::Range(0.01, 100.0));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -59,6 +68,11 @@ Result<Options> parse_options(int argc, char** argv, int& exit_status) {
     exit_status = 2;
     std::cerr << "--replay simulates one device; drop --fixture\n";
     return fail(ErrorCode::kInvalidArgument, "--replay with --fixture");
+  }
+  if (o.family != "calibd-wire" && (o.fixture != 1 || !o.replay.empty() || !o.record.empty())) {
+    exit_status = 2;
+    std::cerr << "--family " << o.family << " simulates one device: drop --fixture, --replay and --record\n";
+    return fail(ErrorCode::kInvalidArgument, "--family with --fixture/--replay/--record");
   }
   if (o.counts_per_g <= 0.0) o.counts_per_g = 32768.0 / o.range_g;
   return o;

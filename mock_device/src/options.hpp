@@ -43,6 +43,12 @@ struct Options {
   double tilt_error_deg = 0.0;
   double tremor_mps2 = 0.0;
   double g_mps2 = 9.80665;
+  // Third-party device simulators (docs/devices/): the protocol spoken on the pty.
+  std::string family = "calibd-wire";
+  int imus = 1;                        // MAVLink boards: IMU instances
+  double lost_reply_rate = 0.0;        // families: replies/echoes swallowed
+  std::uint64_t reset_at_write = 0;    // families: reset at the N-th write (0: never)
+  double witmotion_offset_lsb_counts = 2.048;  // WitMotion: counts per offset-register LSB
 };
 
 // Parses argv; on --help or an error returns the exit status to use (0 for --help).

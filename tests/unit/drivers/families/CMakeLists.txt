@@ -3,3 +3,11 @@
 calib_add_gtest(family_protocol_tests LABEL unit
   SOURCES mavlink_test.cpp x_imu3_test.cpp witmotion_test.cpp text_layouts_test.cpp
   LIBS calib_family_protocols calib_drivers)
+
+# The family simulators of mock_device through real ptys, checked with the driver-side
+# codecs above (label sim).
+calib_add_gtest(family_sim_tests LABEL sim TIMEOUT 120
+  SOURCES mavlink_sim_test.cpp
+  LIBS calib_family_protocols calib_mock_sim_harness Eigen3::Eigen)
+target_include_directories(family_sim_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/sim/mock)
+add_dependencies(family_sim_tests mock_device)

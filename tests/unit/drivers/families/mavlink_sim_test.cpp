@@ -1,0 +1,289 @@
+// SPDX-License-Identifier: MIT
+// The ArduPilot and PX4 simulators (mock_device --family mavlink-*) through a real pty,
+// driven only by the driver-side MAVLink codec: passive probe, parameter read, IMU streaming
+// at a requested interval with the board's own correction, PARAM_SET echo and persistence
+// (ArduPilot at once, PX4 by autosave or PREFLIGHT_STORAGE), the read-only ID, and the
+// fault hooks (lost echo, reset during a write, refused write).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <optional>
+
+#include "mavlink/frame.hpp"
+#include "mavlink/messages.hpp"
+#include "mavlink/params.hpp"
+#include "mavlink/probe.hpp"
+#include "mock_harness.hpp"
+#include "raw_port.hpp"
+
+namespace calib::drivers::mavlink {
+namespace {
+
+using namespace std::chrono_literals;
+using mock::test::MockProcess;
+using mock::test::read_json;
+using mock::test::TempDir;
+using test::RawPort;
+
+class MavClient {
+ public:
+  explicit MavClient(const std::string& path) : port_(path) {}
+  bool ok() const { return port_.ok(); }
+  RawPort& port() { return port_; }
+
+  void send(std::uint32_t msgid, const std::vector<std::uint8_t>& payload) {
+    auto f = encode_frame({2, seq_++, 255, 190}, msgid, payload);
+    ASSERT_TRUE(f);
+    port_.write(*f);
+  }
+  // The next frame that satisfies pred, within timeout.
+  std::optional<Frame> wait(std::chrono::milliseconds timeout, const std::function<bool(const Frame&)>& pred) {
+    std::optional<Frame> got;
+    for (std::size_t i = 0; i < queue_.size(); ++i) {
+      if (pred(queue_[i])) {
+        got = queue_[i];
+        queue_.erase(queue_.begin(), queue_.begin() + static_cast<std::ptrdiff_t>(i) + 1);
+        return got;
+      }
+    }
+    queue_.clear();
+    port_.read_until(timeout, [&](std::span<const std::uint8_t> b) {
+      parser_.feed(b, [&](const Frame& f) {
+        if (got) {
+          queue_.push_back(f);
+        } else if (pred(f)) {
+          got = f;
+        }
+      });
+      return got.has_value();
+    });
+    return got;
+  }
+  std::optional<ParamValue> read_param(const std::string& name, std::chrono::milliseconds timeout = 1000ms) {
+    send(kParamRequestRead, *encode(ParamRequestRead{1, 1, name, -1}));
+    auto f = wait(timeout, [&](const Frame& f) { return f.msgid == kParamValue && decode_param_value(f)->param_id == name; });
+    if (!f) return std::nullopt;
+    return *decode_param_value(*f);
+  }
+  std::optional<ParamValue> set_param(const std::string& name, float value, std::uint8_t type = kParamTypeReal32,
+                                      std::chrono::milliseconds timeout = 1000ms) {
+    send(kParamSet, *encode(ParamSet{1, 1, name, value, type}));
+    auto f = wait(timeout, [&](const Frame& f) { return f.msgid == kParamValue && decode_param_value(f)->param_id == name; });
+    if (!f) return std::nullopt;
+    return *decode_param_value(*f);
+  }
+  std::optional<CommandAck> command(const CommandLong& c) {
+    send(kCommandLong, encode(c));
+    auto f = wait(1000ms, [&](const Frame& f) { return f.msgid == kCommandAck && decode_command_ack(f)->command == c.command; });
+    if (!f) return std::nullopt;
+    return *decode_command_ack(*f);
+  }
+  // Collects IMU accel (m/s²) of message msgid for `duration`.
+  std::vector<std::array<double, 3>> collect(std::uint32_t msgid, std::chrono::milliseconds duration) {
+    std::vector<std::array<double, 3>> out;
+    wait(duration, [&](const Frame& f) {
+      if (f.msgid != msgid) return false;
+      if (msgid == kHighresImu) {
+        auto h = decode_highres_imu(f);
+        out.push_back({h->acc_mps2[0], h->acc_mps2[1], h->acc_mps2[2]});
+      } else if (msgid == kRawImu) {
+        auto r = decode_raw_imu(f);
+        out.push_back({r->acc[0] * 9.80665e-3, r->acc[1] * 9.80665e-3, r->acc[2] * 9.80665e-3});
+      } else {
+        auto s = decode_scaled_imu(f);
+        out.push_back({s->acc_mg[0] * 9.80665e-3, s->acc_mg[1] * 9.80665e-3, s->acc_mg[2] * 9.80665e-3});
+      }
+      return false;
+    });
+    return out;
+  }
+
+ private:
+  RawPort port_;
+  FrameParser parser_;
+  std::vector<Frame> queue_;
+  std::uint8_t seq_ = 0;
+};
+
+std::array<double, 3> mean(const std::vector<std::array<double, 3>>& v) {
+  std::array<double, 3> m{};
+  for (const auto& x : v) {
+    for (std::size_t i = 0; i < 3; ++i) m[i] += x[i] / static_cast<double>(v.size());
+  }
+  return m;
+}
+
+struct Sim {
+  Sim(const std::string& family, std::vector<std::string> extra = {}, const std::string& flash = "") {
+    std::vector<std::string> args{"--family", family, "--pty", dir / "pty", "--truth-out", dir / "truth.json",
+                                  "--seed", "5", "--flash", flash.empty() ? dir / "flash.json" : flash};
+    args.insert(args.end(), extra.begin(), extra.end());
+    proc = std::make_unique<MockProcess>(args);
+  }
+  TempDir dir;
+  std::unique_ptr<MockProcess> proc;
+};
+
+ProbeResult probe(RawPort& port) {
+  Probe p;
+  ProbeResult r;
+  port.read_until(2500ms, [&](std::span<const std::uint8_t> b) {
+    r = p.feed(b);
+    return r.verdict != ProbeVerdict::kNeedMore;
+  });
+  return r;
+}
+
+TEST(MavlinkSim, ArduPilotProbeStreamZeroAndWriteBack) {
+  Sim sim("mavlink-ardupilot");
+  ASSERT_TRUE(sim.proc->wait_ready(5s));
+  const auto truth = read_json(sim.dir / "truth.json");
+  MavClient c(sim.dir / "pty");
+  ASSERT_TRUE(c.ok());
+  const auto r = probe(c.port());
+  EXPECT_EQ(r.verdict, ProbeVerdict::kArduPilot);
+  EXPECT_EQ(r.sysid, 1);
+
+  // The board starts with its old calibration.
+  const auto names = *accel_param_names(Autopilot::kArduPilot, 0);
+  auto old = c.read_param(names.offset[0]);
+  ASSERT_TRUE(old);
+  EXPECT_FLOAT_EQ(old->value, truth["family"]["old_calibration"][names.offset[0]].get<float>());
+
+  // Stream RAW_IMU at 100 Hz; measure the rate.
+  auto ack = c.command(set_message_interval(1, 1, kRawImu, 10000.0f));
+  ASSERT_TRUE(ack);
+  EXPECT_EQ(ack->result, kResultAccepted);
+  auto samples = c.collect(kRawImu, 1000ms);
+  EXPECT_GE(samples.size(), 85U);
+  EXPECT_LE(samples.size(), 115U);
+  EXPECT_EQ(c.command(set_message_interval(1, 1, kHighresImu, 10000.0f))->result, kResultUnsupported);
+
+  // Zero the board's correction for the session: RAW_IMU then carries the raw value.
+  for (std::size_t a = 0; a < 3; ++a) {
+    auto e = c.set_param(names.offset[a], 0.0f);
+    ASSERT_TRUE(e);
+    EXPECT_EQ(e->value, 0.0f);
+    e = c.set_param(names.scale[a], 1.0f);
+    ASSERT_TRUE(e);
+    EXPECT_EQ(e->value, 1.0f);
+  }
+  samples = c.collect(kRawImu, 1000ms);
+  ASSERT_GE(samples.size(), 50U);
+  const auto m = mean(samples);
+  const Eigen::Vector3d u = test::expected_counts(truth, Eigen::Vector3d::UnitZ()) /
+                            truth["family"]["counts_per_raw_unit"].get<double>();
+  for (std::size_t a = 0; a < 3; ++a) EXPECT_NEAR(m[a], u[static_cast<Eigen::Index>(a)], 0.004) << a;  // mG quantum
+
+  // Write-back: echoed, persisted at once (ArduPilot saves on every PARAM_SET).
+  auto e = c.set_param(names.offset[2], 0.125f);
+  ASSERT_TRUE(e);
+  EXPECT_EQ(e->value, 0.125f);
+  EXPECT_EQ(read_json(sim.dir / "flash.json")["params"][names.offset[2]].get<double>(), 0.125);
+  // INS_ACC_ID is read-only: the echo carries the unchanged id.
+  auto id = c.read_param(names.id);
+  ASSERT_TRUE(id);
+  EXPECT_EQ(id->param_type, kParamTypeInt32);
+  EXPECT_EQ(param_int_from_float(id->value, Autopilot::kArduPilot), 2753028);
+  auto denied = c.set_param(names.id, 1.0f, kParamTypeInt32);
+  ASSERT_TRUE(denied);
+  EXPECT_EQ(denied->value, id->value);
+  // Unknown names get no reply.
+  EXPECT_FALSE(c.set_param("INS_NO_SUCH", 1.0f, kParamTypeReal32, 300ms));
+  sim.proc->stop();
+
+  // Power cycle on the same flash: the written values survive.
+  Sim again("mavlink-ardupilot", {}, sim.dir / "flash.json");
+  ASSERT_TRUE(again.proc->wait_ready(5s));
+  MavClient c2(again.dir / "pty");
+  auto kept = c2.read_param(names.offset[2]);
+  ASSERT_TRUE(kept);
+  EXPECT_EQ(kept->value, 0.125f);
+}
+
+TEST(MavlinkSim, Px4AutosaveStorageAndIntegerIds) {
+  Sim sim("mavlink-px4", {"--imus", "2"});
+  ASSERT_TRUE(sim.proc->wait_ready(5s));
+  const auto truth = read_json(sim.dir / "truth.json");
+  ASSERT_TRUE(truth.is_array());
+  ASSERT_EQ(truth.size(), 2U);
+  MavClient c(sim.dir / "pty");
+  EXPECT_EQ(probe(c.port()).verdict, ProbeVerdict::kPx4);
+
+  const auto n1 = *accel_param_names(Autopilot::kPx4, 1);
+  auto id = c.read_param(n1.id);
+  ASSERT_TRUE(id);
+  EXPECT_EQ(param_int_from_float(id->value, Autopilot::kPx4), 2753028 + 256);
+
+  // HIGHRES_IMU of both instances, told apart by id.
+  ASSERT_EQ(c.command(set_message_interval(1, 1, kHighresImu, 20000.0f))->result, kResultAccepted);
+  std::array<int, 2> per_id{};
+  c.wait(1000ms, [&](const Frame& f) {
+    if (f.msgid == kHighresImu) ++per_id[decode_highres_imu(f)->id % 2];
+    return false;
+  });
+  EXPECT_GE(per_id[0], 40);
+  EXPECT_GE(per_id[1], 40);
+
+  // PARAM_SET: echoed at once, persisted by autosave ≥ 300 ms later.
+  auto e = c.set_param(n1.offset[0], 0.25f);
+  ASSERT_TRUE(e);
+  EXPECT_EQ(e->value, 0.25f);
+  EXPECT_NE(read_json(sim.dir / "flash.json")["params"][n1.offset[0]].get<double>(), 0.25);
+  std::this_thread::sleep_for(700ms);
+  EXPECT_EQ(read_json(sim.dir / "flash.json")["params"][n1.offset[0]].get<double>(), 0.25);
+  // PREFLIGHT_STORAGE(1) saves at once.
+  ASSERT_TRUE(c.set_param(n1.scale[0], 1.0f));
+  CommandLong store;
+  store.target_system = 1;
+  store.target_component = 1;
+  store.command = kCmdPreflightStorage;
+  store.param[0] = 1.0f;
+  auto ack = c.command(store);
+  ASSERT_TRUE(ack);
+  EXPECT_EQ(ack->result, kResultAccepted);
+  EXPECT_EQ(read_json(sim.dir / "flash.json")["params"][n1.scale[0]].get<double>(), 1.0);
+}
+
+TEST(MavlinkSim, ResetDuringWriteLosesTheWriteAndReboots) {
+  Sim sim("mavlink-ardupilot", {"--reset-at-write", "2"});
+  ASSERT_TRUE(sim.proc->wait_ready(5s));
+  MavClient c(sim.dir / "pty");
+  const auto names = *accel_param_names(Autopilot::kArduPilot, 0);
+  ASSERT_TRUE(c.set_param(names.offset[0], 0.5f));
+  auto before = c.read_param(names.offset[1]);
+  ASSERT_TRUE(before);
+  EXPECT_FALSE(c.set_param(names.offset[1], 0.5f, kParamTypeReal32, 500ms));  // the board reset: no echo
+  // Silent while rebooting, then heartbeats again; the first write survived, the second not.
+  auto hb = c.wait(3000ms, [](const Frame& f) { return f.msgid == kHeartbeat; });
+  ASSERT_TRUE(hb);
+  auto v0 = c.read_param(names.offset[0]);
+  auto v1 = c.read_param(names.offset[1]);
+  ASSERT_TRUE(v0 && v1);
+  EXPECT_EQ(v0->value, 0.5f);
+  EXPECT_EQ(v1->value, before->value);
+}
+
+TEST(MavlinkSim, LostEchoAndRefusedWrite) {
+  Sim lost("mavlink-ardupilot", {"--lost-reply-rate", "1"});
+  ASSERT_TRUE(lost.proc->wait_ready(5s));
+  MavClient c(lost.dir / "pty");
+  const auto names = *accel_param_names(Autopilot::kArduPilot, 0);
+  EXPECT_FALSE(c.set_param(names.scale[0], 1.0f, kParamTypeReal32, 500ms));
+  // The value was stored even though its echo was lost: a retry's echo would confirm it.
+  EXPECT_EQ(read_json(lost.dir / "flash.json")["params"][names.scale[0]].get<double>(), 1.0);
+  lost.proc->stop();
+
+  Sim nak("mavlink-px4", {"--nak-writes"});
+  ASSERT_TRUE(nak.proc->wait_ready(5s));
+  MavClient n(nak.dir / "pty");
+  const auto p = *accel_param_names(Autopilot::kPx4, 0);
+  auto old = n.read_param(p.offset[0]);
+  ASSERT_TRUE(old);
+  auto e = n.set_param(p.offset[0], 0.0f);
+  ASSERT_TRUE(e);
+  EXPECT_EQ(e->value, old->value);  // the echo says "not stored"
+}
+
+}  // namespace
+}  // namespace calib::drivers::mavlink
