@@ -15,14 +15,13 @@
 #include "mavlink/probe.hpp"
 #include "mock_harness.hpp"
 #include "raw_port.hpp"
+#include "sim_process.hpp"
 
 namespace calib::drivers::mavlink {
 namespace {
 
 using namespace std::chrono_literals;
-using mock::test::MockProcess;
 using mock::test::read_json;
-using mock::test::TempDir;
 using test::RawPort;
 
 class MavClient {
@@ -113,16 +112,7 @@ std::array<double, 3> mean(const std::vector<std::array<double, 3>>& v) {
   return m;
 }
 
-struct Sim {
-  Sim(const std::string& family, std::vector<std::string> extra = {}, const std::string& flash = "") {
-    std::vector<std::string> args{"--family", family, "--pty", dir / "pty", "--truth-out", dir / "truth.json",
-                                  "--seed", "5", "--flash", flash.empty() ? dir / "flash.json" : flash};
-    args.insert(args.end(), extra.begin(), extra.end());
-    proc = std::make_unique<MockProcess>(args);
-  }
-  TempDir dir;
-  std::unique_ptr<MockProcess> proc;
-};
+using Sim = test::FamilyProcess;
 
 ProbeResult probe(RawPort& port) {
   Probe p;
