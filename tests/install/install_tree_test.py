@@ -71,6 +71,27 @@ def check_udev_rules(path):
     print(f"udev rules parsed: {rules} rules (this udevadm has no 'verify')")
 
 
+def verify_units(stage):
+    """systemd-analyze verify on the staged units. The units name their programs by installed path
+    (/usr/sbin/calibd), which this machine does not have, so a copy points them at the staged
+    binaries; everything else is verified as installed, against the host's own unit tree."""
+    unit_dir = os.path.join(stage, "usr/lib/systemd/system")
+    check_dir = tempfile.mkdtemp(prefix="calibd-units-")
+    try:
+        for unit in ("calibd.socket", "calibd.service"):
+            text = open(os.path.join(unit_dir, unit), encoding="utf-8").read()
+            text = re.sub(r"(Exec\w+=)(/usr/s?bin/)", lambda m: m.group(1) + stage + m.group(2), text)
+            open(os.path.join(check_dir, unit), "w", encoding="utf-8").write(text)
+        units = [os.path.join(check_dir, u) for u in ("calibd.socket", "calibd.service")]
+        r = subprocess.run(["systemd-analyze", "verify", "--man=no", *units], capture_output=True, text=True)
+        findings = [l for l in (r.stdout + r.stderr).splitlines() if "calibd" in l]
+        if r.returncode != 0 or findings:
+            fail("systemd-analyze verify:\n" + (r.stdout + r.stderr))
+        print("systemd-analyze verify: ok")
+    finally:
+        shutil.rmtree(check_dir, ignore_errors=True)
+
+
 def main():
     source_dir, build_dir = sys.argv[1], sys.argv[2]
     stage = tempfile.mkdtemp(prefix="calibd-install-")
@@ -87,18 +108,11 @@ def main():
 
         for page in ("usr/share/man/man8/calibd.8", "usr/share/man/man1/calibctl.1", "usr/share/man/man1/mock_device.1"):
             text = open(os.path.join(stage, page), encoding="utf-8", errors="replace").read()
-            if ".SH DESCRIPTION" not in text or "--" not in text:
+            if ".SH DESCRIPTION" not in text or "\\-\\-" not in text:
                 fail(f"{page}: no DESCRIPTION or no options")
 
         if shutil.which("systemd-analyze"):
-            units = [os.path.join(stage, "usr/lib/systemd/system", u) for u in ("calibd.socket", "calibd.service")]
-            r = subprocess.run(["systemd-analyze", "verify", "--man=no", f"--root={stage}", *units],
-                               capture_output=True, text=True)
-            # Only findings about our units count; the staged root has no other units.
-            findings = [l for l in (r.stdout + r.stderr).splitlines() if "calibd." in l]
-            if r.returncode != 0 or findings:
-                fail("systemd-analyze verify:\n" + (r.stdout + r.stderr))
-            print("systemd-analyze verify: ok")
+            verify_units(stage)
         else:
             print("systemd-analyze not installed: unit check skipped")
 
