@@ -1,4 +1,8 @@
 # calib_drivers: transports, device families, discovery/hotplug, ring buffer. No session state.
+# Every drivers/<family>/ folder's sources are picked up here (one folder per family, listed
+# once in family_list.cpp); drivers/_template/ is documentation and is not built.
+file(GLOB CALIB_DRIVER_FAMILY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cpp)
+list(FILTER CALIB_DRIVER_FAMILY_SOURCES EXCLUDE REGEX "/(_template|transport|discovery|common)/")
 add_library(calib_drivers STATIC
   transport/fd_io.cpp
   transport/fd_transport.cpp
@@ -7,19 +11,19 @@ add_library(calib_drivers STATIC
   transport/hid_link.cpp
   transport/hidapi_io.cpp
   transport/usb_bulk.cpp
-  calibd_wire/mailbox.cpp
-  calibd_wire/cal_compare.cpp
-  calibd_wire/cal_write.cpp
-  calibd_wire/wire_device.cpp
-  text_stream/text_parser.cpp
-  text_stream/text_device.cpp
+  common/streaming_device.cpp
+  common/family_options.cpp
   discovery/device_spec.cpp
   discovery/port_scan.cpp
+  discovery/probe_chain.cpp
   discovery/device_tracker.cpp
   discovery/hotplug_monitor.cpp
   discovery/device_discovery.cpp
+  ${CALIB_DRIVER_FAMILY_SOURCES}
+  family_list.cpp
   registry.cpp)
-target_include_directories(calib_drivers PUBLIC include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# The source dir is public for calibd_wire/record_mapping.hpp (the daemon maps its records).
+target_include_directories(calib_drivers PUBLIC include ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(calib_drivers PUBLIC calib_proto Threads::Threads
   PRIVATE PkgConfig::HIDAPI PkgConfig::LIBUDEV)
 # libusb is public: usb_error() takes libusb codes and tests include its header.

@@ -1,120 +1,34 @@
-// The device family table and spec → transport → device assembly (see registry.hpp).
-// Option values are validated here, so a bad "baud=fast" is an error naming the option.
+// Spec → transport → family → device assembly (see registry.hpp). Option keys and values are
+// checked against the descriptors' option lists, so a bad "baud=fast" is an error naming the
+// option and a key no family declares is refused.
 #include "calib/drivers/registry.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include <array>
-#include <charconv>
-#include <cstdlib>
-
 #include "calib/drivers/hid_transport.hpp"
-#include "calib/drivers/text_stream.hpp"
+#include "calib/drivers/probe_chain.hpp"
 #include "calib/drivers/usb_transport.hpp"
-#include "calib/drivers/wire_device.hpp"
 
 namespace calib::drivers {
 namespace {
 
-template <typename T>
-Result<T> number_option(const DeviceSpec& spec, const std::string& key, T fallback, int base = 10) {
-  auto it = spec.options.find(key);
-  if (it == spec.options.end()) return fallback;
-  std::string_view s = it->second;
-  if (base == 16 && (s.starts_with("0x") || s.starts_with("0X"))) s.remove_prefix(2);
-  T v{};
-  auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v, base);
-  if (ec != std::errc() || p != s.data() + s.size() || s.empty()) {
-    return fail(ErrorCode::kInvalidArgument, "option " + key + "=" + it->second + " is not a number");
-  }
-  return v;
-}
+constexpr std::string_view kAutoFamily = "auto";  // family=auto: run the probe chain
 
-Result<double> double_option(const DeviceSpec& spec, const std::string& key, double fallback) {
-  auto it = spec.options.find(key);
-  if (it == spec.options.end()) return fallback;
-  double v = 0.0;
-  auto [p, ec] = std::from_chars(it->second.data(), it->second.data() + it->second.size(), v);
-  if (ec != std::errc() || p != it->second.data() + it->second.size()) {
-    return fail(ErrorCode::kInvalidArgument, "option " + key + "=" + it->second + " is not a number");
-  }
-  return v;
-}
-
-Result<bool> bool_option(const DeviceSpec& spec, const std::string& key) {
-  const std::string v = spec.option(key, "0");
-  if (v == "1" || v == "true" || v == "yes") return true;
-  if (v == "0" || v == "false" || v == "no") return false;
-  return fail(ErrorCode::kInvalidArgument, "option " + key + "=" + v + " is not a boolean");
-}
-
-Result<LineParams> line_params(const DeviceSpec& spec) {
+Result<LineParams> line_params(const FamilyOptions& options) {
   LineParams p;
-  auto baud = number_option<std::uint32_t>(spec, "baud", p.baud);
-  if (!baud) return std::unexpected(baud.error());
-  auto rtscts = bool_option(spec, "rtscts");
-  if (!rtscts) return std::unexpected(rtscts.error());
-  p.baud = *baud;
-  p.rtscts = *rtscts;
+  p.baud = options.unsigned_value("baud");
+  p.rtscts = options.flag("rtscts");
   return p;
 }
 
-Result<std::unique_ptr<Device>> open_wire(std::unique_ptr<Transport> transport, const DeviceSpec& spec) {
-  WireOptions opt;
-  auto probe = number_option<int>(spec, "probe_ms", opt.probe_timeout_ms);
-  if (!probe) return std::unexpected(probe.error());
-  opt.probe_timeout_ms = *probe;
-  return open_wire_device(std::move(transport), opt);
-}
-
-Result<std::unique_ptr<Device>> open_text(std::unique_ptr<Transport> transport, const DeviceSpec& spec) {
-  TextStreamOptions opt;
-  opt.serial = spec.option("serial");
-  const std::string units = spec.option("units", "g");
-  if (units == "g") {
-    opt.format.units = TextUnits::kG;
-  } else if (units == "mps2") {
-    opt.format.units = TextUnits::kMps2;
-  } else if (units == "counts") {
-    opt.format.units = TextUnits::kCounts;
-  } else {
-    return fail(ErrorCode::kInvalidArgument, "option units=" + units + " (expected counts, g or mps2)");
-  }
-  const std::string time = spec.option("time", "s");
-  if (time == "s") {
-    opt.format.time_units = TextTimeUnits::kSeconds;
-  } else if (time == "ms") {
-    opt.format.time_units = TextTimeUnits::kMillis;
-  } else if (time == "us") {
-    opt.format.time_units = TextTimeUnits::kMicros;
-  } else {
-    return fail(ErrorCode::kInvalidArgument, "option time=" + time + " (expected s, ms or us)");
-  }
-  auto cpg = double_option(spec, "counts_per_g", 0.0);
-  auto rate = number_option<std::uint32_t>(spec, "rate", 0);
-  auto probe = number_option<int>(spec, "probe_ms", opt.probe_timeout_ms);
-  if (!cpg) return std::unexpected(cpg.error());
-  if (!rate) return std::unexpected(rate.error());
-  if (!probe) return std::unexpected(probe.error());
-  opt.format.counts_per_g = *cpg;
-  opt.rate_hz = *rate;
-  opt.probe_timeout_ms = *probe;
-  return open_text_stream_device(std::move(transport), std::move(opt));
-}
-
-constexpr std::array<FamilyEntry, 2> kFamilies = {{
-    {"calibd-wire", "calibd wire protocol v1 (proto/wire) over serial, USB bulk or HID", &open_wire},
-    {"text-stream", "read-only line-based text samples (ax,ay,az or t,ax,ay,az)", &open_text},
-}};
-
 // A text: path that is not a tty (a recording, a FIFO) is read as a plain file.
-Result<std::unique_ptr<Transport>> text_transport(const DeviceSpec& spec) {
+Result<std::unique_ptr<Transport>> text_transport(const DeviceSpec& spec, const FamilyOptions& options) {
   struct stat st{};
   if (::stat(spec.path.c_str(), &st) != 0) return fail(ErrorCode::kNotFound, spec.path + ": no such file");
   if (S_ISCHR(st.st_mode)) {
-    auto lp = line_params(spec);
+    auto lp = line_params(options);
     if (!lp) return std::unexpected(lp.error());
     return make_serial_transport(spec.path, *lp);
   }
@@ -123,58 +37,115 @@ Result<std::unique_ptr<Transport>> text_transport(const DeviceSpec& spec) {
   return make_fd_transport(fd, spec.path);
 }
 
+std::string default_family(const DeviceSpec& spec) {
+  return spec.option("family", spec.kind == SpecKind::kText ? "text-stream" : "calibd-wire");
+}
+
 }  // namespace
 
-std::span<const FamilyEntry> device_families() { return kFamilies; }
+std::vector<const FamilyDescriptor*> with_families(std::initializer_list<const FamilyDescriptor*> extra) {
+  std::vector<const FamilyDescriptor*> out(extra);
+  const FamilyList builtin = device_families();
+  out.insert(out.end(), builtin.begin(), builtin.end());
+  return out;
+}
 
-const FamilyEntry* find_family(std::string_view name) {
-  for (const auto& f : kFamilies) {
-    if (f.name == name) return &f;
+const FamilyDescriptor* find_family(std::string_view name, FamilyList families) {
+  for (const auto* f : families) {
+    if (f->name == name) return f;
   }
   return nullptr;
 }
 
+Result<void> validate_spec_options(const DeviceSpec& spec, FamilyList families) {
+  const std::string family = spec.option("family");
+  if (!family.empty() && family != kAutoFamily) {
+    const FamilyDescriptor* f = find_family(family, families);
+    if (f == nullptr) return fail(ErrorCode::kInvalidArgument, "unknown family '" + family + "'");
+    auto r = FamilyOptions::resolve(spec, f->options);
+    if (!r) return std::unexpected(r.error());
+    return {};
+  }
+  // No family named: every key must belong to the transport or to some family.
+  for (const auto& [key, value] : spec.options) {
+    bool known = false;
+    for (const auto& o : transport_options()) known = known || o.key == key;
+    for (const auto* f : families) {
+      for (const auto& o : f->options) known = known || o.key == key;
+    }
+    if (!known) return fail(ErrorCode::kInvalidArgument, "unknown option '" + key + "'");
+  }
+  // Transport options are typed whatever the family.
+  for (const auto& o : transport_options()) {
+    if (auto it = spec.options.find(std::string(o.key)); it != spec.options.end() && o.key != "family") {
+      if (auto c = check_option_value(o, it->second); !c) return c;
+    }
+  }
+  return {};
+}
+
 Result<std::unique_ptr<Transport>> make_transport(const DeviceSpec& spec) {
+  DeviceSpec transport_only = spec;
+  std::erase_if(transport_only.options, [](const auto& kv) {
+    for (const auto& o : transport_options()) {
+      if (o.key == kv.first) return false;
+    }
+    return true;
+  });
+  auto opt = FamilyOptions::resolve(transport_only, {});
+  if (!opt) return std::unexpected(opt.error());
   switch (spec.kind) {
     case SpecKind::kTty: {
-      auto lp = line_params(spec);
+      auto lp = line_params(*opt);
       if (!lp) return std::unexpected(lp.error());
       return make_serial_transport(spec.path, *lp);
     }
     case SpecKind::kHid: return make_hid_transport(spec.path);
-    case SpecKind::kText: return text_transport(spec);
+    case SpecKind::kText: return text_transport(spec, *opt);
     case SpecKind::kUsb: {
-      UsbBulkOptions opt;
-      opt.vendor_id = spec.vendor_id;
-      opt.product_id = spec.product_id;
-      opt.serial = spec.usb_serial;
-      auto iface = number_option<int>(spec, "interface", opt.interface_number);
-      auto ep_in = number_option<std::uint8_t>(spec, "ep_in", opt.endpoint_in, 16);
-      auto ep_out = number_option<std::uint8_t>(spec, "ep_out", opt.endpoint_out, 16);
-      auto detach = bool_option(spec, "detach");
-      if (!iface) return std::unexpected(iface.error());
-      if (!ep_in) return std::unexpected(ep_in.error());
-      if (!ep_out) return std::unexpected(ep_out.error());
-      if (!detach) return std::unexpected(detach.error());
-      opt.interface_number = *iface;
-      opt.endpoint_in = *ep_in;
-      opt.endpoint_out = *ep_out;
-      opt.detach_kernel_driver = *detach;
-      return make_usb_transport(opt);
+      UsbBulkOptions usb;
+      usb.vendor_id = spec.vendor_id;
+      usb.product_id = spec.product_id;
+      usb.serial = spec.usb_serial;
+      usb.interface_number = opt->integer("interface");
+      usb.endpoint_in = opt->hex_byte("ep_in");
+      usb.endpoint_out = opt->hex_byte("ep_out");
+      usb.detach_kernel_driver = opt->flag("detach");
+      return make_usb_transport(usb);
     }
   }
   return fail(ErrorCode::kInternal, "unknown spec kind");
 }
 
-Result<std::unique_ptr<Device>> open_device(const DeviceSpec& spec) {
-  const std::string family = spec.option("family", spec.kind == SpecKind::kText ? "text-stream" : "calibd-wire");
-  const FamilyEntry* entry = find_family(family);
+Result<std::unique_ptr<Device>> open_family(const FamilyDescriptor& family, std::unique_ptr<Transport> transport,
+                                            const DeviceSpec& spec) {
+  auto options = FamilyOptions::resolve(spec, family.options);
+  if (!options) return std::unexpected(options.error());
+  return family.open(std::move(transport), *options);
+}
+
+Result<std::unique_ptr<Device>> open_device(const DeviceSpec& spec, FamilyList families) {
   const std::string name = format_device_spec(spec);
-  if (entry == nullptr) return fail(ErrorCode::kInvalidArgument, name + ": unknown family '" + family + "'");
+  const std::string family = default_family(spec);
+  const FamilyDescriptor* entry = nullptr;
+  if (family != kAutoFamily) {
+    entry = find_family(family, families);
+    if (entry == nullptr) return fail(ErrorCode::kInvalidArgument, name + ": unknown family '" + family + "'");
+  }
+  if (auto v = validate_spec_options(spec, families); !v) return fail(v.error().code, name + ": " + v.error().message);
   auto transport = make_transport(spec);
   if (!transport) return fail(transport.error().code, name + ": " + transport.error().message);
   if (auto r = (*transport)->open(); !r) return fail(r.error().code, name + ": " + r.error().message);
-  auto dev = entry->open(std::move(*transport), spec);
+  if (entry == nullptr) {
+    const PortHints hints{spec.path, spec.vendor_id, spec.product_id};
+    const Identification id = identify_port(**transport, families, hints);
+    if (id.family == nullptr) {
+      return fail(id.gone ? ErrorCode::kDeviceGone : ErrorCode::kNotFound,
+                  name + ": unidentified device (" + id.summary() + ")");
+    }
+    entry = id.family;
+  }
+  auto dev = open_family(*entry, std::move(*transport), spec);
   if (!dev) return fail(dev.error().code, name + ": " + dev.error().message);
   return dev;
 }

@@ -150,7 +150,7 @@ int main(int argc, char** argv) {
   std::atomic<bool> stop{false};
   std::vector<ConsumerCounts> counts(devices.size());
   std::thread consumer([&] {
-    std::array<calib::proto::Sample, 512> buf{};
+    std::array<calib::drivers::Sample, 512> buf{};
     while (true) {
       const bool stopping = stop.load();
       std::size_t total = 0;

@@ -3,7 +3,8 @@
 // CAL_CONFIRM (device reloads flash as at boot) and compare. Problem: every step can fail
 // (NAK, timeout, a device that stores something else than it was sent, a lost commit reply);
 // the device must keep its old record on every failure and the caller must learn which step
-// failed. Survives: a lost commit reply (the retry's NAK is resolved by CAL_READ, so a commit
+// failed: every error message starts with the step ("record: ", "read: ", "stage: ",
+// "readback: ", "commit: ", "confirm: "). Survives: a lost commit reply (the retry's NAK is resolved by CAL_READ, so a commit
 // is never reported failed when it happened, and never repeated), mismatches at any
 // read-back (kVerifyFailed naming the field), NAKs (kNak naming the step).
 #pragma once

@@ -6,20 +6,17 @@
 // device gone mid-request (every waiter woken with kDeviceGone), a full ring (counted
 // overrun, the reader never blocks), sequence jumps (counted gaps).
 //
-// Flash write-back runs wire::write_calibration_sequence (cal_write.hpp) over this class's
-// CAL_* requests.
-#include <sys/eventfd.h>
-#include <unistd.h>
-
+// Flash write-back maps the Calibration to a cal_record (record_mapping.hpp) and runs
+// wire::write_calibration_sequence (cal_write.hpp) over this class's CAL_* requests. The
+// reader thread, ring port and statistics come from StreamingDevice.
 #include <array>
-#include <atomic>
 #include <mutex>
-#include <thread>
 
-#include "calib/drivers/seq_tracker.hpp"
+#include "calib/drivers/streaming_device.hpp"
 #include "calib/drivers/wire_device.hpp"
 #include "calibd_wire/cal_write.hpp"
 #include "calibd_wire/mailbox.hpp"
+#include "calibd_wire/record_mapping.hpp"
 
 namespace calib::drivers {
 namespace {
@@ -31,65 +28,17 @@ Error with_context(const Error& e, const std::string& context) {
   return Error{e.code, context + ": " + e.message};
 }
 
-class WireDevice final : public Device, private wire::CalRequests {
+class WireDevice final : public StreamingDevice, private wire::CalRequests {
  public:
   WireDevice(std::unique_ptr<Transport> transport, WireOptions options)
-      : transport_(std::move(transport)), options_(options), name_(transport_->description()) {}
+      : StreamingDevice(std::move(transport), "calibd-wire"), options_(options) {}
 
   ~WireDevice() override { stop_reader(); }
 
   Result<void> start() {
-    wake_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
-    if (wake_fd_ < 0) return fail(ErrorCode::kIo, "eventfd failed");
-    if (!transport_->is_open()) {
-      if (auto r = transport_->open(); !r) return r;
-    }
-    reader_ = std::thread([this] { reader_main(); });
+    if (auto r = start_reader(); !r) return r;
     return probe();
   }
-
-  const Identity& identity() const override { return identity_; }
-  const Capabilities& capabilities() const override { return caps_; }
-
-  Result<void> start_stream(SampleRing& ring) override {
-    if (gone_.load()) return fail(ErrorCode::kDeviceGone, name_ + ": device gone");
-    {
-      std::lock_guard lock(ring_mutex_);
-      ring_ = &ring;
-      ring_overruns_base_ = ring.overruns();
-      seq_.reset();
-    }
-    auto r = request(MsgType::kStreamStart, {}, MsgType::kAck, options_.request_timeout_ms);
-    if (!r) {
-      detach_ring();
-      return std::unexpected(with_context(r.error(), "stream start"));
-    }
-    return {};
-  }
-
-  Result<void> stop_stream() override {
-    Result<void> out;
-    if (!gone_.load()) {
-      auto r = request(MsgType::kStreamStop, {}, MsgType::kAck, options_.request_timeout_ms);
-      if (!r && r.error().code != ErrorCode::kDeviceGone) {
-        out = std::unexpected(with_context(r.error(), "stream stop"));
-      }
-    }
-    detach_ring();
-    return out;
-  }
-
-  StreamStats stats() const override {
-    StreamStats s;
-    s.samples_received = samples_received_.load(std::memory_order_relaxed);
-    s.sequence_gaps = sequence_gaps_.load(std::memory_order_relaxed);
-    s.ring_overruns = ring_overruns_.load(std::memory_order_relaxed);
-    s.frames_rejected = frames_rejected_.load(std::memory_order_relaxed);
-    s.bytes_discarded = bytes_discarded_.load(std::memory_order_relaxed);
-    return s;
-  }
-
-  bool gone() const override { return gone_.load(); }
 
   Result<void> set_rate(std::uint32_t rate_hz) override {
     proto::PayloadBuffer p{};
@@ -101,26 +50,37 @@ class WireDevice final : public Device, private wire::CalRequests {
     return {};
   }
 
-  Result<void> set_output_mode(proto::OutputMode mode) override {
+  Result<void> set_output_mode(OutputMode mode) override {
     proto::PayloadBuffer p{};
-    const std::size_t n = proto::encode_output_mode(mode, p);
+    const auto wire_mode = mode == OutputMode::kCalibrated ? proto::OutputMode::kCalibrated : proto::OutputMode::kRaw;
+    const std::size_t n = proto::encode_output_mode(wire_mode, p);
     auto r = request(MsgType::kSetOutputMode, std::span(p.data(), n), MsgType::kAck,
                      options_.request_timeout_ms);
     if (!r) return std::unexpected(with_context(r.error(), "set output mode"));
     return {};
   }
 
-  Result<proto::CalInfo> read_calibration() override {
+  Result<CalibrationState> read_calibration() override {
     auto r = cal_read();
     if (!r) return std::unexpected(with_context(r.error(), "read calibration"));
-    return r;
+    return wire::state_from_cal_info(*r);
   }
 
-  Result<proto::CalInfo> write_calibration(const cal_record& record) override {
+  Result<CalibrationState> write_calibration(const Calibration& value, std::uint32_t generation) override {
     if (!caps_.flash_calibration) {
-      return fail(ErrorCode::kUnsupported, name_ + ": device has no flash calibration");
+      return fail(ErrorCode::kUnsupported, name() + ": device has no flash calibration");
     }
-    return wire::write_calibration_sequence(*this, record);
+    if (generation == 0) return fail(ErrorCode::kInvalidArgument, "record: generation 0 is the factory state");
+    auto record = wire::record_from_calibration(value, generation);
+    if (!record) return fail(record.error().code, "record: " + record.error().message);
+    auto info = wire::write_calibration_sequence(*this, *record);
+    if (!info) return std::unexpected(info.error());
+    return wire::state_from_cal_info(*info);
+  }
+
+  StoragePlan plan_storage(const Calibration& wanted) const override {
+    if (!caps_.flash_calibration) return Device::plan_storage(wanted);
+    return wire::plan_record_storage(wanted);
   }
 
   // wire::CalRequests, used by the write sequence.
@@ -147,12 +107,24 @@ class WireDevice final : public Device, private wire::CalRequests {
   }
 
  private:
+  Result<void> on_stream_start() override {
+    auto r = request(MsgType::kStreamStart, {}, MsgType::kAck, options_.request_timeout_ms);
+    if (!r) return std::unexpected(with_context(r.error(), "stream start"));
+    return {};
+  }
+
+  Result<void> on_stream_stop() override {
+    auto r = request(MsgType::kStreamStop, {}, MsgType::kAck, options_.request_timeout_ms);
+    if (!r && r.error().code != ErrorCode::kDeviceGone) return std::unexpected(with_context(r.error(), "stream stop"));
+    return {};
+  }
+
   Result<proto::CalInfo> cal_request(MsgType type, std::span<const std::uint8_t> payload,
                                      int timeout_ms, int* attempts_used = nullptr) {
     auto r = request(type, payload, MsgType::kCalInfo, timeout_ms, attempts_used);
     if (!r) return std::unexpected(r.error());
     auto info = proto::parse_cal_info(r->payload);
-    if (!info) return fail(ErrorCode::kProtocol, name_ + ": bad CAL_INFO: " + info.error().message);
+    if (!info) return fail(ErrorCode::kProtocol, name() + ": bad CAL_INFO: " + info.error().message);
     return info;
   }
 
@@ -188,16 +160,15 @@ class WireDevice final : public Device, private wire::CalRequests {
 
   Result<Reply> exchange(MsgType type, std::span<const std::uint8_t> payload, int timeout_ms, int attempts,
                          int* attempts_used) {
-    if (gone_.load()) return fail(ErrorCode::kDeviceGone, name_ + ": device gone");
+    if (gone()) return std::unexpected(gone_error());
     const std::uint16_t seq = next_seq_++;
     proto::EncodedFrame frame{};
     auto n = proto::encode_frame(type, seq, payload, frame);
     if (!n) return std::unexpected(n.error());
-    Error last{ErrorCode::kTimeout, "no attempt"};
     for (int attempt = 1; attempt <= attempts; ++attempt) {
       if (attempts_used != nullptr) *attempts_used = attempt;
       mailbox_.expect(seq);
-      auto w = transport_->write(std::span(frame.data(), *n), options_.write_timeout_ms);
+      auto w = transport().write(std::span(frame.data(), *n), options_.write_timeout_ms);
       if (!w) {
         mailbox_.cancel(seq);
         if (w.error().code == ErrorCode::kDeviceGone) mark_gone(w.error());
@@ -205,9 +176,8 @@ class WireDevice final : public Device, private wire::CalRequests {
       }
       auto r = mailbox_.wait(seq, std::chrono::milliseconds(timeout_ms));
       if (r || r.error().code != ErrorCode::kTimeout) return r;
-      last = r.error();
     }
-    return fail(ErrorCode::kTimeout, name_ + ": " + std::string(proto::msg_type_name(type)) + " unanswered after " +
+    return fail(ErrorCode::kTimeout, name() + ": " + std::string(proto::msg_type_name(type)) + " unanswered after " +
                                          std::to_string(attempts) + " attempt(s) of " + std::to_string(timeout_ms) +
                                          " ms");
   }
@@ -215,21 +185,21 @@ class WireDevice final : public Device, private wire::CalRequests {
   Result<void> probe() {
     // A lone delimiter terminates any partial frame the device may be holding.
     const std::array<std::uint8_t, 1> delimiter{0};
-    if (auto w = transport_->write(delimiter, options_.write_timeout_ms); !w) {
+    if (auto w = transport().write(delimiter, options_.write_timeout_ms); !w) {
       return std::unexpected(with_context(w.error(), "probe"));
     }
     auto r = [&] {
       std::lock_guard call_lock(call_mutex_);
       return exchange(MsgType::kGetInfo, {}, options_.probe_timeout_ms, options_.probe_attempts, nullptr);
     }();
-    if (!r) return fail(r.error().code, name_ + ": probe (GET_INFO): " + r.error().message);
+    if (!r) return fail(r.error().code, name() + ": probe (GET_INFO): " + r.error().message);
     if (r->type != MsgType::kInfo) {
-      return fail(ErrorCode::kProtocol, name_ + ": probe answered with " +
+      return fail(ErrorCode::kProtocol, name() + ": probe answered with " +
                                             std::string(proto::msg_type_name(r->type)));
     }
     auto info = proto::parse_info(r->payload);
-    if (!info) return fail(ErrorCode::kProtocol, name_ + ": bad INFO: " + info.error().message);
-    if (info->serial.empty()) return fail(ErrorCode::kProtocol, name_ + ": INFO has no serial number");
+    if (!info) return fail(ErrorCode::kProtocol, name() + ": bad INFO: " + info.error().message);
+    if (info->serial.empty()) return fail(ErrorCode::kProtocol, name() + ": INFO has no serial number");
     identity_ = Identity{"calibd-wire", info->vendor, info->model, info->serial, info->firmware};
     caps_.gyro = (info->capabilities & proto::kCapGyro) != 0;
     caps_.temperature = (info->capabilities & proto::kCapTemperature) != 0;
@@ -243,67 +213,14 @@ class WireDevice final : public Device, private wire::CalRequests {
     return {};
   }
 
-  void detach_ring() {
-    std::lock_guard lock(ring_mutex_);
-    ring_ = nullptr;
+  void on_gone(const Error& why) override { mailbox_.fail_all(Error{ErrorCode::kDeviceGone, why.message}); }
+
+  // Reader thread.
+  void on_bytes(std::span<const std::uint8_t> bytes) override {
+    decoder_.feed(bytes, [this](const proto::FrameView& f) { on_frame(f); });
+    publish_decoder_stats();
   }
 
-  void mark_gone(const Error& why) {
-    if (gone_.exchange(true)) return;
-    mailbox_.fail_all(Error{ErrorCode::kDeviceGone, why.message});
-  }
-
-  void stop_reader() {
-    if (reader_.joinable()) {
-      stop_.store(true);
-      const std::uint64_t one = 1;
-      [[maybe_unused]] auto w = ::write(wake_fd_, &one, sizeof one);
-      reader_.join();
-    }
-    if (wake_fd_ >= 0) ::close(wake_fd_);
-    wake_fd_ = -1;
-    transport_->close();
-  }
-
-  void reader_main() noexcept {
-    try {
-      reader_loop();
-    } catch (const std::exception& e) {
-      mark_gone(Error{ErrorCode::kInternal, std::string("reader thread: ") + e.what()});
-    } catch (...) {
-      mark_gone(Error{ErrorCode::kInternal, "reader thread: unknown exception"});
-    }
-  }
-
-  void reader_loop() {
-    std::array<std::uint8_t, 8192> buf{};
-    while (!stop_.load(std::memory_order_relaxed)) {
-      auto ready = wait_readable(*transport_, wake_fd_, 200);
-      if (!ready) {
-        mark_gone(ready.error());
-        return;
-      }
-      if (!*ready) continue;
-      for (int burst = 0; burst < 16; ++burst) {  // drain, then go back to poll
-        auto n = transport_->read(buf);
-        if (!n) {
-          mark_gone(n.error());
-          return;
-        }
-        if (*n == 0) break;
-        std::lock_guard lock(ring_mutex_);
-        decoder_.feed(std::span<const std::uint8_t>(buf.data(), *n),
-                      [this](const proto::FrameView& f) { on_frame(f); });
-        publish_decoder_stats();
-        if (ring_ != nullptr) {
-          ring_overruns_.store(ring_->overruns() - ring_overruns_base_, std::memory_order_relaxed);
-        }
-        if (*n < buf.size()) break;
-      }
-    }
-  }
-
-  // Runs on the reader thread with ring_mutex_ held.
   void on_frame(const proto::FrameView& f) {
     switch (f.header.type) {
       case MsgType::kSamples: {
@@ -311,15 +228,11 @@ class WireDevice final : public Device, private wire::CalRequests {
           frames_rejected_extra_++;
           return;
         }
-        std::uint64_t gaps = 0;
         for (std::uint8_t i = 0; i < batch_.count; ++i) {
-          const proto::Sample& s = batch_.samples[i];
-          if (ring_ == nullptr) continue;  // not streaming: stale batches are dropped
-          gaps += seq_.observe(s.seq);
-          ring_->try_push(s);
-          samples_received_.fetch_add(1, std::memory_order_relaxed);
+          const proto::Sample& w = batch_.samples[i];
+          samples_[i] = Sample{w.seq, w.t_us, w.accel, w.gyro, w.temp_centi_c, w.flags};
         }
-        if (gaps != 0) sequence_gaps_.fetch_add(gaps, std::memory_order_relaxed);
+        push_samples(std::span<const Sample>(samples_.data(), batch_.count));
         return;
       }
       case MsgType::kAck: {
@@ -339,8 +252,7 @@ class WireDevice final : public Device, private wire::CalRequests {
   }
 
   void publish_decoder_stats() {
-    frames_rejected_.store(decoder_.stats().frames_rejected + frames_rejected_extra_, std::memory_order_relaxed);
-    bytes_discarded_.store(decoder_.stats().bytes_discarded, std::memory_order_relaxed);
+    set_framing_counts(decoder_.stats().frames_rejected + frames_rejected_extra_, decoder_.stats().bytes_discarded);
   }
 
   // Stats first, so a caller woken by this reply sees the counts of everything before it.
@@ -349,34 +261,17 @@ class WireDevice final : public Device, private wire::CalRequests {
     mailbox_.deliver(seq, Reply{f.header.type, {f.payload.begin(), f.payload.end()}});
   }
 
-  std::unique_ptr<Transport> transport_;
   WireOptions options_;
-  std::string name_;
-  Identity identity_;
-  Capabilities caps_;
-
-  int wake_fd_ = -1;
-  std::thread reader_;
-  std::atomic<bool> stop_{false};
-  std::atomic<bool> gone_{false};
 
   std::mutex call_mutex_;  // one request at a time
   std::uint16_t next_seq_ = 1;
   wire::Mailbox mailbox_;
 
-  std::mutex ring_mutex_;  // guards ring_ and the reader's use of it
-  SampleRing* ring_ = nullptr;
-  std::uint64_t ring_overruns_base_ = 0;
-  SeqTracker seq_;
+  // Reader thread only.
   proto::FrameDecoder decoder_;
   proto::SampleBatch batch_{};
+  std::array<Sample, proto::kMaxSamplesPerBatch> samples_{};
   std::uint64_t frames_rejected_extra_ = 0;
-
-  std::atomic<std::uint64_t> samples_received_{0};
-  std::atomic<std::uint64_t> sequence_gaps_{0};
-  std::atomic<std::uint64_t> ring_overruns_{0};
-  std::atomic<std::uint64_t> frames_rejected_{0};
-  std::atomic<std::uint64_t> bytes_discarded_{0};
 };
 
 }  // namespace

@@ -4,16 +4,27 @@
 // unknown option keys, option values with '=' or ':' in them.
 #include <charconv>
 #include <cstdio>
-#include <set>
 
 #include "calib/drivers/device_spec.hpp"
+#include "calib/drivers/family.hpp"
+#include "calib/drivers/registry.hpp"
 
 namespace calib::drivers {
 namespace {
 
-const std::set<std::string, std::less<>> kKnownOptions = {
-    "family", "baud", "rtscts", "serial", "units", "time", "counts_per_g", "rate",
-    "probe_ms", "interface", "ep_in", "ep_out", "detach"};
+// A key the transport or any of `families` declares (the values are checked when the
+// family is known, at open).
+bool known_option(std::string_view key, FamilyList families) {
+  for (const auto& o : transport_options()) {
+    if (o.key == key) return true;
+  }
+  for (const auto* f : families) {
+    for (const auto& o : f->options) {
+      if (o.key == key) return true;
+    }
+  }
+  return false;
+}
 
 Result<std::uint16_t> parse_hex16(std::string_view s, const char* what) {
   if (s.empty() || s.size() > 4) return fail(ErrorCode::kInvalidArgument, std::string(what) + " must be 1-4 hex digits");
@@ -25,7 +36,7 @@ Result<std::uint16_t> parse_hex16(std::string_view s, const char* what) {
   return v;
 }
 
-Result<void> parse_options(std::string_view text, DeviceSpec& spec) {
+Result<void> parse_options(std::string_view text, DeviceSpec& spec, FamilyList families) {
   while (!text.empty()) {
     const std::size_t amp = text.find('&');
     std::string_view item = text.substr(0, amp);
@@ -35,7 +46,7 @@ Result<void> parse_options(std::string_view text, DeviceSpec& spec) {
       return fail(ErrorCode::kInvalidArgument, "option '" + std::string(item) + "' is not key=value");
     }
     std::string key(item.substr(0, eq));
-    if (!kKnownOptions.contains(key)) return fail(ErrorCode::kInvalidArgument, "unknown option '" + key + "'");
+    if (!known_option(key, families)) return fail(ErrorCode::kInvalidArgument, "unknown option '" + key + "'");
     if (!spec.options.emplace(key, std::string(item.substr(eq + 1))).second) {
       return fail(ErrorCode::kInvalidArgument, "option '" + key + "' given twice");
     }
@@ -45,12 +56,14 @@ Result<void> parse_options(std::string_view text, DeviceSpec& spec) {
 
 }  // namespace
 
-Result<DeviceSpec> parse_device_spec(std::string_view text) {
+Result<DeviceSpec> parse_device_spec(std::string_view text) { return parse_device_spec(text, device_families()); }
+
+Result<DeviceSpec> parse_device_spec(std::string_view text, FamilyList families) {
   DeviceSpec spec;
   const std::size_t q = text.find('?');
   std::string_view head = text.substr(0, q);
   if (q != std::string_view::npos) {
-    if (auto r = parse_options(text.substr(q + 1), spec); !r) return std::unexpected(r.error());
+    if (auto r = parse_options(text.substr(q + 1), spec, families); !r) return std::unexpected(r.error());
   }
   auto take_path = [&](std::string_view rest) -> Result<void> {
     if (rest.empty()) return fail(ErrorCode::kInvalidArgument, "spec '" + std::string(text) + "' has no path");

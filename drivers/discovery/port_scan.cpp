@@ -8,7 +8,9 @@
 // or phantom 8250 ports, and probing them would write into them; name them with a spec.
 // No USB bus: an empty list.
 #include <algorithm>
+#include <fstream>
 #include <system_error>
+#include <tuple>
 
 #include "calib/drivers/discovery.hpp"
 #include "calib/drivers/usb_transport.hpp"
@@ -29,6 +31,25 @@ std::string serial_from_by_id(const std::string& name) {
   return us == std::string::npos ? std::string() : s.substr(us + 1);
 }
 
+// The USB vendor/product ids of the device behind tty `name`: /sys/class/tty/<name>/device
+// is the USB interface (ttyACM) or a child of it (ttyUSB); idVendor/idProduct sit on the USB
+// device a level or two up. {0, 0} when there is none (not USB, test roots).
+std::pair<std::uint16_t, std::uint16_t> usb_ids_of_tty(const std::string& name, const DiscoveryRoots& roots) {
+  std::error_code ec;
+  fs::path dir = fs::canonical(roots.sys / "class" / "tty" / name / "device", ec);
+  if (ec) return {0, 0};
+  for (int up = 0; up < 3 && !dir.empty(); ++up, dir = dir.parent_path()) {
+    std::ifstream vid(dir / "idVendor");
+    std::ifstream pid(dir / "idProduct");
+    unsigned v = 0;
+    unsigned p = 0;
+    if (vid >> std::hex >> v && pid >> std::hex >> p) {
+      return {static_cast<std::uint16_t>(v), static_cast<std::uint16_t>(p)};
+    }
+  }
+  return {0, 0};
+}
+
 std::vector<PortCandidate> scan_watch_dir(const WatchDir& w, const DiscoveryRoots& roots) {
   std::vector<PortCandidate> out;
   std::error_code ec;
@@ -41,7 +62,9 @@ std::vector<PortCandidate> scan_watch_dir(const WatchDir& w, const DiscoveryRoot
     if (w.require_sysfs_tty && !fs::exists(roots.sys / "class" / "tty" / name / "device", ec)) continue;
     const fs::path resolved = fs::canonical(entry.path(), ec);
     if (ec) continue;  // dangling symlink or removed meanwhile
-    out.push_back({w.spec_prefix + entry.path().string(), resolved.string(), by_id ? serial_from_by_id(name) : ""});
+    PortCandidate c{w.spec_prefix + entry.path().string(), resolved.string(), by_id ? serial_from_by_id(name) : ""};
+    if (w.spec_prefix.empty()) std::tie(c.usb_vendor_id, c.usb_product_id) = usb_ids_of_tty(resolved.filename().string(), roots);
+    out.push_back(std::move(c));
   }
   std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.spec < b.spec; });
   return out;
@@ -89,8 +112,8 @@ std::vector<PortCandidate> enumerate_usb_candidates(std::uint16_t vendor_id, std
     spec.vendor_id = d.vendor_id;
     spec.product_id = d.product_id;
     spec.usb_serial = d.serial;
-    out.push_back({format_device_spec(spec),
-                   "usb-bus" + std::to_string(d.bus) + "-addr" + std::to_string(d.address), d.serial});
+    out.push_back({format_device_spec(spec), "usb-bus" + std::to_string(d.bus) + "-addr" + std::to_string(d.address),
+                   d.serial, d.vendor_id, d.product_id});
   }
   return out;
 }

@@ -3,9 +3,14 @@
 // non-blocking byte pipe with low latency. Failures survived: the path is a symlink to a
 // pty (tests, mock device), the port vanishes (EIO/ENODEV, hang-up with a 0-byte read),
 // the driver does not support ASYNC_LOW_LATENCY (ptys) or has no FTDI latency_timer
-// (ignored), an unsupported baud (error value).
+// (ignored), an unsupported baud (error value), a port another program holds (kBusy,
+// "port already in use"): the port is opened exclusively with an advisory flock(LOCK_EX) on
+// the device node (which also holds against root, unlike TIOCEXCL) plus TIOCEXCL (which also
+// stops programs that do not flock, e.g. a serial monitor, unless they are root); close()
+// clears TIOCEXCL before closing so the next user is not locked out.
 #include <fcntl.h>
 #include <linux/serial.h>
+#include <sys/file.h>
 #include <poll.h>
 #include <sys/ioctl.h>
 #include <termios.h>
@@ -64,12 +69,19 @@ class SerialTransport final : public Transport {
     const int fd = ::open(path_.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
     if (fd < 0) {
       const int err = errno;
+      if (err == EBUSY) return fail(ErrorCode::kBusy, name_ + ": port already in use (opened exclusively by another program)");
       const ErrorCode code = err == ENOENT ? ErrorCode::kNotFound
                              : (err == EACCES || err == EPERM) ? ErrorCode::kPermission
-                             : err == EBUSY ? ErrorCode::kBusy
-                                            : ErrorCode::kIo;
+                                                               : ErrorCode::kIo;
       return fail(code, name_ + ": " + detail::errno_text("open", err));
     }
+    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+      const int err = errno;
+      ::close(fd);
+      if (err == EWOULDBLOCK) return fail(ErrorCode::kBusy, name_ + ": port already in use (locked by another program)");
+      return fail(ErrorCode::kIo, name_ + ": " + detail::errno_text("flock", err));
+    }
+    ::ioctl(fd, TIOCEXCL);  // best effort: some ttys refuse it, the flock still holds
     fd_ = fd;
     if (auto r = apply(params_); !r) {
       close();
@@ -79,7 +91,10 @@ class SerialTransport final : public Transport {
   }
 
   void close() noexcept override {
-    if (fd_ >= 0) ::close(fd_);
+    if (fd_ >= 0) {
+      ::ioctl(fd_, TIOCNXCL);
+      ::close(fd_);  // releases the flock
+    }
     fd_ = -1;
   }
   bool is_open() const noexcept override { return fd_ >= 0; }

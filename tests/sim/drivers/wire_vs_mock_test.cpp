@@ -13,6 +13,7 @@
 #include "calib/drivers/discovery.hpp"
 #include "calib/drivers/registry.hpp"
 #include "calib/drivers/wire_device.hpp"
+#include "calibd_wire/record_mapping.hpp"
 #include "mock_process.hpp"
 
 namespace calib::drivers {
@@ -20,7 +21,7 @@ namespace {
 
 using testing::MockProcess;
 
-cal_record make_record() {
+Calibration make_calibration() {
   cal_record r{};
   r.model_id = CAL_MODEL_M9;
   const float k = 9.80665F / 2048.0F;
@@ -32,7 +33,7 @@ cal_record make_record() {
   r.ref_temp_c = 25.0F;
   r.g_mps2 = 9.80665F;
   r.calibrated_unix_s = 1'800'000'000ULL;
-  return r;
+  return wire::calibration_from_record(r);
 }
 
 Result<std::unique_ptr<Device>> open_mock(const MockProcess& mock, int index = -1) {
@@ -60,8 +61,8 @@ TEST(WireVsMock, StreamsContiguousSequence) {
   ASSERT_TRUE(dev) << dev.error().message;
   SampleRing ring(8192);
   ASSERT_TRUE((*dev)->start_stream(ring));
-  std::vector<proto::Sample> got;
-  std::array<proto::Sample, 256> buf{};
+  std::vector<Sample> got;
+  std::array<Sample, 256> buf{};
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
   while (got.size() < 2000 && std::chrono::steady_clock::now() < deadline) {
     const std::size_t n = ring.pop_bulk(buf);
@@ -90,17 +91,18 @@ TEST(WireVsMock, WriteCalibrationRoundTrip) {
   ASSERT_TRUE((*dev)->capabilities().flash_calibration);
   auto before = (*dev)->read_calibration();
   ASSERT_TRUE(before) << before.error().message;
-  auto r = (*dev)->write_calibration(make_record());
+  auto r = (*dev)->write_calibration(make_calibration(), before->generation + 1);
   ASSERT_TRUE(r) << r.error().message;
-  EXPECT_TRUE(r->has_record);
+  EXPECT_TRUE(r->has_calibration);
   EXPECT_EQ(r->generation, before->generation + 1);
   auto after = (*dev)->read_calibration();
   ASSERT_TRUE(after);
   EXPECT_EQ(after->generation, r->generation);
-  EXPECT_FLOAT_EQ(after->record.bias[1], -20.0F);
-  cal_record second = make_record();
-  second.bias[0] = 11.0F;
-  auto r2 = (*dev)->write_calibration(second);
+  EXPECT_DOUBLE_EQ(after->value.bias[1], -20.0);
+  EXPECT_EQ(after->value, make_calibration());
+  Calibration second = make_calibration();
+  second.bias[0] = 11.0;
+  auto r2 = (*dev)->write_calibration(second, r->generation + 1);
   ASSERT_TRUE(r2) << r2.error().message;
   EXPECT_EQ(r2->generation, r->generation + 1);
 }
@@ -112,14 +114,14 @@ TEST(WireVsMock, NakWritesKeepOldRecord) {
   ASSERT_TRUE(dev) << dev.error().message;
   auto before = (*dev)->read_calibration();
   ASSERT_TRUE(before);
-  auto r = (*dev)->write_calibration(make_record());
+  auto r = (*dev)->write_calibration(make_calibration(), before->generation + 1);
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, ErrorCode::kNak) << r.error().message;
-  EXPECT_NE(r.error().message.find("write calibration: "), std::string::npos) << r.error().message;
+  EXPECT_EQ(r.error().message.rfind("stage: ", 0), 0U) << r.error().message;
   auto after = (*dev)->read_calibration();
   ASSERT_TRUE(after);
   EXPECT_EQ(after->generation, before->generation);
-  EXPECT_EQ(after->has_record, before->has_record);
+  EXPECT_EQ(after->has_calibration, before->has_calibration);
 }
 
 TEST(WireVsMock, KilledMockIsDeviceGone) {
@@ -144,7 +146,7 @@ TEST(WireVsMock, InjectedFaultsAreCountedNotFatal) {
   ASSERT_TRUE(dev) << dev.error().message;
   SampleRing ring(16384);
   ASSERT_TRUE((*dev)->start_stream(ring));
-  std::array<proto::Sample, 256> buf{};
+  std::array<Sample, 256> buf{};
   std::uint64_t consumed = 0;
   const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(1500);
   while (std::chrono::steady_clock::now() < end) {

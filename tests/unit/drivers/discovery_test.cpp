@@ -283,7 +283,7 @@ TEST(Hotplug, AppearDisappearAndSerialDeduplication) {
   disc->reset();
 }
 
-TEST(Hotplug, ProbeFailureIsAnEventNotACrash) {
+TEST(Hotplug, SilentPortIsReportedUnidentifiedNotOpened) {
   testing::TempDir dir;
   testing::Pty silent;  // nobody answers on the master
   HotplugOptions opt;
@@ -294,8 +294,26 @@ TEST(Hotplug, ProbeFailureIsAnEventNotACrash) {
   fs::create_symlink(silent.slave_path, dir.path / "imu9");
   auto ev = wait_events(**disc, 1, 5000);
   ASSERT_EQ(ev.size(), 1U);
-  EXPECT_EQ(ev[0].kind, DeviceEventKind::kProbeFailed);
-  EXPECT_FALSE(ev[0].error.empty());
+  EXPECT_EQ(ev[0].kind, DeviceEventKind::kUnidentified);
+  EXPECT_EQ(ev[0].device, nullptr);
+  EXPECT_NE(ev[0].error.find("text-stream: no match"), std::string::npos) << ev[0].error;
+  EXPECT_NE(ev[0].error.find("calibd-wire: no match"), std::string::npos) << ev[0].error;
+}
+
+TEST(Hotplug, NamedFamilyOpensWithoutTheProbeChain) {
+  testing::TempDir dir;
+  testing::Pty silent;
+  HotplugOptions opt;
+  opt.dirs = {{dir.path, "imu", false, ""}};
+  opt.rescan_interval_ms = 200;
+  auto disc = DeviceDiscovery::create(opt, {{"family", "calibd-wire"}, {"probe_ms", "30"}});
+  ASSERT_TRUE(disc);
+  fs::create_symlink(silent.slave_path, dir.path / "imu9");
+  auto ev = wait_events(**disc, 1, 5000);
+  ASSERT_EQ(ev.size(), 1U);
+  EXPECT_EQ(ev[0].kind, DeviceEventKind::kProbeFailed);  // its own GET_INFO probe timed out
+  EXPECT_EQ(ev[0].family, "calibd-wire");
+  EXPECT_NE(ev[0].error.find("GET_INFO"), std::string::npos) << ev[0].error;
 }
 
 }  // namespace

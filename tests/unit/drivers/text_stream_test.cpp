@@ -108,9 +108,9 @@ TEST(TextStreamDevice, StreamsParsedSamplesAndCountsJunk) {
   SampleRing ring(64);
   ASSERT_TRUE(d.start_stream(ring));
   rig.send("1.0,0.5,-0.25,0.0\r\nnot,a,sample\n# comment\n2.0;0;0;1\n");
-  std::vector<proto::Sample> got;
+  std::vector<Sample> got;
   for (int i = 0; i < 200 && got.size() < 2; ++i) {
-    proto::Sample s;
+    Sample s;
     while (ring.try_pop(s)) got.push_back(s);
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
@@ -128,10 +128,10 @@ TEST(TextStreamDevice, StreamsParsedSamplesAndCountsJunk) {
 TEST(TextStreamDevice, CalibrationIsHostSide) {
   TextRig rig("0,0,1\n", opts());
   ASSERT_TRUE(rig.dev);
-  EXPECT_EQ((*rig.dev)->write_calibration(cal_record{}).error().code, ErrorCode::kUnsupported);
+  EXPECT_EQ((*rig.dev)->write_calibration(Calibration{}, 1).error().code, ErrorCode::kUnsupported);
   EXPECT_EQ((*rig.dev)->read_calibration().error().code, ErrorCode::kUnsupported);
   EXPECT_EQ((*rig.dev)->set_rate(100).error().code, ErrorCode::kUnsupported);
-  EXPECT_TRUE((*rig.dev)->set_output_mode(proto::OutputMode::kRaw));
+  EXPECT_TRUE((*rig.dev)->set_output_mode(OutputMode::kRaw));
 }
 
 TEST(TextStreamDevice, OverlongLineIsDiscarded) {

@@ -12,6 +12,7 @@
 #include "calibd_wire/cal_compare.hpp"
 #include "calibd_wire/cal_write.hpp"
 #include "calibd_wire/mailbox.hpp"
+#include "calibd_wire/record_mapping.hpp"
 #include "fake_wire_peer.hpp"
 
 namespace calib::drivers {
@@ -30,10 +31,10 @@ struct Rig {
   }
 };
 
-std::uint64_t drain_until(SampleRing& ring, std::uint64_t want, std::vector<proto::Sample>& out,
+std::uint64_t drain_until(SampleRing& ring, std::uint64_t want, std::vector<Sample>& out,
                           int timeout_ms) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
-  std::array<proto::Sample, 256> buf{};
+  std::array<Sample, 256> buf{};
   while (out.size() < want && std::chrono::steady_clock::now() < deadline) {
     const std::size_t n = ring.pop_bulk(buf);
     out.insert(out.end(), buf.begin(), buf.begin() + static_cast<long>(n));
@@ -54,6 +55,8 @@ cal_record sample_record() {
   r.calibrated_unix_s = 1'800'000'000ULL;
   return r;
 }
+
+Calibration sample_calibration() { return wire::calibration_from_record(sample_record()); }
 
 TEST(WireDevice, ProbeReadsIdentityThroughGarbage) {
   Rig rig({});
@@ -76,7 +79,7 @@ TEST(WireDevice, StreamsContiguousSamples) {
   ASSERT_TRUE(rig.dev);
   SampleRing ring(4096);
   ASSERT_TRUE((*rig.dev)->start_stream(ring));
-  std::vector<proto::Sample> got;
+  std::vector<Sample> got;
   drain_until(ring, 500, got, 5000);
   ASSERT_TRUE((*rig.dev)->stop_stream());
   ASSERT_GE(got.size(), 500U);
@@ -95,7 +98,7 @@ TEST(WireDevice, CountsSequenceGaps) {
   ASSERT_TRUE(rig.dev);
   SampleRing ring(4096);
   ASSERT_TRUE((*rig.dev)->start_stream(ring));
-  std::vector<proto::Sample> got;
+  std::vector<Sample> got;
   drain_until(ring, 1000, got, 5000);
   ASSERT_TRUE((*rig.dev)->stop_stream());
   std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -121,19 +124,21 @@ TEST(WireDevice, WriteCalibrationStagesVerifiesCommitsAndConfirms) {
   ASSERT_TRUE(rig.dev);
   auto before = (*rig.dev)->read_calibration();
   ASSERT_TRUE(before);
-  EXPECT_FALSE(before->has_record);
-  auto r = (*rig.dev)->write_calibration(sample_record());
+  EXPECT_FALSE(before->has_calibration);
+  auto r = (*rig.dev)->write_calibration(sample_calibration(), 1);
   ASSERT_TRUE(r) << r.error().message;
   EXPECT_EQ(r->generation, 1U);
   EXPECT_EQ(rig.peer->active_generation(), 1U);
-  cal_record second = sample_record();
-  second.bias[0] = 1.0F;
-  auto r2 = (*rig.dev)->write_calibration(second);
+  Calibration second = sample_calibration();
+  second.bias[0] = 1.0;
+  auto r2 = (*rig.dev)->write_calibration(second, 2);
   ASSERT_TRUE(r2) << r2.error().message;
   EXPECT_EQ(r2->generation, 2U);
   auto now = (*rig.dev)->read_calibration();
   ASSERT_TRUE(now);
-  EXPECT_FLOAT_EQ(now->record.bias[0], 1.0F);
+  EXPECT_DOUBLE_EQ(now->value.bias[0], 1.0);
+  EXPECT_EQ(now->value, second);
+  EXPECT_EQ(now->location.rfind("flash slot ", 0), 0U) << now->location;
 }
 
 TEST(WireDevice, WriteCalibrationNakNamesStepAndKeepsOldRecord) {
@@ -141,7 +146,7 @@ TEST(WireDevice, WriteCalibrationNakNamesStepAndKeepsOldRecord) {
   opt.nak_writes = true;
   Rig rig(opt);
   ASSERT_TRUE(rig.dev);
-  auto r = (*rig.dev)->write_calibration(sample_record());
+  auto r = (*rig.dev)->write_calibration(sample_calibration(), 1);
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, ErrorCode::kNak);
   EXPECT_NE(r.error().message.find("stage"), std::string::npos) << r.error().message;
@@ -153,7 +158,7 @@ TEST(WireDevice, WriteCalibrationReadBackMismatchStopsBeforeCommit) {
   opt.corrupt_staged = true;
   Rig rig(opt);
   ASSERT_TRUE(rig.dev);
-  auto r = (*rig.dev)->write_calibration(sample_record());
+  auto r = (*rig.dev)->write_calibration(sample_calibration(), 1);
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, ErrorCode::kVerifyFailed);
   EXPECT_NE(r.error().message.find("bias[1]"), std::string::npos) << r.error().message;
@@ -163,11 +168,18 @@ TEST(WireDevice, WriteCalibrationReadBackMismatchStopsBeforeCommit) {
 TEST(WireDevice, InvalidRecordRejectedBeforeTouchingDevice) {
   Rig rig({});
   ASSERT_TRUE(rig.dev);
-  cal_record bad = sample_record();
-  bad.model_id = 999;
-  auto r = (*rig.dev)->write_calibration(bad);
+  Calibration bad = sample_calibration();
+  bad.model = "m99";
+  auto r = (*rig.dev)->write_calibration(bad, 1);
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument);
+  EXPECT_EQ(r.error().message.rfind("record: ", 0), 0U) << r.error().message;
+  Calibration huge = sample_calibration();
+  huge.bias[2] = 1e39;
+  auto r2 = (*rig.dev)->write_calibration(huge, 1);
+  ASSERT_FALSE(r2);
+  EXPECT_NE(r2.error().message.find("bias[2]"), std::string::npos) << r2.error().message;
+  EXPECT_EQ(rig.peer->active_generation(), 0U);
 }
 
 TEST(WireDevice, SilentPeerTimesOutProbe) {
@@ -216,7 +228,7 @@ TEST(WireDevice, LostCommitReplyIsResolvedByCalRead) {
   wopt.flash_timeout_ms = 50;
   Rig rig(opt, wopt);
   ASSERT_TRUE(rig.dev);
-  auto r = (*rig.dev)->write_calibration(sample_record());
+  auto r = (*rig.dev)->write_calibration(sample_calibration(), 1);
   ASSERT_TRUE(r) << r.error().message;
   EXPECT_EQ(r->generation, 1U);
   EXPECT_EQ(rig.peer->commits(), 1);  // the retry was refused (no_staged), not written twice
@@ -293,7 +305,7 @@ TEST(CalWrite, StepsNamedInErrors) {
   auto r3 = wire::write_calibration_sequence(nak, sample_record());
   ASSERT_FALSE(r3);
   EXPECT_EQ(r3.error().code, ErrorCode::kNak);
-  EXPECT_EQ(r3.error().message.rfind("write calibration: commit: ", 0), 0U) << r3.error().message;
+  EXPECT_EQ(r3.error().message.rfind("commit: ", 0), 0U) << r3.error().message;
 
   ScriptedCal reload;
   reload.corrupt_confirm = true;
@@ -301,6 +313,42 @@ TEST(CalWrite, StepsNamedInErrors) {
   ASSERT_FALSE(r4);
   EXPECT_EQ(r4.error().code, ErrorCode::kVerifyFailed);
   EXPECT_NE(r4.error().message.find("reloaded from flash differs in matrix[8]"), std::string::npos);
+}
+
+TEST(RecordMapping, RoundTripsAndSaysWhatItCannotStore) {
+  const Calibration c = sample_calibration();
+  EXPECT_EQ(c.model, "m9");
+  auto rec = wire::record_from_calibration(c, 5);
+  ASSERT_TRUE(rec);
+  EXPECT_EQ(rec->generation, 5U);
+  EXPECT_EQ(rec->model_id, CAL_MODEL_M9);
+  EXPECT_EQ(rec->flags, 0);
+  EXPECT_EQ(wire::calibration_from_record(*rec), c);
+
+  Calibration qt = c;
+  qt.model = "m12qt";
+  qt.quadratic = {1e-7, 0.0, 0.0};
+  qt.bias_tc = {0.5, 0.0, 0.0};
+  qt.ref_temp_c = 25.0;
+  auto rq = wire::record_from_calibration(qt, 1);
+  ASSERT_TRUE(rq);
+  EXPECT_EQ(rq->model_id, CAL_MODEL_M12Q);
+  EXPECT_EQ(rq->flags, CAL_FLAG_QUADRATIC | CAL_FLAG_TEMPERATURE);
+  EXPECT_EQ(wire::calibration_from_record(*rq).model, "m12qt");
+  EXPECT_TRUE(wire::plan_record_storage(qt).complete);
+
+  Calibration dropped = qt;
+  dropped.model = "m9";  // carries neither quadratic nor temperature terms
+  const StoragePlan plan = wire::plan_record_storage(dropped);
+  EXPECT_FALSE(plan.complete);
+  EXPECT_EQ(plan.host_side, "quadratic terms, temperature terms");
+  EXPECT_EQ(plan.on_device.quadratic, (std::array<double, 3>{}));
+  EXPECT_EQ(plan.on_device.matrix[0], static_cast<double>(static_cast<float>(c.matrix[0])));
+
+  Calibration unknown = c;
+  unknown.model = "poly7";
+  EXPECT_FALSE(wire::record_from_calibration(unknown, 1));
+  EXPECT_FALSE(wire::plan_record_storage(unknown).complete);
 }
 
 TEST(CalCompare, NamesFirstDifferingField) {

@@ -4,6 +4,8 @@
 // Threading: each device has one reader thread that only reads, decodes, pushes into the
 // ring attached by start_stream() and routes replies (drivers start it when the device is
 // opened, because probing needs it too, and stop it in the destructor; see docs/drivers.md).
+// Most families derive from StreamingDevice (drivers/common/streaming_device.hpp), which owns
+// that thread, the ring port and the statistics.
 // Request/response calls (read_calibration, write_calibration, set_*) may be
 // made from any one thread at a time while streaming; they block up to their deadline and
 // must never be called on the daemon's event-loop thread.
@@ -15,13 +17,11 @@
 #include <string>
 #include <vector>
 
-#include "calib/drivers/spsc_ring.hpp"
-#include "calib/proto/wire.hpp"
+#include "calib/drivers/calibration.hpp"
+#include "calib/drivers/sample.hpp"
 #include "calib/result.hpp"
 
 namespace calib::drivers {
-
-using SampleRing = SpscRing<proto::Sample>;
 
 struct Identity {
   std::string family;    // registry name: "calibd-wire", "text-stream", ...
@@ -65,11 +65,25 @@ class Device {
   virtual bool gone() const = 0;
 
   virtual Result<void> set_rate(std::uint32_t rate_hz) = 0;
-  virtual Result<void> set_output_mode(proto::OutputMode mode) = 0;
-  virtual Result<proto::CalInfo> read_calibration() = 0;
-  // Stage → read back and compare field by field → commit → confirm (reload) → compare.
-  // On any failure the device keeps its previous calibration; the error says which step.
-  virtual Result<proto::CalInfo> write_calibration(const cal_record& record) = 0;
+  virtual Result<void> set_output_mode(OutputMode mode) = 0;
+  virtual Result<CalibrationState> read_calibration() = 0;
+  // Writes `value` as generation `generation` (the caller assigns old+1). The device-level
+  // steps (calibd-wire: stage → read back and compare → commit → confirm → compare) happen
+  // inside; on any failure the device keeps its previous calibration and the error message
+  // starts with the failing step ("stage: …", "readback: …", "commit: …", "confirm: …").
+  virtual Result<CalibrationState> write_calibration(const Calibration& value, std::uint32_t generation) = 0;
+  // What of `wanted` this device can hold. Default: all of it when
+  // capabilities().flash_calibration, nothing otherwise.
+  virtual StoragePlan plan_storage(const Calibration& wanted) const {
+    StoragePlan plan;
+    if (capabilities().flash_calibration) {
+      plan.on_device = wanted;
+      plan.complete = true;
+    } else {
+      plan.host_side = "everything (the device stores no calibration)";
+    }
+    return plan;
+  }
 };
 
 }  // namespace calib::drivers

@@ -7,13 +7,15 @@
 //   text   := "text:" PATH ["?" opts]
 //   opts   := KEY "=" VALUE ("&" KEY "=" VALUE)*
 //
-// Options (unknown keys are rejected so typos do not pass silently): family, baud, rtscts,
-// serial, units (counts|g|mps2), time (s|ms|us), counts_per_g, rate, probe_ms, interface,
-// ep_in, ep_out, detach. docs/drivers.md describes each.
+// Options (unknown keys are rejected so typos do not pass silently): the transport options
+// (family, baud, rtscts, interface, ep_in, ep_out, detach) and the options the family
+// descriptors declare (calib/drivers/family.hpp; e.g. text-stream: serial, units, time,
+// counts_per_g, rate, probe_ms). docs/drivers.md describes each.
 #pragma once
 
 #include <cstdint>
 #include <map>
+#include <span>
 #include <string>
 #include <string_view>
 
@@ -38,7 +40,13 @@ struct DeviceSpec {
   bool operator==(const DeviceSpec&) const = default;
 };
 
+struct FamilyDescriptor;
+using FamilyList = std::span<const FamilyDescriptor* const>;
+
+// Keys are checked against the transport options and the built-in families' options.
 Result<DeviceSpec> parse_device_spec(std::string_view text);
+// The same against `families` (tests with a test-only family).
+Result<DeviceSpec> parse_device_spec(std::string_view text, FamilyList families);
 // Canonical text form; parse_device_spec(format_device_spec(s)) == s.
 std::string format_device_spec(const DeviceSpec& spec);
 

@@ -9,7 +9,9 @@
 //                          scan) and turns them into arrival/departure events of *locations*;
 //                          it subscribes before enumerating, so nothing slips between;
 //   DeviceTracker          pure bookkeeping that de-duplicates probed devices by serial;
-//   DeviceDiscovery        monitor + probe (registry) + tracker: events of *devices*.
+//   DeviceDiscovery        monitor + probe chain (probe_chain.hpp) + family open
+//                          (registry) + tracker: events of *devices*, and of ports no
+//                          family recognised.
 // Event delivery for the daemon's event loop: poll fd() for POLLIN, then drain().
 #pragma once
 
@@ -24,6 +26,7 @@
 
 #include "calib/drivers/device.hpp"
 #include "calib/drivers/device_spec.hpp"
+#include "calib/drivers/registry.hpp"
 
 namespace calib::drivers {
 
@@ -37,6 +40,8 @@ struct PortCandidate {
   std::string spec;          // what to open: a device path, "hid:PATH" or "usb:VID:PID[:SERIAL]"
   std::string location;      // canonical key of the node (resolved path, or usb bus-address)
   std::string serial_hint;   // serial seen before probing (by-id name, USB descriptor), may be empty
+  std::uint16_t usb_vendor_id = 0;   // of the USB device behind the node, 0 when unknown
+  std::uint16_t usb_product_id = 0;
   bool operator<(const PortCandidate& o) const { return location < o.location; }
 };
 
@@ -107,23 +112,35 @@ class DeviceTracker {
   std::set<std::string> seen_;                       // every serial ever attached
 };
 
-enum class DeviceEventKind : std::uint8_t { kAttached, kDetached, kProbeFailed };
+enum class DeviceEventKind : std::uint8_t {
+  kAttached,
+  kDetached,
+  kProbeFailed,   // the port could not be opened (e.g. "port already in use"), or the
+                  // identified family's open failed; `error` says why
+  kUnidentified,  // the probe chain ran and no family recognised the port; `error` lists
+                  // what each probe saw. The port is not opened as any family.
+};
 struct DeviceEvent {
   DeviceEventKind kind;
-  std::string serial;                  // empty for kProbeFailed
+  std::string serial;                  // empty for kProbeFailed, kUnidentified
   std::string spec;                    // the spec it was opened from
   bool reconnected = false;            // kAttached: this serial was attached before
   std::shared_ptr<Device> device;      // kAttached only
-  std::string error;                   // kProbeFailed only
+  std::string error;                   // kProbeFailed, kUnidentified
+  std::string family;                  // kAttached; kProbeFailed when a family was identified
 };
 
-// Monitor + probe + tracker. Arrivals are probed (registry open_device) on the monitor's
-// worker thread; a device whose serial is already attached is closed again (duplicate).
-// A location's departure, or the device reporting gone(), detaches it.
+// Monitor + probe chain + tracker. Arrivals are handled on the worker thread: a spec that
+// names its family (via `spec_options`, e.g. family=calibd-wire) is opened as that family;
+// otherwise the port is opened (exclusively), the probe chain identifies its family and that
+// family opens it on the same transport (a `serial` option the family declares is given the
+// port's serial hint when the spec has none). A device whose serial is already attached is
+// closed again (duplicate). A location's departure, or the device reporting gone(), detaches it.
 class DeviceDiscovery {
  public:
   static Result<std::unique_ptr<DeviceDiscovery>> create(HotplugOptions options,
-                                                         std::map<std::string, std::string> spec_options = {});
+                                                         std::map<std::string, std::string> spec_options = {},
+                                                         FamilyList families = device_families());
   virtual ~DeviceDiscovery() = default;
   virtual int fd() const noexcept = 0;
   virtual std::vector<DeviceEvent> drain() = 0;

@@ -1,0 +1,177 @@
+// SPDX-License-Identifier: MIT
+// The reader thread, ring port and statistics every streaming family shares (see
+// streaming_device.hpp). Problem: a device may vanish at any moment, the ring may be full,
+// a family's decoder may throw; none of it may block or crash the reader, and the reason a
+// device went away must reach the operator. Survives: transport errors and hang-ups (gone,
+// with the transport's reason), exceptions from on_bytes() (gone, "reader thread: …"), a full
+// ring (counted overrun, the reader never blocks), stop requests while blocked in poll
+// (eventfd wake-up).
+#include "calib/drivers/streaming_device.hpp"
+
+#include <sys/eventfd.h>
+#include <unistd.h>
+
+#include <array>
+
+namespace calib::drivers {
+
+StreamingDevice::StreamingDevice(std::unique_ptr<Transport> transport, std::string family)
+    : transport_(std::move(transport)), family_(std::move(family)), name_(transport_->description()) {
+  identity_.family = family_;
+}
+
+StreamingDevice::~StreamingDevice() { stop_reader(); }
+
+Result<void> StreamingDevice::start_reader() {
+  wake_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
+  if (wake_fd_ < 0) return fail(ErrorCode::kIo, name_ + ": eventfd failed");
+  if (!transport_->is_open()) {
+    if (auto r = transport_->open(); !r) return r;
+  }
+  reader_ = std::thread([this] { reader_main(); });
+  return {};
+}
+
+void StreamingDevice::stop_reader() noexcept {
+  if (reader_.joinable()) {
+    stop_.store(true);
+    const std::uint64_t one = 1;
+    [[maybe_unused]] auto w = ::write(wake_fd_, &one, sizeof one);
+    reader_.join();
+  }
+  if (wake_fd_ >= 0) ::close(wake_fd_);
+  wake_fd_ = -1;
+  if (transport_) transport_->close();
+}
+
+void StreamingDevice::reader_main() noexcept {
+  try {
+    reader_loop();
+  } catch (const std::exception& e) {
+    mark_gone(Error{ErrorCode::kInternal, std::string("reader thread: ") + e.what()});
+  } catch (...) {
+    mark_gone(Error{ErrorCode::kInternal, "reader thread: unknown exception"});
+  }
+}
+
+void StreamingDevice::reader_loop() {
+  std::array<std::uint8_t, 8192> buf{};
+  while (!stop_.load(std::memory_order_relaxed)) {
+    auto ready = wait_readable(*transport_, wake_fd_, 200);
+    if (!ready) {
+      mark_gone(ready.error());
+      return;
+    }
+    if (!*ready) continue;
+    for (int burst = 0; burst < 16; ++burst) {  // drain, then go back to poll
+      auto n = transport_->read(buf);
+      if (!n) {
+        mark_gone(n.error());
+        return;
+      }
+      if (*n == 0) break;
+      on_bytes(std::span<const std::uint8_t>(buf.data(), *n));
+      if (*n < buf.size()) break;
+    }
+  }
+}
+
+Result<void> StreamingDevice::start_stream(SampleRing& ring) {
+  if (gone_.load()) return std::unexpected(gone_error());
+  {
+    std::lock_guard lock(ring_mutex_);
+    ring_ = &ring;
+    overrun_base_ = ring.overruns();
+    seq_.reset();
+  }
+  if (auto r = on_stream_start(); !r) {
+    std::lock_guard lock(ring_mutex_);
+    ring_ = nullptr;
+    return r;
+  }
+  return {};
+}
+
+Result<void> StreamingDevice::stop_stream() {
+  Result<void> out;
+  if (!gone_.load()) out = on_stream_stop();
+  std::lock_guard lock(ring_mutex_);
+  ring_ = nullptr;
+  return out;
+}
+
+StreamStats StreamingDevice::stats() const {
+  StreamStats s;
+  s.samples_received = received_.load(std::memory_order_relaxed);
+  s.sequence_gaps = gaps_.load(std::memory_order_relaxed);
+  s.ring_overruns = overruns_.load(std::memory_order_relaxed);
+  s.frames_rejected = rejected_.load(std::memory_order_relaxed);
+  s.bytes_discarded = discarded_.load(std::memory_order_relaxed);
+  return s;
+}
+
+void StreamingDevice::push_samples(std::span<const Sample> samples) {
+  std::lock_guard lock(ring_mutex_);
+  if (ring_ == nullptr) return;  // not streaming: stale samples are dropped
+  std::uint64_t gaps = 0;
+  for (const Sample& s : samples) {
+    gaps += seq_.observe(s.seq);
+    ring_->try_push(s);
+  }
+  received_.fetch_add(samples.size(), std::memory_order_relaxed);
+  if (gaps != 0) gaps_.fetch_add(gaps, std::memory_order_relaxed);
+  overruns_.store(ring_->overruns() - overrun_base_, std::memory_order_relaxed);
+}
+
+bool StreamingDevice::streaming() const {
+  std::lock_guard lock(ring_mutex_);
+  return ring_ != nullptr;
+}
+
+void StreamingDevice::set_framing_counts(std::uint64_t rejected, std::uint64_t discarded) {
+  rejected_.store(rejected, std::memory_order_relaxed);
+  discarded_.store(discarded, std::memory_order_relaxed);
+}
+
+void StreamingDevice::mark_gone(const Error& why) {
+  {
+    std::lock_guard lock(gone_mutex_);
+    if (gone_.load()) return;
+    gone_reason_ = why.message;
+    gone_.store(true);
+  }
+  on_gone(why);
+}
+
+std::string StreamingDevice::gone_reason() const {
+  std::lock_guard lock(gone_mutex_);
+  return gone_reason_;
+}
+
+Error StreamingDevice::gone_error() const {
+  const std::string why = gone_reason();
+  return Error{ErrorCode::kDeviceGone, name_ + ": device gone" + (why.empty() ? "" : " (" + why + ")")};
+}
+
+Error StreamingDevice::unsupported(const std::string& what) const {
+  return Error{ErrorCode::kUnsupported, family_ + ": " + what};
+}
+
+Result<void> StreamingDevice::set_rate(std::uint32_t) {
+  return std::unexpected(unsupported("the rate is set on the device itself"));
+}
+
+Result<void> StreamingDevice::set_output_mode(OutputMode mode) {
+  if (mode == OutputMode::kRaw) return {};
+  return std::unexpected(unsupported("no device-side calibrated output"));
+}
+
+Result<CalibrationState> StreamingDevice::read_calibration() {
+  return std::unexpected(unsupported("the device stores no calibration, it is kept host-side"));
+}
+
+Result<CalibrationState> StreamingDevice::write_calibration(const Calibration&, std::uint32_t) {
+  return std::unexpected(unsupported("the device stores no calibration, it is kept host-side"));
+}
+
+}  // namespace calib::drivers
