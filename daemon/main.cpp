@@ -159,7 +159,7 @@ int run(Options& o) {
   session::DevicePool pool(loop, po,
                            {[svc](const session::PoolDevice& d) { svc->on_attached(d); },
                             [svc](const std::string& serial) { svc->on_detached(serial); },
-                            [svc](const std::string& serial, std::span<const proto::Sample> s) {
+                            [svc](const std::string& serial, std::span<const drivers::Sample> s) {
                               svc->on_samples(serial, s);
                             }});
   service->set_pool(&pool);

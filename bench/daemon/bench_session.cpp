@@ -12,9 +12,9 @@ namespace {
 
 using namespace calib;
 
-std::vector<proto::Sample> still_samples(const Eigen::Vector3d& up, int n, std::uint32_t& seq, std::mt19937& rng) {
+std::vector<drivers::Sample> still_samples(const Eigen::Vector3d& up, int n, std::uint32_t& seq, std::mt19937& rng) {
   std::normal_distribution<double> noise(0.0, 2.2);
-  std::vector<proto::Sample> out(static_cast<std::size_t>(n));
+  std::vector<drivers::Sample> out(static_cast<std::size_t>(n));
   for (auto& s : out) {
     s.seq = seq++;
     s.t_us = s.seq * 10000ULL;
@@ -65,16 +65,18 @@ struct StubDevice final : drivers::Device {
   drivers::StreamStats stats() const override { return {}; }
   bool gone() const override { return false; }
   Result<void> set_rate(std::uint32_t) override { return {}; }
-  Result<void> set_output_mode(proto::OutputMode) override { return {}; }
-  Result<proto::CalInfo> read_calibration() override { return proto::CalInfo{}; }
-  Result<proto::CalInfo> write_calibration(const cal_record&) override { return proto::CalInfo{}; }
+  Result<void> set_output_mode(drivers::OutputMode) override { return {}; }
+  Result<drivers::CalibrationState> read_calibration() override { return drivers::CalibrationState{}; }
+  Result<drivers::CalibrationState> write_calibration(const drivers::Calibration&, std::uint32_t) override {
+    return drivers::CalibrationState{};
+  }
 };
 
 void BM_SessionFourDevices(benchmark::State& state) {
   constexpr int kDevices = 4;
   auto plan = *session::builtin_plan(12);
   std::mt19937 rng(2);
-  std::vector<std::vector<std::vector<proto::Sample>>> data(kDevices);
+  std::vector<std::vector<std::vector<drivers::Sample>>> data(kDevices);
   for (int d = 0; d < kDevices; ++d) {
     std::uint32_t seq = 0;
     for (const auto& p : plan) {

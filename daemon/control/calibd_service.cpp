@@ -284,7 +284,7 @@ void CalibdService::on_detached(const std::string& serial) {
   }
 }
 
-void CalibdService::on_samples(const std::string& serial, std::span<const proto::Sample> samples) {
+void CalibdService::on_samples(const std::string& serial, std::span<const drivers::Sample> samples) {
   auto dv = direct_verify_.find(serial);
   if (dv != direct_verify_.end()) {
     for (const auto& s : samples) {
@@ -890,7 +890,7 @@ void CalibdService::write_calibration(const VarlinkCall& call, ReplyPtr reply) {
     auto written = flash::write_back(*device, res, unix_s);
     std::optional<Error> mode_error;
     if (written && do_verify) {
-      if (auto m = device->set_output_mode(proto::OutputMode::kCalibrated); !m) mode_error = m.error();
+      if (auto m = device->set_output_mode(drivers::OutputMode::kCalibrated); !m) mode_error = m.error();
     }
     return [=, this]() {
       if (alive.expired()) return;
@@ -934,7 +934,7 @@ void CalibdService::finish_direct_verify(const std::string& serial, bool passed,
   direct_verify_.erase(it);
   std::weak_ptr<bool> alive = alive_;
   executor_.submit([=, this]() -> session::Continuation {
-    (void)dv->device->set_output_mode(proto::OutputMode::kRaw);
+    (void)dv->device->set_output_mode(drivers::OutputMode::kRaw);
     return [=, this]() {
       if (alive.expired()) return;
       writing_.erase(serial);

@@ -42,7 +42,7 @@ class CalibdService final : public session::SessionObserver {
   // DevicePool callbacks.
   void on_attached(const session::PoolDevice& device);
   void on_detached(const std::string& serial);
-  void on_samples(const std::string& serial, std::span<const proto::Sample> samples);
+  void on_samples(const std::string& serial, std::span<const drivers::Sample> samples);
   // Periodic: session timeouts and direct-write verification deadlines.
   void tick();
 

@@ -3,6 +3,8 @@
 
 #include <cmath>
 
+#include "calibd_wire/record_mapping.hpp"
+
 namespace calib::flash {
 namespace {
 
@@ -82,9 +84,11 @@ nlohmann::json calibration_json(const cal_record& rec) {
   return j;
 }
 
-nlohmann::json calibration_json(const proto::CalInfo& info) {
-  if (!info.has_record) return nullptr;
-  return calibration_json(info.record);
+nlohmann::json calibration_json(const drivers::CalibrationState& state) {
+  if (!state.has_calibration) return nullptr;
+  auto rec = drivers::wire::record_from_calibration(state.value, state.generation);
+  if (!rec) return nullptr;
+  return calibration_json(*rec);
 }
 
 }  // namespace calib::flash

@@ -6,6 +6,7 @@
 #include <string_view>
 
 #include "calib/flash/record_convert.hpp"
+#include "calibd_wire/record_mapping.hpp"
 
 namespace calib::flash {
 namespace {
@@ -34,21 +35,23 @@ std::expected<WriteReport, WriteFailure> write_record(drivers::Device& device, c
   auto old = device.read_calibration();
   if (!old) return failure("read", old.error(), std::nullopt);
   WriteReport report;
-  if (old->has_record) {
+  if (old->has_calibration) {
     report.previous_generation = old->generation;
-    report.previous_record = old->record;
+    auto previous = drivers::wire::record_from_calibration(old->value, old->generation);
+    if (previous) report.previous_record = *previous;
   }
-  record.generation = old->has_record ? old->generation + 1 : 1;
-  auto info = device.write_calibration(record);
+  record.generation = old->has_calibration ? old->generation + 1 : 1;
+  auto info = device.write_calibration(drivers::wire::calibration_from_record(record), record.generation);
   if (!info) return failure(step_of(info.error()), info.error(), report.previous_generation);
-  if (!info->has_record || info->generation != record.generation) {
+  if (!info->has_calibration || info->generation != record.generation) {
     return failure("check",
                    Error{ErrorCode::kVerifyFailed, "device reports generation " + std::to_string(info->generation) +
                                                        " after writing " + std::to_string(record.generation)},
-                   info->has_record ? std::optional<std::uint32_t>(info->generation) : std::nullopt);
+                   info->has_calibration ? std::optional<std::uint32_t>(info->generation) : std::nullopt);
   }
   report.generation = info->generation;
-  report.record = info->record;
+  auto written = drivers::wire::record_from_calibration(info->value, info->generation);
+  report.record = written ? *written : record;
   return report;
 }
 
@@ -62,9 +65,7 @@ std::expected<WriteReport, WriteFailure> write_back(drivers::Device& device,
 
 Result<std::uint32_t> restore_previous(drivers::Device& device, const cal_record& previous,
                                        std::uint32_t after_generation) {
-  cal_record rec = previous;
-  rec.generation = after_generation + 1;
-  auto info = device.write_calibration(rec);
+  auto info = device.write_calibration(drivers::wire::calibration_from_record(previous), after_generation + 1);
   if (!info) return std::unexpected(info.error());
   return info->generation;
 }

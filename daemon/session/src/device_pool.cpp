@@ -224,9 +224,9 @@ void DevicePool::drain() {
       continue;
     }
     for (;;) {
-      const std::size_t n = d.ring->pop_bulk(std::span<proto::Sample>(buffer_));
+      const std::size_t n = d.ring->pop_bulk(std::span<drivers::Sample>(buffer_));
       if (n == 0) break;
-      if (callbacks_.samples) callbacks_.samples(serial, std::span<const proto::Sample>(buffer_.data(), n));
+      if (callbacks_.samples) callbacks_.samples(serial, std::span<const drivers::Sample>(buffer_.data(), n));
       if (n < buffer_.size()) break;
     }
   }

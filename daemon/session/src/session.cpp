@@ -204,7 +204,7 @@ void Session::reset_all_collections() {
   }
 }
 
-void Session::feed(const std::string& serial, std::span<const proto::Sample> samples) {
+void Session::feed(const std::string& serial, std::span<const drivers::Sample> samples) {
   Slot* slot_ptr = find(serial);
   if (slot_ptr == nullptr || !slot_ptr->device) return;
   Slot& slot = *slot_ptr;
@@ -217,7 +217,7 @@ void Session::feed(const std::string& serial, std::span<const proto::Sample> sam
     }
     if (slot.phase != Phase::kCollect) return;
     if (state_ != SessionState::kWaitingStill && state_ != SessionState::kCollecting) return;
-    if ((s.flags & proto::kSampleCalibrated) != 0) continue;
+    if ((s.flags & drivers::kSampleCalibrated) != 0) continue;
     // A short gap cannot hide a motion (the next blocks would show it), so only a gap longer
     // than one detector block invalidates the collection; a short one drops the partial block.
     const std::uint32_t gap = slot.last_seq ? s.seq - (*slot.last_seq + 1) : 0;
@@ -548,7 +548,7 @@ void Session::abort() {
       // Leave the device in raw output; the written record stays (the write completed).
       auto dev = s.device;
       deps_.executor->submit([dev]() -> Continuation {
-        (void)dev->set_output_mode(proto::OutputMode::kRaw);
+        (void)dev->set_output_mode(drivers::OutputMode::kRaw);
         return {};
       });
     }
@@ -654,7 +654,7 @@ void Session::begin_write(std::size_t i) {
       new_gen = written->generation;
       previous = written->previous_record;
       if (verify) {
-        auto mode = dev->set_output_mode(proto::OutputMode::kCalibrated);
+        auto mode = dev->set_output_mode(drivers::OutputMode::kCalibrated);
         calibrated = mode.has_value();
         if (!mode) failure = {{"step", "verify"}, {"reason", "set calibrated output: " + error_text(mode.error())}};
       }
@@ -742,7 +742,7 @@ void Session::end_verification(std::size_t i, bool passed, const std::string& er
   deps_.executor->submit([weak, i, dev, passed, error, previous, generation]() -> Continuation {
     std::string message = error;
     std::optional<std::uint32_t> restored;
-    auto raw = dev->set_output_mode(proto::OutputMode::kRaw);
+    auto raw = dev->set_output_mode(drivers::OutputMode::kRaw);
     if (!passed && previous) {
       // Leave the device on what it had before: write the previous parameters back.
       auto r = flash::restore_previous(*dev, *previous, generation);

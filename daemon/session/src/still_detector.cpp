@@ -7,7 +7,7 @@
 
 namespace calib::session {
 
-void BlockStats::add(const proto::Sample& s) {
+void BlockStats::add(const drivers::Sample& s) {
   const Eigen::Vector3d u(s.accel[0], s.accel[1], s.accel[2]);
   if (n == 0) {
     ref = u;
@@ -18,7 +18,7 @@ void BlockStats::add(const proto::Sample& s) {
   sum_outer += d * d.transpose();
   ++n;
   t_last_us = s.t_us;
-  if ((s.flags & proto::kSampleHasTemp) != 0) {
+  if ((s.flags & drivers::kSampleHasTemp) != 0) {
     temp_sum_c += s.temp_centi_c / 100.0;
     ++temp_n;
   }
@@ -71,7 +71,7 @@ Eigen::Vector3d StillDetector::threshold() const {
   return (config_.k_sigma * noise_).cwiseMax(config_.floor_units).cwiseMin(config_.ceiling_units);
 }
 
-std::optional<BlockVerdict> StillDetector::push(const proto::Sample& s) {
+std::optional<BlockVerdict> StillDetector::push(const drivers::Sample& s) {
   block_.add(s);
   if (block_.n < block_samples_) return std::nullopt;
   BlockVerdict v;

@@ -22,9 +22,9 @@ VerificationWindow::VerificationWindow(double rate_hz, double verify_s, double b
   needed_ = std::max(detector_.block_samples(), static_cast<int>(std::lround(verify_s * rate_hz)));
 }
 
-std::optional<flash::VerifyCheck> VerificationWindow::push(const proto::Sample& s,
+std::optional<flash::VerifyCheck> VerificationWindow::push(const drivers::Sample& s,
                                                            const solver::CalibrationResult& result) {
-  if ((s.flags & proto::kSampleCalibrated) == 0) return std::nullopt;  // switch not applied yet
+  if ((s.flags & drivers::kSampleCalibrated) == 0) return std::nullopt;  // switch not applied yet
   auto v = detector_.push(s);
   if (!v) return std::nullopt;
   if (!v->still) {

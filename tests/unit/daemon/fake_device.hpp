@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "calib/drivers/device.hpp"
+#include "calibd_wire/record_mapping.hpp"
 #include "calib/session/session.hpp"
 
 namespace calib::test {
@@ -36,33 +37,36 @@ class FakeDevice final : public drivers::Device {
   drivers::StreamStats stats() const override { return {}; }
   bool gone() const override { return false; }
   Result<void> set_rate(std::uint32_t) override { return {}; }
-  Result<void> set_output_mode(proto::OutputMode mode) override {
+  Result<void> set_output_mode(drivers::OutputMode mode) override {
     mode_ = mode;
     return {};
   }
-  Result<proto::CalInfo> read_calibration() override { return info_; }
-  Result<proto::CalInfo> write_calibration(const cal_record& record) override {
+  Result<drivers::CalibrationState> read_calibration() override { return drivers::wire::state_from_cal_info(info_); }
+  Result<drivers::CalibrationState> write_calibration(const drivers::Calibration& value,
+                                                      std::uint32_t generation) override {
     ++write_attempts_;
     if (nak_writes_) return fail(ErrorCode::kNak, "commit: NAK write_refused");
+    auto record = drivers::wire::record_from_calibration(value, generation);
+    if (!record) return std::unexpected(record.error());
     info_.has_record = true;
-    info_.generation = record.generation;
-    info_.record = record;
-    info_.active_slot = static_cast<std::uint8_t>(record.generation % 2);
-    return info_;
+    info_.generation = record->generation;
+    info_.record = *record;
+    info_.active_slot = static_cast<std::uint8_t>(record->generation % 2);
+    return drivers::wire::state_from_cal_info(info_);
   }
 
   // `n` samples in orientation `up` (unit, device frame), optionally with a motion ramp.
-  std::vector<proto::Sample> samples(const Eigen::Vector3d& up, int n, double g = 9.80665) {
-    std::vector<proto::Sample> out;
+  std::vector<drivers::Sample> samples(const Eigen::Vector3d& up, int n, double g = 9.80665) {
+    std::vector<drivers::Sample> out;
     std::normal_distribution<double> noise(0.0, noise_);
     const Eigen::Vector3d u_true = k_.inverse() * (g * up.normalized()) + b_;
     for (int i = 0; i < n; ++i) {
-      proto::Sample s;
+      drivers::Sample s;
       s.seq = seq_++;
       s.t_us = t_us_;
       t_us_ += 10000;
       Eigen::Vector3d u = u_true + Eigen::Vector3d(noise(rng_), noise(rng_), noise(rng_));
-      if (mode_ == proto::OutputMode::kCalibrated && info_.has_record) {
+      if (mode_ == drivers::OutputMode::kCalibrated && info_.has_record) {
         const std::int32_t raw[3] = {static_cast<std::int32_t>(std::lround(u.x())),
                                      static_cast<std::int32_t>(std::lround(u.y())),
                                      static_cast<std::int32_t>(std::lround(u.z()))};
@@ -80,8 +84,8 @@ class FakeDevice final : public drivers::Device {
     return out;
   }
   // A rotation between two orientations over n samples (the fixture moving).
-  std::vector<proto::Sample> move(const Eigen::Vector3d& from, const Eigen::Vector3d& to, int n) {
-    std::vector<proto::Sample> out;
+  std::vector<drivers::Sample> move(const Eigen::Vector3d& from, const Eigen::Vector3d& to, int n) {
+    std::vector<drivers::Sample> out;
     for (int i = 1; i <= n; ++i) {
       const double t = static_cast<double>(i) / n;
       Eigen::Vector3d dir = ((1 - t) * from.normalized() + t * to.normalized());
@@ -101,7 +105,7 @@ class FakeDevice final : public drivers::Device {
     info_.record = rec;
   }
   const proto::CalInfo& info() const { return info_; }
-  proto::OutputMode mode() const { return mode_; }
+  drivers::OutputMode mode() const { return mode_; }
   int write_attempts() const { return write_attempts_; }
   const Eigen::Matrix3d& k() const { return k_; }
   const Eigen::Vector3d& b() const { return b_; }
@@ -115,7 +119,7 @@ class FakeDevice final : public drivers::Device {
   std::mt19937 rng_;
   std::uint32_t seq_ = 0;
   std::uint64_t t_us_ = 1000000;
-  proto::OutputMode mode_ = proto::OutputMode::kRaw;
+  drivers::OutputMode mode_ = drivers::OutputMode::kRaw;
   proto::CalInfo info_{};
   bool nak_writes_ = false;
   double calibrated_gain_ = 1.0;

@@ -38,7 +38,7 @@ TEST(FlashRecord, FromResultAndToJson) {
   EXPECT_TRUE(j["quadratic"].is_null());
   r.bias[0] = std::numeric_limits<double>::infinity();
   EXPECT_FALSE(flash::record_from_result(r, 1, 0));
-  proto::CalInfo none;
+  drivers::CalibrationState none;
   EXPECT_TRUE(flash::calibration_json(none).is_null());
 }
 

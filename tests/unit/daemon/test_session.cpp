@@ -118,7 +118,7 @@ TEST(Session, TwelvePosesAnyOrderSolveWriteVerify) {
   EXPECT_EQ(out[0].generation, 1U);
   expect_near_truth(*out[0].result, *rig.devices[0]);
   EXPECT_EQ(rig.devices[0]->info().generation, 1U);
-  EXPECT_EQ(rig.devices[0]->mode(), proto::OutputMode::kRaw);
+  EXPECT_EQ(rig.devices[0]->mode(), drivers::OutputMode::kRaw);
   EXPECT_LT(std::abs(out[0].verify_error_mps2), out[0].verify_tolerance_mps2);
   ASSERT_EQ(rig.rec.writes.size(), 1U);
   EXPECT_FALSE(rig.rec.writes[0].old_gen);
@@ -309,7 +309,7 @@ TEST(Session, FailedVerificationRestoresPreviousCalibration) {
   // The device runs the old parameters again, under a newer generation.
   EXPECT_EQ(rig.devices[0]->info().generation, 5U);
   EXPECT_EQ(rig.devices[0]->info().record.model_id, CAL_MODEL_M6);
-  EXPECT_EQ(rig.devices[0]->mode(), proto::OutputMode::kRaw);
+  EXPECT_EQ(rig.devices[0]->mode(), drivers::OutputMode::kRaw);
 }
 
 TEST(Session, SkipRedoAndAbort) {

@@ -6,7 +6,7 @@
 #include "calib/session/still_detector.hpp"
 
 using namespace calib::session;
-using calib::proto::Sample;
+using calib::drivers::Sample;
 
 namespace {
 Sample make(double x, double y, double z, std::uint32_t seq) {

@@ -5,7 +5,8 @@
 #include <cstdint>
 #include <nlohmann/json.hpp>
 
-#include "calib/proto/wire.hpp"
+#include "calib/drivers/calibration.hpp"
+#include "calib/proto/cal_record.h"
 #include "calib/result.hpp"
 #include "calib/solver/types.hpp"
 
@@ -19,6 +20,6 @@ Result<cal_record> record_from_result(const solver::CalibrationResult& result,
 // io.calibd Calibration: {generation, model, matrix, bias, quadratic?, ref_temp_c?, bias_tc?, scale_tc?}.
 nlohmann::json calibration_json(const cal_record& record);
 // null when the device has no record.
-nlohmann::json calibration_json(const proto::CalInfo& info);
+nlohmann::json calibration_json(const drivers::CalibrationState& state);
 
 }  // namespace calib::flash

@@ -18,6 +18,7 @@
 #include <string>
 
 #include "calib/drivers/device.hpp"
+#include "calib/proto/cal_record.h"
 #include "calib/result.hpp"
 #include "calib/solver/types.hpp"
 

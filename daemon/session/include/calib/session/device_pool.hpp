@@ -52,7 +52,7 @@ struct DevicePoolOptions {
 struct DevicePoolCallbacks {
   std::function<void(const PoolDevice&)> attached;
   std::function<void(const std::string& serial)> detached;
-  std::function<void(const std::string& serial, std::span<const proto::Sample>)> samples;
+  std::function<void(const std::string& serial, std::span<const drivers::Sample>)> samples;
 };
 
 class DevicePool {
@@ -87,7 +87,7 @@ class DevicePool {
   DevicePoolOptions options_;
   DevicePoolCallbacks callbacks_;
   std::map<std::string, PoolDevice> devices_;  // serial → device (loop thread)
-  std::vector<proto::Sample> buffer_;
+  std::vector<drivers::Sample> buffer_;
   control::TimerId timer_ = 0;
   std::unique_ptr<drivers::DeviceDiscovery> discovery_;
 

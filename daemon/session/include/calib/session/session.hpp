@@ -95,7 +95,7 @@ class Session : public std::enable_shared_from_this<Session> {
   // Device plumbing (event-loop thread).
   void attach(const std::string& serial, std::shared_ptr<drivers::Device> device);
   void detach(const std::string& serial);
-  void feed(const std::string& serial, std::span<const proto::Sample> samples);
+  void feed(const std::string& serial, std::span<const drivers::Sample> samples);
   void tick();  // timeouts; call periodically
 
   // Operator requests; errors map to io.calibd errors (kState → WrongState, ...).

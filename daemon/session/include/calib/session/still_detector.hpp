@@ -16,7 +16,7 @@
 #include <cstdint>
 #include <optional>
 
-#include "calib/proto/wire.hpp"
+#include "calib/drivers/sample.hpp"
 
 namespace calib::session {
 
@@ -31,7 +31,7 @@ struct BlockStats {
   std::uint64_t t_first_us = 0;
   std::uint64_t t_last_us = 0;
 
-  void add(const proto::Sample& s);
+  void add(const drivers::Sample& s);
   void merge(const BlockStats& other);
   Eigen::Vector3d mean() const;
   Eigen::Matrix3d cov() const;  // per-sample (unbiased) covariance
@@ -59,7 +59,7 @@ class StillDetector {
   StillDetector(const StillDetectorConfig& config, double rate_hz);
 
   // Feeds one sample; returns a verdict each time a block completes.
-  std::optional<BlockVerdict> push(const proto::Sample& s);
+  std::optional<BlockVerdict> push(const drivers::Sample& s);
   // Drops the partial block (after a mode switch or a gap).
   void reset_block() { block_ = BlockStats{}; }
 

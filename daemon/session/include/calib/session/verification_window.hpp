@@ -21,7 +21,7 @@ class VerificationWindow {
                      double still_ceiling_mps2);
 
   // Feeds one sample; returns the verdict once verify_s of still calibrated output is in.
-  std::optional<flash::VerifyCheck> push(const proto::Sample& s, const solver::CalibrationResult& result);
+  std::optional<flash::VerifyCheck> push(const drivers::Sample& s, const solver::CalibrationResult& result);
 
  private:
   StillDetector detector_;
