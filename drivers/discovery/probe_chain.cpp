@@ -4,7 +4,8 @@
 // family (a flight controller, a console), and a silent port must not hold discovery up.
 // Survives: silent ports (every window ends at its budget), garbage (no match), a device of
 // another family (its own match fails; the bytes it sent do not leak into the next query's
-// window), the port vanishing mid-probe (chain stops, reported gone), a write that fails.
+// window), the port vanishing mid-probe (chain stops, reported gone), a query write that
+// times out (that family is skipped, the chain goes on).
 #include "calib/drivers/probe_chain.hpp"
 
 #include <fnmatch.h>
@@ -122,6 +123,10 @@ Identification identify_port(Transport& transport, FamilyList families, const Po
     const auto t0 = Clock::now();
     auto last_send = t0;
     auto w = transport.write(std::span<const std::uint8_t>(query.data(), n), f->probe.budget_ms);
+    if (!w && w.error().code != ErrorCode::kDeviceGone) {  // e.g. flow control holds the line
+      id.attempts.push_back({std::string(f->name), "write failed: " + w.error().message, ms_since(t0), 0});
+      continue;
+    }
     bool alive = static_cast<bool>(w);
     if (!w) error = w.error().message;
     bool matched = false;

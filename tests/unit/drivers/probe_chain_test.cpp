@@ -111,6 +111,27 @@ TEST(ProbeChain, SilentAndGarbagePortsAreUnidentifiedInBoundedTime) {
   }
 }
 
+TEST(ProbeChain, FamilyAutoRunsTheChainForANamedSpec) {
+  testing::Pty wire_pty;
+  testing::FakeWirePeer peer(::dup(wire_pty.master), {});
+  auto wire = open_device(*parse_device_spec(wire_pty.slave_path + "?family=auto"));
+  ASSERT_TRUE(wire) << wire.error().message;
+  EXPECT_EQ((*wire)->identity().family, "calibd-wire");
+
+  testing::Pty text_pty;
+  Talker talker(text_pty.master, "0,0,1\n", 10);
+  auto text = open_device(*parse_device_spec(text_pty.slave_path + "?family=auto&serial=LAB-1"));
+  ASSERT_TRUE(text) << text.error().message;
+  EXPECT_EQ((*text)->identity().family, "text-stream");
+  EXPECT_EQ((*text)->identity().serial, "LAB-1");
+
+  testing::Pty silent;
+  auto none = open_device(*parse_device_spec(silent.slave_path + "?family=auto"));
+  ASSERT_FALSE(none);
+  EXPECT_EQ(none.error().code, ErrorCode::kNotFound);
+  EXPECT_NE(none.error().message.find("unidentified device"), std::string::npos) << none.error().message;
+}
+
 TEST(ProbeChain, ClaimedFamiliesGoFirstListenersBeforeQueries) {
   const std::array<UsbId, 1> ids = {{{0x1234, 0}}};
   const std::array<std::string_view, 1> patterns = {"/dev/serial/by-id/usb-Acme_*"};
