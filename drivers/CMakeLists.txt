@@ -1,8 +1,14 @@
 # calib_drivers: transports, device families, discovery/hotplug, ring buffer. No session state.
-# Every drivers/<family>/ folder's sources are picked up here (one folder per family, listed
-# once in family_list.cpp); drivers/_template/ is documentation and is not built.
-file(GLOB CALIB_DRIVER_FAMILY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cpp)
-list(FILTER CALIB_DRIVER_FAMILY_SOURCES EXCLUDE REGEX "/(_template|transport|discovery|common)/")
+# Every family folder (a drivers/<folder>/ with a family.cpp, listed once in family_list.cpp)
+# is built here whole; folders without a family.cpp (drivers/_template/, protocol codecs not
+# yet on the seam) are not.
+file(GLOB CALIB_DRIVER_FAMILY_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/family.cpp)
+set(CALIB_DRIVER_FAMILY_SOURCES)
+foreach(family_file IN LISTS CALIB_DRIVER_FAMILY_FILES)
+  get_filename_component(family_dir ${family_file} DIRECTORY)
+  file(GLOB family_sources CONFIGURE_DEPENDS ${family_dir}/*.cpp)
+  list(APPEND CALIB_DRIVER_FAMILY_SOURCES ${family_sources})
+endforeach()
 add_library(calib_drivers STATIC
   transport/fd_io.cpp
   transport/fd_transport.cpp

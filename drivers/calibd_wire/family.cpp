@@ -49,7 +49,7 @@ const FamilyDescriptor kFamily{
     .name = "calibd-wire",
     .summary = "calibd wire protocol v1 (proto/wire) over serial, USB bulk or HID",
     .options = kOptions,
-    .probe = {.kind = ProbeKind::kQuery, .budget_ms = 1000, .resend_ms = 250, .query = &query, .match = &match},
+    .probe = {.query = &query, .reply_match = &match, .query_ms = 1000, .resend_ms = 250},
     .open = &open,
 };
 

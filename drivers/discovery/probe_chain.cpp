@@ -69,28 +69,31 @@ std::string Identification::summary() const {
   return out.empty() ? "no family has a probe" : out;
 }
 
-std::vector<const FamilyDescriptor*> probe_order(FamilyList families, const PortHints& hints) {
+namespace {
+
+std::vector<const FamilyDescriptor*> ordered(FamilyList families, const PortHints& hints,
+                                             bool (ProbeSpec::*has)() const) {
   std::vector<const FamilyDescriptor*> out;
-  for (ProbeKind kind : {ProbeKind::kListen, ProbeKind::kQuery}) {
-    for (bool claimed : {true, false}) {
-      for (const FamilyDescriptor* f : families) {
-        if (f->probe.kind == kind && f->probe.match != nullptr && claims(*f, hints) == claimed) out.push_back(f);
-      }
+  for (bool claimed : {true, false}) {
+    for (const FamilyDescriptor* f : families) {
+      if ((f->probe.*has)() && claims(*f, hints) == claimed) out.push_back(f);
     }
   }
   return out;
 }
 
+}  // namespace
+
+ProbeOrder probe_order(FamilyList families, const PortHints& hints) {
+  return {ordered(families, hints, &ProbeSpec::listens), ordered(families, hints, &ProbeSpec::queries)};
+}
+
 Identification identify_port(Transport& transport, FamilyList families, const PortHints& hints) {
   Identification id;
-  const auto order = probe_order(families, hints);
-  std::vector<const FamilyDescriptor*> listeners;
+  const ProbeOrder order = probe_order(families, hints);
+  const auto& listeners = order.listeners;
   int window_ms = 0;
-  for (const auto* f : order) {
-    if (f->probe.kind != ProbeKind::kListen) continue;
-    listeners.push_back(f);
-    window_ms = std::max(window_ms, f->probe.budget_ms);
-  }
+  for (const auto* f : listeners) window_ms = std::max(window_ms, f->probe.listen_ms);
   std::vector<std::uint8_t> buf;
   std::string error;
   if (!listeners.empty()) {
@@ -99,8 +102,8 @@ Identification identify_port(Transport& transport, FamilyList families, const Po
     while (alive && ms_since(t0) < window_ms) {
       alive = read_some(transport, buf, std::min(50, window_ms - ms_since(t0)), error);
       for (const auto* f : listeners) {
-        if (ms_since(t0) > f->probe.budget_ms) continue;  // this listener's own budget is over
-        if (!f->probe.match(buf)) continue;
+        if (ms_since(t0) > f->probe.listen_ms) continue;  // this listener's own budget is over
+        if (!f->probe.listen_match(buf)) continue;
         id.attempts.push_back({std::string(f->name), "match", ms_since(t0), buf.size()});
         id.family = f;
         return id;
@@ -108,21 +111,20 @@ Identification identify_port(Transport& transport, FamilyList families, const Po
     }
     for (const auto* f : listeners) {
       id.attempts.push_back({std::string(f->name), alive ? "no match" : "port gone: " + error,
-                             std::min(ms_since(t0), f->probe.budget_ms), buf.size()});
+                             std::min(ms_since(t0), f->probe.listen_ms), buf.size()});
     }
     if (!alive) {
       id.gone = true;
       return id;
     }
   }
-  for (const auto* f : order) {
-    if (f->probe.kind != ProbeKind::kQuery || f->probe.query == nullptr) continue;
+  for (const auto* f : order.queriers) {
     buf.clear();  // another family's bytes must not match this one
     std::array<std::uint8_t, 512> query{};
     const std::size_t n = f->probe.query(query);
     const auto t0 = Clock::now();
     auto last_send = t0;
-    auto w = transport.write(std::span<const std::uint8_t>(query.data(), n), f->probe.budget_ms);
+    auto w = transport.write(std::span<const std::uint8_t>(query.data(), n), f->probe.query_ms);
     if (!w && w.error().code != ErrorCode::kDeviceGone) {  // e.g. flow control holds the line
       id.attempts.push_back({std::string(f->name), "write failed: " + w.error().message, ms_since(t0), 0});
       continue;
@@ -130,13 +132,13 @@ Identification identify_port(Transport& transport, FamilyList families, const Po
     bool alive = static_cast<bool>(w);
     if (!w) error = w.error().message;
     bool matched = false;
-    while (alive && !matched && ms_since(t0) < f->probe.budget_ms) {
-      alive = read_some(transport, buf, std::min(50, f->probe.budget_ms - ms_since(t0)), error);
-      matched = alive && f->probe.match(buf);
+    while (alive && !matched && ms_since(t0) < f->probe.query_ms) {
+      alive = read_some(transport, buf, std::min(50, f->probe.query_ms - ms_since(t0)), error);
+      matched = alive && f->probe.reply_match(buf);
       if (alive && !matched && f->probe.resend_ms > 0 && ms_since(last_send) >= f->probe.resend_ms &&
-          ms_since(t0) + f->probe.resend_ms <= f->probe.budget_ms) {
+          ms_since(t0) + f->probe.resend_ms <= f->probe.query_ms) {
         last_send = Clock::now();
-        auto again = transport.write(std::span<const std::uint8_t>(query.data(), n), f->probe.budget_ms);
+        auto again = transport.write(std::span<const std::uint8_t>(query.data(), n), f->probe.query_ms);
         if (!again) {
           alive = false;
           error = again.error().message;

@@ -56,7 +56,7 @@ const FamilyDescriptor kFamily{
     .name = "text-stream",
     .summary = "read-only line-based text samples (ax,ay,az or t,ax,ay,az)",
     .options = kOptions,
-    .probe = {.kind = ProbeKind::kListen, .budget_ms = 600, .match = &match},
+    .probe = {.listen_match = &match, .listen_ms = 600},
     .open = &open,
 };
 

@@ -56,8 +56,8 @@ int chain_bound_ms() {
   int listen = 0;
   int queries = 0;
   for (const auto* f : device_families()) {
-    if (f->probe.kind == ProbeKind::kListen) listen = std::max(listen, f->probe.budget_ms);
-    if (f->probe.kind == ProbeKind::kQuery) queries += f->probe.budget_ms;
+    if (f->probe.listens()) listen = std::max(listen, f->probe.listen_ms);
+    if (f->probe.queries()) queries += f->probe.query_ms;
   }
   return listen + queries;
 }
@@ -136,20 +136,27 @@ TEST(ProbeChain, ClaimedFamiliesGoFirstListenersBeforeQueries) {
   const std::array<UsbId, 1> ids = {{{0x1234, 0}}};
   const std::array<std::string_view, 1> patterns = {"/dev/serial/by-id/usb-Acme_*"};
   auto yes = [](std::span<const std::uint8_t>) { return true; };
-  FamilyDescriptor q1{.name = "q1", .probe = {.kind = ProbeKind::kQuery, .budget_ms = 10, .match = yes}};
-  FamilyDescriptor q2{.name = "q2", .usb_ids = ids, .probe = {.kind = ProbeKind::kQuery, .budget_ms = 10, .match = yes}};
-  FamilyDescriptor l1{.name = "l1", .probe = {.kind = ProbeKind::kListen, .budget_ms = 10, .match = yes}};
-  FamilyDescriptor l2{.name = "l2", .port_patterns = patterns,
-                      .probe = {.kind = ProbeKind::kListen, .budget_ms = 10, .match = yes}};
-  FamilyDescriptor none{.name = "none", .probe = {}};
-  const std::array<const FamilyDescriptor*, 5> list = {&q1, &q2, &l1, &l2, &none};
-  auto names = [](const std::vector<const FamilyDescriptor*>& v) {
+  auto q = [](std::span<std::uint8_t>) -> std::size_t { return 0; };
+  const ProbeSpec query{.query = q, .reply_match = yes, .query_ms = 10};
+  const ProbeSpec listen{.listen_match = yes, .listen_ms = 10};
+  const ProbeSpec both{.listen_match = yes, .listen_ms = 10, .query = q, .reply_match = yes, .query_ms = 10};
+  FamilyDescriptor q1{.name = "q1", .probe = query};
+  FamilyDescriptor q2{.name = "q2", .usb_ids = ids, .probe = query};
+  FamilyDescriptor l1{.name = "l1", .probe = listen};
+  FamilyDescriptor l2{.name = "l2", .port_patterns = patterns, .probe = listen};
+  FamilyDescriptor b1{.name = "b1", .probe = both};
+  FamilyDescriptor none{.name = "none"};
+  const std::array<const FamilyDescriptor*, 6> list = {&q1, &q2, &l1, &l2, &b1, &none};
+  auto names = [](const ProbeOrder& o) {
     std::string s;
-    for (const auto* f : v) s += std::string(f->name) + " ";
+    for (const auto* f : o.listeners) s += std::string(f->name) + " ";
+    s += "| ";
+    for (const auto* f : o.queriers) s += std::string(f->name) + " ";
     return s;
   };
-  EXPECT_EQ(names(probe_order(list, {"/dev/ttyACM0"})), "l1 l2 q1 q2 ");
-  EXPECT_EQ(names(probe_order(list, {"/dev/serial/by-id/usb-Acme_IMU_7-if00", 0x1234, 0x0001})), "l2 l1 q2 q1 ");
+  EXPECT_EQ(names(probe_order(list, {"/dev/ttyACM0"})), "l1 l2 b1 | q1 q2 b1 ");
+  EXPECT_EQ(names(probe_order(list, {"/dev/serial/by-id/usb-Acme_IMU_7-if00", 0x1234, 0x0001})),
+            "l2 l1 b1 | q2 q1 b1 ");
 }
 
 }  // namespace

@@ -65,21 +65,25 @@ class FamilyOptions {
   std::span<const OptionSpec> family_options_;
 };
 
-// How a family recognises its device on a port nobody named.
-enum class ProbeKind : std::uint8_t {
-  kNone,    // never probed: only opened when a spec names the family (family=...)
-  kListen,  // passive: matches bytes the device sends unasked (nothing is written)
-  kQuery,   // sends query() and matches the reply; runs only after every kListen probe failed
-};
-
+// How a family recognises its device on a port nobody named: passively (bytes the device
+// sends unasked: HEARTBEATs, data messages, text lines; nothing is written), by a query (a
+// ping, a register read, GET_INFO), or both (listening first). A family with neither is only
+// opened when a spec names it (family=...).
 struct ProbeSpec {
-  ProbeKind kind = ProbeKind::kNone;
-  int budget_ms = 0;  // upper bound of the time this probe may take
-  int resend_ms = 0;  // kQuery: send the query again every resend_ms within the budget (0: once)
-  // kQuery: writes the query bytes into `out`, returns how many.
+  // Passive: true when `received` (everything read in the listening window so far)
+  // identifies the family. listen_ms bounds it.
+  bool (*listen_match)(std::span<const std::uint8_t> received) = nullptr;
+  int listen_ms = 0;
+  // Query: writes the query bytes into `out` (up to 512), returns how many; re-sent every
+  // resend_ms (0: once) within query_ms. Runs only after every passive probe failed.
   std::size_t (*query)(std::span<std::uint8_t> out) = nullptr;
-  // True when `received` (everything read in this probe's window so far) identifies the family.
-  bool (*match)(std::span<const std::uint8_t> received) = nullptr;
+  // True when `received` (everything read since this family's query was sent) is its reply.
+  bool (*reply_match)(std::span<const std::uint8_t> received) = nullptr;
+  int query_ms = 0;
+  int resend_ms = 0;
+
+  bool listens() const { return listen_match != nullptr && listen_ms > 0; }
+  bool queries() const { return query != nullptr && reply_match != nullptr && query_ms > 0; }
 };
 
 struct UsbId {

@@ -2,14 +2,15 @@
 // The probe chain: which family (if any) is on a port nobody named.
 //
 // Order (docs/drivers.md "Probe chain"):
-//   1. one listening window, as long as the longest kListen budget, during which nothing is
-//      written; after every read the kListen families' match() run in chain order and the
-//      first to match wins;
-//   2. then, only if no listener matched, each kQuery family in chain order: its query is
-//      written (re-sent every resend_ms), the reply matched, for at most its budget.
+//   1. one listening window, as long as the longest listen_ms, during which nothing is
+//      written; after every read the families' listen_match() run in chain order (each within
+//      its own listen_ms) and the first to match wins;
+//   2. then, only if no listener matched, each family with a query in chain order: its query
+//      is written (re-sent every resend_ms) and its reply_match() sees the bytes read since,
+//      for at most its query_ms. A family may have both (x-IMU3: data messages, then ping).
 // Chain order: families that claim the port (USB vendor/product id or a port pattern) first,
-// then the list order (most specific first). kNone families are never probed.
-// The total time is bounded by the longest listen budget plus the sum of the query budgets.
+// then the list order (most specific first). Families with neither probe are never probed.
+// The total time is bounded by the longest listen_ms plus the sum of the query_ms.
 #pragma once
 
 #include <cstdint>
@@ -43,8 +44,12 @@ struct Identification {
   std::string summary() const;
 };
 
-// The families of `families` in chain order for a port with `hints` (listeners first).
-std::vector<const FamilyDescriptor*> probe_order(FamilyList families, const PortHints& hints);
+struct ProbeOrder {
+  std::vector<const FamilyDescriptor*> listeners;  // step 1, in chain order
+  std::vector<const FamilyDescriptor*> queriers;   // step 2, in chain order
+};
+// The families of `families` in chain order for a port with `hints`.
+ProbeOrder probe_order(FamilyList families, const PortHints& hints);
 
 // Runs the chain on an open transport. Bytes read are consumed (the family resynchronises).
 Identification identify_port(Transport& transport, FamilyList families, const PortHints& hints);

@@ -130,7 +130,7 @@ const FamilyDescriptor kFamily{
     .name = "test-line",
     .summary = "test-only trivial line protocol (ID? / LINEDEV / D lines)",
     .options = kOptions,
-    .probe = {.kind = ProbeKind::kQuery, .budget_ms = 300, .query = &query, .match = &match},
+    .probe = {.query = &query, .reply_match = &match, .query_ms = 300},
     .open = &open,
 };
 
