@@ -117,7 +117,7 @@ void FamilySim::on_readable(std::int64_t now_ns) {
 }
 
 void FamilySim::pump(std::int64_t now_ns) {
-  if (reset_pending_ && !resetting(now_ns)) {
+  if (reset_pending_ && now_ns >= reset_until_ns_) {
     reset_pending_ = false;
     ++resets_;
     power_on_ns_ = now_ns;

@@ -113,7 +113,8 @@ class FamilySim {
   bool write_triggers_reset(std::int64_t now_ns);
   // Starts a reboot: silent for a while, then on_reset(). drop_output: power lost at once.
   void start_reset(std::int64_t now_ns, bool drop_output);
-  bool resetting(std::int64_t now_ns) const noexcept { return now_ns < reset_until_ns_; }
+  // A reset has started: the rest of the bytes already read must be ignored too.
+  bool rebooting() const noexcept { return reset_pending_; }
   double rig_time(std::int64_t now_ns) const noexcept { return static_cast<double>(now_ns) * 1e-9; }
 
   FamilyConfig config_;

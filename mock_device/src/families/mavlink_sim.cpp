@@ -256,7 +256,9 @@ void MavlinkSim::on_packet(const mav::Packet& p, std::int64_t now_ns) {
 }
 
 void MavlinkSim::handle_bytes(std::span<const std::uint8_t> bytes, std::int64_t now_ns) {
-  rx_.feed(bytes, [&](const mav::Packet& p) { on_packet(p, now_ns); });
+  rx_.feed(bytes, [&](const mav::Packet& p) {
+    if (!rebooting()) on_packet(p, now_ns);
+  });
 }
 
 void MavlinkSim::emit_imu(Stream& s, std::int64_t t_ns) {

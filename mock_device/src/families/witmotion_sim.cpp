@@ -140,6 +140,7 @@ void WitMotionSim::command(std::uint8_t reg, std::uint16_t value, std::int64_t n
 
 void WitMotionSim::handle_bytes(std::span<const std::uint8_t> bytes, std::int64_t now_ns) {
   for (std::uint8_t b : bytes) {
+    if (rebooting()) return;
     cmd_.push_back(b);
     // Hunt for FF AA: drop bytes until the buffer starts with it.
     while (!cmd_.empty() && cmd_[0] != 0xFF) cmd_.erase(cmd_.begin());

@@ -203,6 +203,7 @@ void XImu3Sim::command(const std::string& text, std::int64_t now_ns) {
 
 void XImu3Sim::handle_bytes(std::span<const std::uint8_t> bytes, std::int64_t now_ns) {
   for (std::uint8_t b : bytes) {
+    if (rebooting()) return;
     if (b != 0x0A) {
       if (line_.size() < 4096) line_.push_back(b);
       continue;
