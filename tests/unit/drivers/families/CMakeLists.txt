@@ -7,7 +7,7 @@ calib_add_gtest(family_protocol_tests LABEL unit
 # The family simulators of mock_device through real ptys, checked with the driver-side
 # codecs above (label sim).
 calib_add_gtest(family_sim_tests LABEL sim TIMEOUT 120
-  SOURCES mavlink_sim_test.cpp ximu3_sim_test.cpp witmotion_sim_test.cpp
+  SOURCES mavlink_sim_test.cpp ximu3_sim_test.cpp witmotion_sim_test.cpp probe_sim_test.cpp
   LIBS calib_family_protocols calib_mock_sim_harness Eigen3::Eigen)
 target_include_directories(family_sim_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/sim/mock)
 add_dependencies(family_sim_tests mock_device)
