@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <optional>
 #include <span>
+#include <utility>
 
 #include "x_imu3/commands.hpp"
 #include "x_imu3/framing.hpp"

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 #include <random>
 
 namespace calib::mock::families {
@@ -172,8 +173,8 @@ void WitMotionSim::emit(std::int64_t t_ns) {
     packet(0x52, g, false);
   }
   if (rsw & 0x08) {
-    const double roll = std::atan2(a[1], a[2]) * 180.0 / M_PI;
-    const double pitch = std::atan2(-a[0], std::hypot(a[1], a[2])) * 180.0 / M_PI;
+    const double roll = std::atan2(a[1], a[2]) * 180.0 / std::numbers::pi;
+    const double pitch = std::atan2(-a[0], std::hypot(a[1], a[2])) * 180.0 / std::numbers::pi;
     packet(0x53, {sat16(roll / 180.0 * 32768.0), sat16(pitch / 180.0 * 32768.0), 0,
                   static_cast<std::int16_t>(kVersion)},
            false);

@@ -7,7 +7,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <optional>
+#include <thread>
 
 #include "mavlink/frame.hpp"
 #include "mavlink/messages.hpp"
@@ -163,7 +165,12 @@ TEST(MavlinkSim, ArduPilotProbeStreamZeroAndWriteBack) {
   const auto m = mean(samples);
   const Eigen::Vector3d u = test::expected_counts(truth, Eigen::Vector3d::UnitZ()) /
                             truth["family"]["counts_per_raw_unit"].get<double>();
-  for (std::size_t a = 0; a < 3; ++a) EXPECT_NEAR(m[a], u[static_cast<Eigen::Index>(a)], 0.004) << a;  // mG quantum
+  double worst = 0.0;
+  for (std::size_t a = 0; a < 3; ++a) {
+    EXPECT_NEAR(m[a], u[static_cast<Eigen::Index>(a)], 0.004) << a;  // mG quantum
+    worst = std::max(worst, std::abs(m[a] - u[static_cast<Eigen::Index>(a)]));
+  }
+  std::printf("[ figures  ] ArduPilot RAW_IMU zeroed, 1 s mean vs truth raw: worst axis %.5f m/s^2\n", worst);
 
   // Write-back: echoed, persisted at once (ArduPilot saves on every PARAM_SET).
   auto e = c.set_param(names.offset[2], 0.125f);
@@ -215,12 +222,39 @@ TEST(MavlinkSim, Px4AutosaveStorageAndIntegerIds) {
   EXPECT_GE(per_id[0], 40);
   EXPECT_GE(per_id[1], 40);
 
+  // Zeroed for the session, HIGHRES_IMU of instance 0 is the truth's raw m/s².
+  const auto n0 = *accel_param_names(Autopilot::kPx4, 0);
+  for (std::size_t a = 0; a < 3; ++a) {
+    ASSERT_TRUE(c.set_param(n0.offset[a], 0.0f));
+    ASSERT_TRUE(c.set_param(n0.scale[a], 1.0f));
+  }
+  std::vector<std::array<double, 3>> hr;
+  c.wait(1000ms, [&](const Frame& f) {
+    if (f.msgid == kHighresImu && decode_highres_imu(f)->id == 0) {
+      const auto h = *decode_highres_imu(f);
+      hr.push_back({h.acc_mps2[0], h.acc_mps2[1], h.acc_mps2[2]});
+    }
+    return false;
+  });
+  ASSERT_GE(hr.size(), 40U);
+  const auto m0 = mean(hr);
+  const Eigen::Vector3d u0 = test::expected_counts(truth[0], Eigen::Vector3d::UnitZ()) /
+                             truth[0]["family"]["counts_per_raw_unit"].get<double>();
+  // 4σ of a mean: 150 µg/√Hz at 50 Hz is 0.75 mg per sample.
+  const double tol = 4.0 * 150e-6 * std::sqrt(25.0) * 9.80665 / std::sqrt(static_cast<double>(hr.size()));
+  double worst = 0.0;
+  for (std::size_t a = 0; a < 3; ++a) {
+    EXPECT_NEAR(m0[a], u0[static_cast<Eigen::Index>(a)], tol) << a;
+    worst = std::max(worst, std::abs(m0[a] - u0[static_cast<Eigen::Index>(a)]));
+  }
+  std::printf("[ figures  ] PX4 HIGHRES_IMU zeroed, 1 s mean vs truth raw: worst axis %.5f m/s^2\n", worst);
+
   // PARAM_SET: echoed at once, persisted by autosave ≥ 300 ms later.
   auto e = c.set_param(n1.offset[0], 0.25f);
   ASSERT_TRUE(e);
   EXPECT_EQ(e->value, 0.25f);
   EXPECT_NE(read_json(sim.dir / "flash.json")["params"][n1.offset[0]].get<double>(), 0.25);
-  std::this_thread::sleep_for(700ms);
+  std::this_thread::sleep_for(2500ms);  // autosave: ≥ 300 ms after the set, ≥ 2 s after the last save
   EXPECT_EQ(read_json(sim.dir / "flash.json")["params"][n1.offset[0]].get<double>(), 0.25);
   // PREFLIGHT_STORAGE(1) saves at once.
   ASSERT_TRUE(c.set_param(n1.scale[0], 1.0f));
@@ -273,6 +307,15 @@ TEST(MavlinkSim, LostEchoAndRefusedWrite) {
   auto e = n.set_param(p.offset[0], 0.0f);
   ASSERT_TRUE(e);
   EXPECT_EQ(e->value, old->value);  // the echo says "not stored"
+}
+
+TEST(MavlinkSim, FamilyOptionsAreValidated) {
+  test::FamilyProcess bad("mavlink-px4", {"--fixture", "2"});
+  EXPECT_FALSE(bad.proc->wait_ready(2s));
+  EXPECT_EQ(bad.proc->wait_exit(2s), 2);
+  test::FamilyProcess unknown("mavlink-inav");
+  EXPECT_FALSE(unknown.proc->wait_ready(2s));
+  EXPECT_NE(unknown.proc->wait_exit(2s).value_or(0), 0);
 }
 
 }  // namespace

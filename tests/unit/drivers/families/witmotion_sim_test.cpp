@@ -6,6 +6,7 @@
 // a rate change effective after save + restart, and a reset during the save.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <optional>
 
 #include "mock_harness.hpp"
@@ -112,6 +113,8 @@ TEST(WitMotionSim, ProbeStreamUnlockMeasureUnitAndPersist) {
   auto unit = offset_counts_per_lsb(2 * kStep, x[0] - x[1]);
   ASSERT_TRUE(unit);
   EXPECT_NEAR(*unit, truth["family"]["offset_lsb_counts"].get<double>(), 0.05);
+  std::printf("[ figures  ] WitMotion offset unit measured %.4f counts/LSB (truth %.4f)\n", *unit,
+              truth["family"]["offset_lsb_counts"].get<double>());
 
   // Write the offsets that null the truth's bias, save, check persisted.
   std::array<std::int16_t, 3> target{};
@@ -129,7 +132,12 @@ TEST(WitMotionSim, ProbeStreamUnlockMeasureUnitAndPersist) {
                              truth["bias"][2].get<double>());
   const Eigen::Vector3d expected = test::expected_counts(truth, dir) - bias;
   const auto m = c.mean_counts(1000ms);
-  for (std::size_t i = 0; i < 3; ++i) EXPECT_NEAR(m[i], expected[static_cast<Eigen::Index>(i)], 3.0) << i;  // bias removed
+  double worst = 0.0;
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_NEAR(m[i], expected[static_cast<Eigen::Index>(i)], 3.0) << i;  // bias removed
+    worst = std::max(worst, std::abs(m[i] - expected[static_cast<Eigen::Index>(i)]));
+  }
+  std::printf("[ figures  ] WitMotion after offset write-back: worst axis %.2f counts from bias-free\n", worst);
 
   // A rate change takes effect after save and restart.
   c.send(unlock());

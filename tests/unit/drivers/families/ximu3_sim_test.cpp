@@ -6,6 +6,7 @@
 // the divisor as rate, and the faults (reset during save, refused write, lost reply).
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <optional>
 
 #include "mock_harness.hpp"
@@ -134,7 +135,13 @@ TEST(XImu3Sim, PingProbeCalibrationReadAndRawRecovery) {
     ASSERT_GE(msgs.size(), 40U);
     const auto m = mean_raw(msgs, cal);
     const Eigen::Vector3d u = test::expected_counts(truth, dir) / cpg;
-    for (std::size_t a = 0; a < 3; ++a) EXPECT_NEAR(m[a], u[static_cast<Eigen::Index>(a)], 0.001) << pose << a;
+    double worst = 0.0;
+    for (std::size_t a = 0; a < 3; ++a) {
+      EXPECT_NEAR(m[a], u[static_cast<Eigen::Index>(a)], 0.001) << pose << a;
+      worst = std::max(worst, std::abs(m[a] - u[static_cast<Eigen::Index>(a)]));
+    }
+    std::printf("[ figures  ] x-IMU3 pose %s: %zu msgs/s, raw recovered vs truth: worst axis %.6f g\n", pose.c_str(),
+                msgs.size(), worst);
   }
 }
 
