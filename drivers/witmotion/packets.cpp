@@ -64,6 +64,14 @@ Result<std::array<std::int16_t, 3>> accel_counts(const Packet& p) {
   return std::array<std::int16_t, 3>{p.words[0], p.words[1], p.words[2]};
 }
 
+Result<AngleReading> decode_angle(const Packet& p) {
+  if (p.type != kAngle) return fail(ErrorCode::kInvalidArgument, "witmotion: not an angle packet");
+  AngleReading r;
+  for (std::size_t i = 0; i < 3; ++i) r.roll_pitch_yaw_deg[i] = p.words[i] / 32768.0 * 180.0;
+  r.version = static_cast<std::uint16_t>(p.words[3]);
+  return r;
+}
+
 Result<std::array<std::uint16_t, 4>> decode_register_read(const Packet& p) {
   if (p.type != kRegisterRead) return fail(ErrorCode::kInvalidArgument, "witmotion: not a register read reply");
   std::array<std::uint16_t, 4> out{};

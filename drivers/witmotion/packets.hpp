@@ -84,6 +84,13 @@ Result<AccelReading> decode_accel(const Packet& p, double range_g = 16.0);
 // Raw int16 counts of an accel packet (what the offset registers act on).
 Result<std::array<std::int16_t, 3>> accel_counts(const Packet& p);
 
+struct AngleReading {
+  std::array<double, 3> roll_pitch_yaw_deg{};
+  std::uint16_t version = 0;  // the 4th word of 0x53 on WT901-class firmware
+};
+// 0x53: v/32768·180°.
+Result<AngleReading> decode_angle(const Packet& p);
+
 // 0x5F: four consecutive registers from the requested address.
 Result<std::array<std::uint16_t, 4>> decode_register_read(const Packet& p);
 

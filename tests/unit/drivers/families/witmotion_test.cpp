@@ -46,6 +46,20 @@ TEST(WitMotionVectors, RealWt901AccelPacket) {
   EXPECT_EQ((*c)[2], 2125);
 }
 
+TEST(WitMotionPackets, AngleCarriesTheVersion) {
+  const Packet angle{kAngle, {16384, -8192, 0, 0x5B24}};
+  const auto wire = encode_packet(angle);
+  auto packets = parse_all(wire);
+  ASSERT_EQ(packets.size(), 1U);
+  auto a = decode_angle(packets[0]);
+  ASSERT_TRUE(a);
+  EXPECT_DOUBLE_EQ(a->roll_pitch_yaw_deg[0], 90.0);
+  EXPECT_DOUBLE_EQ(a->roll_pitch_yaw_deg[1], -45.0);
+  EXPECT_EQ(a->version, 0x5B24);
+  EXPECT_FALSE(decode_angle(Packet{kAccel, {}}));
+  EXPECT_FALSE(decode_accel(angle));
+}
+
 TEST(WitMotionVectors, CommandsByteForByte) {
   EXPECT_EQ(vec(unlock()), hex("FF AA 69 88 B5"));
   EXPECT_EQ(vec(save()), hex("FF AA 00 00 00"));
