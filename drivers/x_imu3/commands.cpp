@@ -38,12 +38,18 @@ Result<CommandResponse> parse_response(std::span<const std::uint8_t> message) {
   if (j.is_discarded() || !j.is_object() || j.size() != 1) {
     return fail(ErrorCode::kProtocol, "x-imu3: command response is not a one-member JSON object");
   }
-  CommandResponse r{j.begin().key(), j.begin().value()};
+  CommandResponse r{j.begin().key(), j.begin().value(), std::nullopt};
   if (r.value.is_object() && r.value.contains("error")) {
     const auto& e = r.value["error"];
-    return fail(ErrorCode::kNak, "x-imu3: " + r.key + ": " + (e.is_string() ? e.get<std::string>() : e.dump()));
+    r.error = e.is_string() ? e.get<std::string>() : e.dump();
   }
   return r;
+}
+
+Result<nlohmann::json> match_response(const CommandResponse& r, std::string_view key) {
+  if (r.key != key) return fail(ErrorCode::kNotFound, "x-imu3: response to \"" + r.key + "\", not \"" + std::string(key) + "\"");
+  if (r.error) return fail(ErrorCode::kNak, "x-imu3: " + r.key + ": " + *r.error);
+  return r.value;
 }
 
 Result<PingReply> parse_ping(const CommandResponse& r) {
@@ -60,6 +66,7 @@ Result<PingReply> parse_ping(const CommandResponse& r) {
 }
 
 Result<void> apply_calibration_response(const CommandResponse& r, AccelCalibration& cal) {
+  if (r.error) return fail(ErrorCode::kNak, "x-imu3: " + r.key + ": " + *r.error);
   if (r.key == kKeyMisalignment) {
     auto v = numbers<9>(r.value, r.key);
     if (!v) return std::unexpected(v.error());

@@ -2,13 +2,15 @@
 // x-IMU3 JSON commands: one key/value object per LF-terminated message, acknowledged by
 // the device echoing the key exactly as received, with the value it actually stored, or
 // with {"<key>":{"error":"<text>"}}. Problem: replies interleave with data messages and
-// may belong to an earlier, timed-out command; they are matched to the request by the
-// byte-exact key, and any error object is a refusal (kNak). Also: the ping reply, the
+// may belong to an earlier, timed-out command; match_response() ties one to the request by
+// the byte-exact key (an error object for another key is not this command's refusal), and
+// any error object for this key is a refusal (kNak). Also: the ping reply, the
 // calibration settings and the inverse of the device's own correction
 // i_c = M·diag(s)·(i_u − b), so raw values can be recovered from calibrated output.
 #pragma once
 
 #include <array>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -30,11 +32,15 @@ std::vector<std::uint8_t> encode_command(std::string_view key, const nlohmann::j
 struct CommandResponse {
   std::string key;
   nlohmann::json value;
+  std::optional<std::string> error;  // the device's text of {"key":{"error":"..."}}
 };
 
 // Parses a command message (without its LF). kProtocol for malformed JSON or not exactly
-// one member; kNak (message = the device's text) for an error object.
+// one member.
 Result<CommandResponse> parse_response(std::span<const std::uint8_t> message);
+// The value of the response to the command `key`: kNotFound when the response belongs to
+// another key, kNak (message = the device's text) for an error object.
+Result<nlohmann::json> match_response(const CommandResponse& response, std::string_view key);
 
 struct PingReply {
   std::string interface;  // "USB", "Serial", "Bluetooth", "TCP", "UDP"

@@ -15,7 +15,7 @@ ProbeResult Probe::feed(std::span<const std::uint8_t> bytes) {
     const bool first = std::exchange(first_, false);
     if (result_.verdict != ProbeVerdict::kNeedMore || m.empty()) return;
     if (message_kind(m) == MessageKind::kCommand) {
-      if (auto r = parse_response(m); r && r->key == "ping") {
+      if (auto r = parse_response(m); r && match_response(*r, "ping")) {
         if (auto p = parse_ping(*r)) {
           result_.ping = *p;
           result_.verdict = ProbeVerdict::kXImu3;

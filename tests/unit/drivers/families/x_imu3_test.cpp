@@ -129,13 +129,25 @@ TEST(XImu3Vectors, PingReplySettingReadAndErrorObject) {
   cal.offset_g = {1, 1, 1};
   ASSERT_TRUE(apply_calibration_response(*read, cal));
   EXPECT_EQ(cal.offset_g, (std::array<double, 3>{0, 0, 0}));
-  EXPECT_FALSE(apply_calibration_response({"accelerometer_offset", {1.0, 2.0}}, cal));
-  EXPECT_FALSE(apply_calibration_response({"serial_number", "x"}, cal));
+  EXPECT_FALSE(apply_calibration_response({"accelerometer_offset", {1.0, 2.0}, std::nullopt}, cal));
+  EXPECT_FALSE(apply_calibration_response({"serial_number", "x", std::nullopt}, cal));
+  EXPECT_EQ(apply_calibration_response({"accelerometer_offset", {0.0, 0.0, 0.0}, "Read-only"}, cal).error().code,
+            ErrorCode::kNak);
 
   auto err = parse_response(bytes(R"({"accelerometer_offset":{"error":"Unable to write read-only setting"}})"));
-  ASSERT_FALSE(err);
-  EXPECT_EQ(err.error().code, ErrorCode::kNak);
-  EXPECT_NE(err.error().message.find("read-only"), std::string::npos);
+  ASSERT_TRUE(err);
+  ASSERT_TRUE(err->error);
+  auto nak = match_response(*err, "accelerometer_offset");
+  ASSERT_FALSE(nak);
+  EXPECT_EQ(nak.error().code, ErrorCode::kNak);
+  EXPECT_NE(nak.error().message.find("read-only"), std::string::npos);
+  // An error for another key (an earlier, timed-out command) is not this command's refusal,
+  // and the echo must match byte-exactly (the device echoes the key as it was sent).
+  EXPECT_EQ(match_response(*err, "accelerometer_sensitivity").error().code, ErrorCode::kNotFound);
+  auto echo = parse_response(bytes(R"({"Accelerometer Offset":[0.0,0.0,0.0]})"));
+  ASSERT_TRUE(echo);
+  EXPECT_EQ(match_response(*echo, "accelerometer_offset").error().code, ErrorCode::kNotFound);
+  EXPECT_TRUE(match_response(*read, "accelerometer_offset"));
   EXPECT_EQ(parse_response(bytes(R"({"a":1,"b":2})")).error().code, ErrorCode::kProtocol);
   EXPECT_EQ(parse_response(bytes(R"({"a":)")).error().code, ErrorCode::kProtocol);
 }

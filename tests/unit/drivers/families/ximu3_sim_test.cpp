@@ -38,8 +38,13 @@ class Client {
       splitter_.feed(b, [&](std::span<const std::uint8_t> m) {
         if (got || message_kind(m) != MessageKind::kCommand) return;
         auto r = parse_response(m);
-        const auto j = nlohmann::json::parse(as_text(m), nullptr, false);
-        if (j.is_object() && j.size() == 1 && j.begin().key() == key) got = r;
+        if (!r) return;
+        auto v = match_response(*r, key);
+        if (v) {
+          got = *r;
+        } else if (v.error().code == ErrorCode::kNak) {
+          got = std::unexpected(v.error());
+        }
       });
       return got.has_value();
     });
