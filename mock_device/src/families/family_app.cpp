@@ -48,6 +48,7 @@ Result<std::unique_ptr<FamilySim>> make_sim(const Options& o, std::unique_ptr<Pt
   c.g_mps2 = o.g_mps2;
   c.imus = o.imus;
   c.settings_file = o.flash;
+  c.pty_link = o.pty;
   c.lost_reply_rate = o.lost_reply_rate;
   c.nak_writes = o.nak_writes;
   c.reset_at_write = o.reset_at_write;
@@ -98,7 +99,7 @@ int run_family_mock(const Options& o) {
     if (!o.stats_out.empty()) write_json_atomically(o.stats_out, {{"family", o.family}, {"devices", {d.stats_json()}}});
   };
   write_stats();
-  std::printf("device 0 pty %s serial %s family %s\n", d.pty().slave_path().c_str(), d.serial().c_str(),
+  std::printf("device 0 pty %s serial %s family %s\n", d.slave_path().c_str(), d.serial().c_str(),
               o.family.c_str());
   std::printf("ready\n");
   std::fflush(stdout);
@@ -109,7 +110,7 @@ int run_family_mock(const Options& o) {
     const std::int64_t t = now_ns() - epoch;
     fds.clear();
     fds.push_back({sig_fd, POLLIN, 0});
-    fds.push_back({d.fd(), static_cast<short>(POLLIN | (d.has_pending_output() ? POLLOUT : 0)), 0});
+    fds.push_back({d.fd(), static_cast<short>(POLLIN | (d.has_pending_output() ? POLLOUT : 0)), 0});  // -1: ignored
     if (rig_server) {
       for (int fd : rig_server->fds()) fds.push_back({fd, POLLIN, 0});
     }

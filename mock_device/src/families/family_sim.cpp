@@ -71,6 +71,7 @@ FamilySim::FamilySim(const FamilyConfig& config, std::unique_ptr<PtyEndpoint> pt
       power_on_ns_(now_ns),
       store_(config.settings_file),
       pty_(std::move(pty)),
+      slave_path_(pty_->slave_path()),
       fault_rng_(family_seed(config.seed, 99) ^ 0x6661756C74ULL) {}
 
 void FamilySim::send(std::span<const std::uint8_t> bytes, bool droppable) {
@@ -103,11 +104,16 @@ void FamilySim::start_reset(std::int64_t now_ns, bool drop_output) {
   reset_pending_ = true;
   reset_until_ns_ = now_ns + kResetSilenceNs;
   if (drop_output) out_.clear();  // what was queued dies with the power
+  if (reenumerates_on_reset()) {
+    if (pty_ && !out_.empty()) (void)pty_->write_some(out_);  // e.g. the reboot ACK, best effort
+    out_.clear();
+    pty_.reset();  // the USB port vanishes: the host's open descriptor hangs up
+  }
 }
 
 void FamilySim::on_readable(std::int64_t now_ns) {
   std::array<std::uint8_t, 4096> buf{};
-  for (;;) {
+  while (pty_) {
     const std::size_t n = pty_->read_some(buf);
     if (n == 0) break;
     bytes_received_ += n;
@@ -117,6 +123,14 @@ void FamilySim::on_readable(std::int64_t now_ns) {
 }
 
 void FamilySim::pump(std::int64_t now_ns) {
+  if (reset_pending_ && now_ns >= reset_until_ns_ && !pty_) {
+    auto p = PtyEndpoint::create(config_.pty_link.empty() ? std::filesystem::path{}
+                                                          : std::filesystem::path(config_.pty_link));
+    if (!p) return;  // try again at the next pump
+    pty_ = std::move(*p);
+    slave_path_ = pty_->slave_path();
+    ++reconnects_;
+  }
   if (reset_pending_ && now_ns >= reset_until_ns_) {
     reset_pending_ = false;
     ++resets_;
@@ -124,6 +138,10 @@ void FamilySim::pump(std::int64_t now_ns) {
     on_reset(now_ns);
   }
   if (!reset_pending_) tick(now_ns);
+  if (!pty_) {
+    out_.clear();
+    return;
+  }
   if (!out_.empty()) {
     const std::size_t n = pty_->write_some(out_);
     bytes_sent_ += n;
@@ -145,6 +163,7 @@ nlohmann::json FamilySim::stats_json() const {
                       {"writes", writes_},
                       {"saves", store_.saves()},
                       {"resets", resets_},
+                      {"reconnects", reconnects_},
                       {"faults", {{"replies_lost", replies_lost_}}}};
   j["family"] = family_stats();
   return j;

@@ -7,7 +7,9 @@
 //   refused write — a calibration write is refused the family's way (--nak-writes)
 //   reset         — the N-th write resets the device before it is applied or persisted:
 //                   unsaved state is lost and the device is silent while it reboots
-//                   (--reset-at-write N).
+//                   (--reset-at-write N). A USB device (x-IMU3, a Pixhawk's CDC port)
+//                   disconnects: its pty vanishes and a new one is published at --pty when
+//                   it comes back, as a re-enumerated /dev/ttyACM would.
 // Each family's protocol is written here from docs/device-protocols facts only; nothing
 // is shared with the drivers' codecs, so a simulator checks the driver rather than agreeing
 // with it by construction.
@@ -40,6 +42,7 @@ struct FamilyConfig {
   double g_mps2 = kStandardGravity;
   int imus = 1;                  // IMU instances (MAVLink boards)
   std::string settings_file;     // --flash: the device's persisted settings (JSON)
+  std::string pty_link;          // --pty: republished when a USB device re-enumerates
   double lost_reply_rate = 0.0;
   bool nak_writes = false;
   std::uint64_t reset_at_write = 0;  // 0: never
@@ -86,8 +89,8 @@ class FamilySim {
   FamilySim(const FamilySim&) = delete;
   FamilySim& operator=(const FamilySim&) = delete;
 
-  int fd() const noexcept { return pty_->fd(); }
-  const PtyEndpoint& pty() const noexcept { return *pty_; }
+  int fd() const noexcept { return pty_ ? pty_->fd() : -1; }  // -1 while disconnected
+  const std::string& slave_path() const noexcept { return slave_path_; }
   void on_readable(std::int64_t now_ns);
   void pump(std::int64_t now_ns);
   std::int64_t next_deadline_ns() const;
@@ -104,6 +107,8 @@ class FamilySim {
   virtual std::int64_t deadline_ns() const = 0;        // next tick with work
   virtual void on_reset(std::int64_t now_ns) = 0;      // reload persisted state
   virtual nlohmann::json family_stats() const { return nlohmann::json::object(); }
+  // True for USB devices whose port disappears while they reboot.
+  virtual bool reenumerates_on_reset() const noexcept { return false; }
 
   void send(std::span<const std::uint8_t> bytes, bool droppable);
   // A reply that the lost-reply fault may swallow. Returns whether it was sent.
@@ -127,7 +132,9 @@ class FamilySim {
   std::uint64_t messages_sent_ = 0;
 
  private:
-  std::unique_ptr<PtyEndpoint> pty_;
+  std::unique_ptr<PtyEndpoint> pty_;  // null while a USB device is disconnected
+  std::string slave_path_;
+  std::uint64_t reconnects_ = 0;
   std::vector<std::uint8_t> out_;
   std::mt19937_64 fault_rng_;
   std::int64_t reset_until_ns_ = 0;

@@ -29,6 +29,7 @@ class XImu3Sim final : public FamilySim {
   std::int64_t deadline_ns() const override;
   void on_reset(std::int64_t now_ns) override;
   nlohmann::json family_stats() const override;
+  bool reenumerates_on_reset() const noexcept override { return true; }
 
  private:
   struct Setting {

@@ -270,22 +270,35 @@ TEST(MavlinkSim, Px4AutosaveStorageAndIntegerIds) {
 }
 
 TEST(MavlinkSim, ResetDuringWriteLosesTheWriteAndReboots) {
-  Sim sim("mavlink-ardupilot", {"--reset-at-write", "2"});
+  mock::test::TempDir stats_dir;
+  Sim sim("mavlink-ardupilot", {"--reset-at-write", "2", "--stats-out", stats_dir / "stats.json"});
   ASSERT_TRUE(sim.proc->wait_ready(5s));
-  MavClient c(sim.dir / "pty");
   const auto names = *accel_param_names(Autopilot::kArduPilot, 0);
-  ASSERT_TRUE(c.set_param(names.offset[0], 0.5f));
-  auto before = c.read_param(names.offset[1]);
-  ASSERT_TRUE(before);
-  EXPECT_FALSE(c.set_param(names.offset[1], 0.5f, kParamTypeReal32, 500ms));  // the board reset: no echo
-  // Silent while rebooting, then heartbeats again; the first write survived, the second not.
-  auto hb = c.wait(3000ms, [](const Frame& f) { return f.msgid == kHeartbeat; });
-  ASSERT_TRUE(hb);
+  std::optional<ParamValue> before;
+  {
+    MavClient c(sim.path("pty"));
+    ASSERT_TRUE(c.set_param(names.offset[0], 0.5f));
+    before = c.read_param(names.offset[1]);
+    ASSERT_TRUE(before);
+    EXPECT_FALSE(c.set_param(names.offset[1], 0.5f, kParamTypeReal32, 300ms));  // the board reset: no echo
+    // The Pixhawk's USB CDC port vanishes while it reboots.
+    EXPECT_TRUE(c.port().wait_hangup(1000ms));
+  }
+  // It comes back at the same --pty path: heartbeats again; the first write survived, the second not.
+  ASSERT_TRUE(test::reopen(sim.path("pty"), 3000ms));
+  MavClient c(sim.path("pty"));
+  ASSERT_TRUE(c.wait(2000ms, [](const Frame& f) { return f.msgid == kHeartbeat; }));
   auto v0 = c.read_param(names.offset[0]);
   auto v1 = c.read_param(names.offset[1]);
   ASSERT_TRUE(v0 && v1);
   EXPECT_EQ(v0->value, 0.5f);
   EXPECT_EQ(v1->value, before->value);
+  sim.proc->stop();
+  const auto stats = read_json(stats_dir / "stats.json");
+  ASSERT_TRUE(stats.is_object());
+  EXPECT_EQ(stats["family"], "mavlink-ardupilot");
+  EXPECT_EQ(stats["devices"][0]["resets"], 1);
+  EXPECT_EQ(stats["devices"][0]["reconnects"], 1);
 }
 
 TEST(MavlinkSim, LostEchoAndRefusedWrite) {

@@ -9,9 +9,12 @@
 #include <unistd.h>
 
 #include <Eigen/Dense>
+#include <cerrno>
 #include <chrono>
+#include <thread>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -64,6 +67,20 @@ class RawPort {
     }
   }
 
+  // True once the other side vanished (the pty master closed: POLLHUP, or read → 0 / EIO).
+  bool wait_hangup(std::chrono::milliseconds timeout) {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    std::uint8_t buf[4096];
+    while (std::chrono::steady_clock::now() < end) {
+      pollfd p{fd_, POLLIN, 0};
+      ::poll(&p, 1, 50);
+      if (p.revents & (POLLHUP | POLLERR)) return true;
+      const ssize_t n = ::read(fd_, buf, sizeof buf);
+      if (n == 0 || (n < 0 && errno == EIO)) return true;
+    }
+    return false;
+  }
+
   // Discards whatever is buffered.
   void drain() {
     std::uint8_t buf[4096];
@@ -74,6 +91,17 @@ class RawPort {
  private:
   int fd_ = -1;
 };
+
+// Opens `path` once it exists again (a re-enumerated USB device), within timeout.
+inline std::unique_ptr<RawPort> reopen(const std::string& path, std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    auto p = std::make_unique<RawPort>(path);
+    if (p->ok()) return p;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return nullptr;
+}
 
 // The raw value the truth predicts for a still device whose specific force is g·dir:
 // u = K⁻¹·a + b, in counts.

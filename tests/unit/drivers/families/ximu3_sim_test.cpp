@@ -200,16 +200,22 @@ TEST(XImu3Sim, FactoryWriteSavePersistAndAscii) {
 TEST(XImu3Sim, ResetDuringSaveAndRefusedWrite) {
   FamilyProcess sim("x-imu3", {"--reset-at-write", "2"});
   ASSERT_TRUE(sim.proc->wait_ready(5s));
+  nlohmann::json before_value;
+  {
+    Client c(sim.path("pty"));
+    before_value = (**c.command(std::string(kKeyOffset))).value;
+    ASSERT_TRUE(c.command("factory"));
+    ASSERT_TRUE(c.command(std::string(kKeyOffset), {0.1, 0.1, 0.1}));  // write 1
+    EXPECT_FALSE(c.command("save", nullptr, 300ms));                     // write 2: reset, no ack
+    EXPECT_TRUE(c.port().wait_hangup(1000ms));                           // the USB port vanishes
+  }
+  // Re-enumerated at the same --pty path after the reboot; retry like the driver will.
+  ASSERT_TRUE(test::reopen(sim.path("pty"), 3000ms));
   Client c(sim.path("pty"));
-  const auto before = **c.command(std::string(kKeyOffset));
-  ASSERT_TRUE(c.command("factory"));
-  ASSERT_TRUE(c.command(std::string(kKeyOffset), {0.1, 0.1, 0.1}));    // write 1
-  EXPECT_FALSE(c.command("save", nullptr, 500ms));                       // write 2: reset, no ack
-  // Deaf while it reboots (1.5 s), then it answers again: retry like the driver will.
   std::optional<Result<CommandResponse>> after;
-  for (int i = 0; i < 8 && !after; ++i) after = c.command(std::string(kKeyOffset), nullptr, 500ms);
+  for (int i = 0; i < 4 && !after; ++i) after = c.command(std::string(kKeyOffset), nullptr, 500ms);
   ASSERT_TRUE(after && *after);
-  EXPECT_EQ((*after)->value, before.value);  // nothing was saved
+  EXPECT_EQ((*after)->value, before_value);  // nothing was saved
   sim.proc->stop();
 
   FamilyProcess nak("x-imu3", {"--nak-writes"});
