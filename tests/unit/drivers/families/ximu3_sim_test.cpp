@@ -6,6 +6,7 @@
 // the divisor as rate, and the faults (reset during save, refused write, lost reply).
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <optional>
 
 #include "mock_harness.hpp"
@@ -37,8 +38,13 @@ class Client {
       splitter_.feed(b, [&](std::span<const std::uint8_t> m) {
         if (got || message_kind(m) != MessageKind::kCommand) return;
         auto r = parse_response(m);
-        const auto j = nlohmann::json::parse(as_text(m), nullptr, false);
-        if (j.is_object() && j.size() == 1 && j.begin().key() == key) got = r;
+        if (!r) return;
+        auto v = match_response(*r, key);
+        if (v) {
+          got = *r;
+        } else if (v.error().code == ErrorCode::kNak) {
+          got = std::unexpected(v.error());
+        }
       });
       return got.has_value();
     });
@@ -134,7 +140,13 @@ TEST(XImu3Sim, PingProbeCalibrationReadAndRawRecovery) {
     ASSERT_GE(msgs.size(), 40U);
     const auto m = mean_raw(msgs, cal);
     const Eigen::Vector3d u = test::expected_counts(truth, dir) / cpg;
-    for (std::size_t a = 0; a < 3; ++a) EXPECT_NEAR(m[a], u[static_cast<Eigen::Index>(a)], 0.001) << pose << a;
+    double worst = 0.0;
+    for (std::size_t a = 0; a < 3; ++a) {
+      EXPECT_NEAR(m[a], u[static_cast<Eigen::Index>(a)], 0.001) << pose << a;
+      worst = std::max(worst, std::abs(m[a] - u[static_cast<Eigen::Index>(a)]));
+    }
+    std::printf("[ figures  ] x-IMU3 pose %s: %zu msgs/s, raw recovered vs truth: worst axis %.6f g\n", pose.c_str(),
+                msgs.size(), worst);
   }
 }
 
@@ -188,16 +200,22 @@ TEST(XImu3Sim, FactoryWriteSavePersistAndAscii) {
 TEST(XImu3Sim, ResetDuringSaveAndRefusedWrite) {
   FamilyProcess sim("x-imu3", {"--reset-at-write", "2"});
   ASSERT_TRUE(sim.proc->wait_ready(5s));
+  nlohmann::json before_value;
+  {
+    Client c(sim.path("pty"));
+    before_value = (**c.command(std::string(kKeyOffset))).value;
+    ASSERT_TRUE(c.command("factory"));
+    ASSERT_TRUE(c.command(std::string(kKeyOffset), {0.1, 0.1, 0.1}));  // write 1
+    EXPECT_FALSE(c.command("save", nullptr, 300ms));                     // write 2: reset, no ack
+    EXPECT_TRUE(c.port().wait_hangup(1000ms));                           // the USB port vanishes
+  }
+  // Re-enumerated at the same --pty path after the reboot; retry like the driver will.
+  ASSERT_TRUE(test::reopen(sim.path("pty"), 3000ms));
   Client c(sim.path("pty"));
-  const auto before = **c.command(std::string(kKeyOffset));
-  ASSERT_TRUE(c.command("factory"));
-  ASSERT_TRUE(c.command(std::string(kKeyOffset), {0.1, 0.1, 0.1}));    // write 1
-  EXPECT_FALSE(c.command("save", nullptr, 500ms));                       // write 2: reset, no ack
-  // Deaf while it reboots (1.5 s), then it answers again: retry like the driver will.
   std::optional<Result<CommandResponse>> after;
-  for (int i = 0; i < 8 && !after; ++i) after = c.command(std::string(kKeyOffset), nullptr, 500ms);
+  for (int i = 0; i < 4 && !after; ++i) after = c.command(std::string(kKeyOffset), nullptr, 500ms);
   ASSERT_TRUE(after && *after);
-  EXPECT_EQ((*after)->value, before.value);  // nothing was saved
+  EXPECT_EQ((*after)->value, before_value);  // nothing was saved
   sim.proc->stop();
 
   FamilyProcess nak("x-imu3", {"--nak-writes"});
