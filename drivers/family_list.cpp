@@ -14,8 +14,8 @@
 
 namespace calib::drivers {
 
-#define CALIB_DECLARE_FAMILY(folder) \
-  namespace folder {                 \
+#define CALIB_DECLARE_FAMILY(folder)     \
+  namespace folder {                     \
   extern const FamilyDescriptor kFamily; \
   }
 CALIB_DRIVER_FAMILIES(CALIB_DECLARE_FAMILY)
@@ -27,6 +27,8 @@ constexpr std::array kFamilies = {CALIB_DRIVER_FAMILIES(CALIB_LIST_FAMILY)};
 #undef CALIB_LIST_FAMILY
 }  // namespace
 
-FamilyList device_families() { return kFamilies; }
+FamilyList device_families() {
+  return kFamilies;
+}
 
 }  // namespace calib::drivers

@@ -4,9 +4,9 @@
 // (NAK, timeout, a device that stores something else than it was sent, a lost commit reply);
 // the device must keep its old record on every failure and the caller must learn which step
 // failed: every error message starts with the step ("record: ", "read: ", "stage: ",
-// "readback: ", "commit: ", "confirm: "). Survives: a lost commit reply (the retry's NAK is resolved by CAL_READ, so a commit
-// is never reported failed when it happened, and never repeated), mismatches at any
-// read-back (kVerifyFailed naming the field), NAKs (kNak naming the step).
+// "readback: ", "commit: ", "confirm: "). Survives: a lost commit reply (the retry's NAK is
+// resolved by CAL_READ, so a commit is never reported failed when it happened, and never repeated),
+// mismatches at any read-back (kVerifyFailed naming the field), NAKs (kNak naming the step).
 #pragma once
 
 #include <cstdint>

@@ -4,10 +4,11 @@
 // a well-formed INFO frame comes back; re-sent every 250 ms within a 1 s budget, like the
 // open's GET_INFO retries, for a device still booting. It runs after every listening probe
 // has failed, because it writes to the port.
+#include "calib/drivers/family.hpp"
+
 #include <algorithm>
 #include <array>
 
-#include "calib/drivers/family.hpp"
 #include "calib/drivers/wire_device.hpp"
 #include "calib/proto/wire.hpp"
 
@@ -36,7 +37,8 @@ bool match(std::span<const std::uint8_t> received) {
   return info;
 }
 
-Result<std::unique_ptr<Device>> open(std::unique_ptr<Transport> transport, const FamilyOptions& options) {
+Result<std::unique_ptr<Device>> open(std::unique_ptr<Transport> transport,
+                                     const FamilyOptions& options) {
   WireOptions opt;
   opt.probe_timeout_ms = options.integer("probe_ms");
   return open_wire_device(std::move(transport), opt);

@@ -15,8 +15,12 @@ struct ModelName {
   std::uint16_t flags = 0;
 };
 
-constexpr std::array<std::pair<std::string_view, std::uint16_t>, 5> kModels = {{
-    {"m6", CAL_MODEL_M6}, {"m9", CAL_MODEL_M9}, {"m12", CAL_MODEL_M12}, {"m9q", CAL_MODEL_M9Q}, {"m12q", CAL_MODEL_M12Q}}};
+constexpr std::array<std::pair<std::string_view, std::uint16_t>, 5> kModels = {
+    {{"m6", CAL_MODEL_M6},
+     {"m9", CAL_MODEL_M9},
+     {"m12", CAL_MODEL_M12},
+     {"m9q", CAL_MODEL_M9Q},
+     {"m12q", CAL_MODEL_M12Q}}};
 
 std::optional<ModelName> parse_model(std::string_view name) {
   ModelName m;
@@ -42,7 +46,9 @@ std::string model_name(std::uint16_t id, std::uint16_t flags) {
   return out;
 }
 
-bool fits_float(double v) { return std::isfinite(v) && std::abs(v) < 3.0e38; }
+bool fits_float(double v) {
+  return std::isfinite(v) && std::abs(v) < 3.0e38;
+}
 
 template <std::size_t N>
 bool any_nonzero(const std::array<double, N>& a) {
@@ -52,7 +58,9 @@ bool any_nonzero(const std::array<double, N>& a) {
   return false;
 }
 
-double as_float(double v) { return static_cast<double>(static_cast<float>(v)); }
+double as_float(double v) {
+  return static_cast<double>(static_cast<float>(v));
+}
 
 template <std::size_t N>
 std::array<double, N> as_float(const std::array<double, N>& a) {
@@ -65,7 +73,9 @@ std::array<double, N> as_float(const std::array<double, N>& a) {
 
 Result<cal_record> record_from_calibration(const Calibration& value, std::uint32_t generation) {
   const auto model = parse_model(value.model);
-  if (!model) return fail(ErrorCode::kInvalidArgument, "calibd-wire cannot store model '" + value.model + "'");
+  if (!model)
+    return fail(ErrorCode::kInvalidArgument,
+                "calibd-wire cannot store model '" + value.model + "'");
   cal_record rec{};
   rec.generation = generation;
   rec.model_id = model->id;
@@ -80,7 +90,8 @@ Result<cal_record> record_from_calibration(const Calibration& value, std::uint32
     }
     out = static_cast<float>(v);
   };
-  for (std::size_t i = 0; i < 9; ++i) put(value.matrix[i], rec.matrix[i], "matrix[" + std::to_string(i) + "]");
+  for (std::size_t i = 0; i < 9; ++i)
+    put(value.matrix[i], rec.matrix[i], "matrix[" + std::to_string(i) + "]");
   for (std::size_t i = 0; i < 3; ++i) {
     const std::string n = "[" + std::to_string(i) + "]";
     put(value.bias[i], rec.bias[i], "bias" + n);
@@ -90,7 +101,8 @@ Result<cal_record> record_from_calibration(const Calibration& value, std::uint32
   }
   put(value.ref_temp_c, rec.ref_temp_c, "ref_temp_c");
   put(value.g_mps2, rec.g_mps2, "g_mps2");
-  if (!bad.empty()) return fail(ErrorCode::kInvalidArgument, "calibration " + bad + " does not fit a float32");
+  if (!bad.empty())
+    return fail(ErrorCode::kInvalidArgument, "calibration " + bad + " does not fit a float32");
   rec.calibrated_unix_s = value.calibrated_unix_s;
   return rec;
 }

@@ -9,11 +9,12 @@
 // Flash write-back maps the Calibration to a cal_record (record_mapping.hpp) and runs
 // wire::write_calibration_sequence (cal_write.hpp) over this class's CAL_* requests. The
 // reader thread, ring port and statistics come from StreamingDevice.
+#include "calib/drivers/wire_device.hpp"
+
 #include <array>
 #include <mutex>
 
 #include "calib/drivers/streaming_device.hpp"
-#include "calib/drivers/wire_device.hpp"
 #include "calibd_wire/cal_write.hpp"
 #include "calibd_wire/mailbox.hpp"
 #include "calibd_wire/record_mapping.hpp"
@@ -52,7 +53,8 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
 
   Result<void> set_output_mode(OutputMode mode) override {
     proto::PayloadBuffer p{};
-    const auto wire_mode = mode == OutputMode::kCalibrated ? proto::OutputMode::kCalibrated : proto::OutputMode::kRaw;
+    const auto wire_mode =
+        mode == OutputMode::kCalibrated ? proto::OutputMode::kCalibrated : proto::OutputMode::kRaw;
     const std::size_t n = proto::encode_output_mode(wire_mode, p);
     auto r = request(MsgType::kSetOutputMode, std::span(p.data(), n), MsgType::kAck,
                      options_.request_timeout_ms);
@@ -66,11 +68,13 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
     return wire::state_from_cal_info(*r);
   }
 
-  Result<CalibrationState> write_calibration(const Calibration& value, std::uint32_t generation) override {
+  Result<CalibrationState> write_calibration(const Calibration& value,
+                                             std::uint32_t generation) override {
     if (!caps_.flash_calibration) {
       return fail(ErrorCode::kUnsupported, name() + ": device has no flash calibration");
     }
-    if (generation == 0) return fail(ErrorCode::kInvalidArgument, "record: generation 0 is the factory state");
+    if (generation == 0)
+      return fail(ErrorCode::kInvalidArgument, "record: generation 0 is the factory state");
     auto record = wire::record_from_calibration(value, generation);
     if (!record) return fail(record.error().code, "record: " + record.error().message);
     auto info = wire::write_calibration_sequence(*this, *record);
@@ -84,11 +88,14 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
   }
 
   // wire::CalRequests, used by the write sequence.
-  Result<proto::CalInfo> cal_read() override { return cal_request(MsgType::kCalRead, {}, options_.request_timeout_ms); }
+  Result<proto::CalInfo> cal_read() override {
+    return cal_request(MsgType::kCalRead, {}, options_.request_timeout_ms);
+  }
   Result<void> cal_stage(const cal_record& record) override {
     proto::PayloadBuffer p{};
     const std::size_t n = proto::encode_cal_record(record, p);
-    auto r = request(MsgType::kCalStage, std::span(p.data(), n), MsgType::kAck, options_.request_timeout_ms);
+    auto r = request(MsgType::kCalStage, std::span(p.data(), n), MsgType::kAck,
+                     options_.request_timeout_ms);
     if (!r) return std::unexpected(r.error());
     return {};
   }
@@ -98,7 +105,8 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
   Result<proto::CalInfo> cal_commit(std::uint32_t generation, int& attempts_used) override {
     proto::PayloadBuffer p{};
     const std::size_t n = proto::encode_u32(generation, p);
-    return cal_request(MsgType::kCalCommit, std::span(p.data(), n), options_.flash_timeout_ms, &attempts_used);
+    return cal_request(MsgType::kCalCommit, std::span(p.data(), n), options_.flash_timeout_ms,
+                       &attempts_used);
   }
   Result<proto::CalInfo> cal_confirm(std::uint32_t generation) override {
     proto::PayloadBuffer p{};
@@ -115,7 +123,8 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
 
   Result<void> on_stream_stop() override {
     auto r = request(MsgType::kStreamStop, {}, MsgType::kAck, options_.request_timeout_ms);
-    if (!r && r.error().code != ErrorCode::kDeviceGone) return std::unexpected(with_context(r.error(), "stream stop"));
+    if (!r && r.error().code != ErrorCode::kDeviceGone)
+      return std::unexpected(with_context(r.error(), "stream stop"));
     return {};
   }
 
@@ -124,7 +133,8 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
     auto r = request(type, payload, MsgType::kCalInfo, timeout_ms, attempts_used);
     if (!r) return std::unexpected(r.error());
     auto info = proto::parse_cal_info(r->payload);
-    if (!info) return fail(ErrorCode::kProtocol, name() + ": bad CAL_INFO: " + info.error().message);
+    if (!info)
+      return fail(ErrorCode::kProtocol, name() + ": bad CAL_INFO: " + info.error().message);
     return info;
   }
 
@@ -140,26 +150,28 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
     if (!r) return std::unexpected(r.error());
     if (r->type == MsgType::kNak) {
       auto nak = proto::parse_nak(r->payload);
-      const std::string why = nak ? std::string(proto::nak_code_name(nak->code)) +
-                                        " (code " + std::to_string(static_cast<int>(nak->code)) + ")"
+      const std::string why = nak ? std::string(proto::nak_code_name(nak->code)) + " (code " +
+                                        std::to_string(static_cast<int>(nak->code)) + ")"
                                   : "unparsable NAK";
       return fail(ErrorCode::kNak, std::string(proto::msg_type_name(type)) + " refused: " + why);
     }
     if (r->type == MsgType::kAck) {
       auto ack = proto::parse_ack(r->payload);
       if (!ack || ack->acked_type != type) {
-        return fail(ErrorCode::kProtocol, std::string(proto::msg_type_name(type)) + " got an ACK for another request");
+        return fail(ErrorCode::kProtocol,
+                    std::string(proto::msg_type_name(type)) + " got an ACK for another request");
       }
     }
     if (r->type != expected) {
-      return fail(ErrorCode::kProtocol, std::string(proto::msg_type_name(type)) + " answered with " +
+      return fail(ErrorCode::kProtocol, std::string(proto::msg_type_name(type)) +
+                                            " answered with " +
                                             std::string(proto::msg_type_name(r->type)));
     }
     return r;
   }
 
-  Result<Reply> exchange(MsgType type, std::span<const std::uint8_t> payload, int timeout_ms, int attempts,
-                         int* attempts_used) {
+  Result<Reply> exchange(MsgType type, std::span<const std::uint8_t> payload, int timeout_ms,
+                         int attempts, int* attempts_used) {
     if (gone()) return std::unexpected(gone_error());
     const std::uint16_t seq = next_seq_++;
     proto::EncodedFrame frame{};
@@ -177,9 +189,9 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
       auto r = mailbox_.wait(seq, std::chrono::milliseconds(timeout_ms));
       if (r || r.error().code != ErrorCode::kTimeout) return r;
     }
-    return fail(ErrorCode::kTimeout, name() + ": " + std::string(proto::msg_type_name(type)) + " unanswered after " +
-                                         std::to_string(attempts) + " attempt(s) of " + std::to_string(timeout_ms) +
-                                         " ms");
+    return fail(ErrorCode::kTimeout, name() + ": " + std::string(proto::msg_type_name(type)) +
+                                         " unanswered after " + std::to_string(attempts) +
+                                         " attempt(s) of " + std::to_string(timeout_ms) + " ms");
   }
 
   Result<void> probe() {
@@ -190,16 +202,18 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
     }
     auto r = [&] {
       std::lock_guard call_lock(call_mutex_);
-      return exchange(MsgType::kGetInfo, {}, options_.probe_timeout_ms, options_.probe_attempts, nullptr);
+      return exchange(MsgType::kGetInfo, {}, options_.probe_timeout_ms, options_.probe_attempts,
+                      nullptr);
     }();
     if (!r) return fail(r.error().code, name() + ": probe (GET_INFO): " + r.error().message);
     if (r->type != MsgType::kInfo) {
-      return fail(ErrorCode::kProtocol, name() + ": probe answered with " +
-                                            std::string(proto::msg_type_name(r->type)));
+      return fail(ErrorCode::kProtocol,
+                  name() + ": probe answered with " + std::string(proto::msg_type_name(r->type)));
     }
     auto info = proto::parse_info(r->payload);
     if (!info) return fail(ErrorCode::kProtocol, name() + ": bad INFO: " + info.error().message);
-    if (info->serial.empty()) return fail(ErrorCode::kProtocol, name() + ": INFO has no serial number");
+    if (info->serial.empty())
+      return fail(ErrorCode::kProtocol, name() + ": INFO has no serial number");
     identity_ = Identity{"calibd-wire", info->vendor, info->model, info->serial, info->firmware};
     caps_.gyro = (info->capabilities & proto::kCapGyro) != 0;
     caps_.temperature = (info->capabilities & proto::kCapTemperature) != 0;
@@ -213,7 +227,9 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
     return {};
   }
 
-  void on_gone(const Error& why) override { mailbox_.fail_all(Error{ErrorCode::kDeviceGone, why.message}); }
+  void on_gone(const Error& why) override {
+    mailbox_.fail_all(Error{ErrorCode::kDeviceGone, why.message});
+  }
 
   // Reader thread.
   void on_bytes(std::span<const std::uint8_t> bytes) override {
@@ -252,7 +268,8 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
   }
 
   void publish_decoder_stats() {
-    set_framing_counts(decoder_.stats().frames_rejected + frames_rejected_extra_, decoder_.stats().bytes_discarded);
+    set_framing_counts(decoder_.stats().frames_rejected + frames_rejected_extra_,
+                       decoder_.stats().bytes_discarded);
   }
 
   // Stats first, so a caller woken by this reply sees the counts of everything before it.

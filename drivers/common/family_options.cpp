@@ -15,7 +15,8 @@ namespace calib::drivers {
 namespace {
 
 constexpr std::array<OptionSpec, 7> kTransportOptions = {{
-    {"family", OptionType::kString, "", "device family to open (default: probe the port; text: specs: text-stream)"},
+    {"family", OptionType::kString, "",
+     "device family to open (default: probe the port; text: specs: text-stream)"},
     {"baud", OptionType::kUnsigned, "115200", "serial line speed"},
     {"rtscts", OptionType::kBool, "0", "RTS/CTS hardware flow control"},
     {"interface", OptionType::kInteger, "0", "usb: interface number"},
@@ -73,25 +74,31 @@ const OptionSpec* find_in(std::span<const OptionSpec> list, std::string_view key
 
 }  // namespace
 
-std::span<const OptionSpec> transport_options() { return kTransportOptions; }
+std::span<const OptionSpec> transport_options() {
+  return kTransportOptions;
+}
 
 Result<void> check_option_value(const OptionSpec& option, std::string_view value) {
   const std::string what = "option " + std::string(option.key) + "=" + std::string(value);
   switch (option.type) {
-    case OptionType::kString: return {};
+    case OptionType::kString:
+      return {};
     case OptionType::kUnsigned: {
       std::uint32_t v = 0;
-      if (!parse_number(value, v)) return fail(ErrorCode::kInvalidArgument, what + " is not a number");
+      if (!parse_number(value, v))
+        return fail(ErrorCode::kInvalidArgument, what + " is not a number");
       return {};
     }
     case OptionType::kInteger: {
       int v = 0;
-      if (!parse_number(value, v)) return fail(ErrorCode::kInvalidArgument, what + " is not a number");
+      if (!parse_number(value, v))
+        return fail(ErrorCode::kInvalidArgument, what + " is not a number");
       return {};
     }
     case OptionType::kNumber: {
       double v = 0.0;
-      if (!parse_double(value, v)) return fail(ErrorCode::kInvalidArgument, what + " is not a number");
+      if (!parse_double(value, v))
+        return fail(ErrorCode::kInvalidArgument, what + " is not a number");
       return {};
     }
     case OptionType::kBool:
@@ -99,23 +106,27 @@ Result<void> check_option_value(const OptionSpec& option, std::string_view value
       return {};
     case OptionType::kHex: {
       std::uint8_t v = 0;
-      if (!parse_number(value, v, 16)) return fail(ErrorCode::kInvalidArgument, what + " is not a number");
+      if (!parse_number(value, v, 16))
+        return fail(ErrorCode::kInvalidArgument, what + " is not a number");
       return {};
     }
     case OptionType::kChoice:
       if (!in_choices(option.choices, value)) {
-        return fail(ErrorCode::kInvalidArgument, what + " (expected " + choice_list(option.choices) + ")");
+        return fail(ErrorCode::kInvalidArgument,
+                    what + " (expected " + choice_list(option.choices) + ")");
       }
       return {};
   }
   return fail(ErrorCode::kInternal, what + ": unknown option type");
 }
 
-Result<FamilyOptions> FamilyOptions::resolve(const DeviceSpec& spec, std::span<const OptionSpec> family_options) {
+Result<FamilyOptions> FamilyOptions::resolve(const DeviceSpec& spec,
+                                             std::span<const OptionSpec> family_options) {
   for (const auto& [key, value] : spec.options) {
     const OptionSpec* o = find_in(family_options, key);
     if (o == nullptr) o = find_in(kTransportOptions, key);
-    if (o == nullptr) return fail(ErrorCode::kInvalidArgument, "unknown option '" + key + "' for this family");
+    if (o == nullptr)
+      return fail(ErrorCode::kInvalidArgument, "unknown option '" + key + "' for this family");
     if (auto r = check_option_value(*o, value); !r) return std::unexpected(r.error());
   }
   return FamilyOptions(spec, family_options);
@@ -132,9 +143,13 @@ std::string FamilyOptions::raw(std::string_view key) const {
   return o != nullptr ? std::string(o->default_value) : std::string();
 }
 
-bool FamilyOptions::given(std::string_view key) const { return spec_.options.contains(std::string(key)); }
+bool FamilyOptions::given(std::string_view key) const {
+  return spec_.options.contains(std::string(key));
+}
 
-std::string FamilyOptions::text(std::string_view key) const { return raw(key); }
+std::string FamilyOptions::text(std::string_view key) const {
+  return raw(key);
+}
 
 std::uint32_t FamilyOptions::unsigned_value(std::string_view key) const {
   std::uint32_t v = 0;
@@ -154,7 +169,9 @@ double FamilyOptions::number(std::string_view key) const {
   return v;
 }
 
-bool FamilyOptions::flag(std::string_view key) const { return parse_bool(raw(key)).value_or(false); }
+bool FamilyOptions::flag(std::string_view key) const {
+  return parse_bool(raw(key)).value_or(false);
+}
 
 std::uint8_t FamilyOptions::hex_byte(std::string_view key) const {
   std::uint8_t v = 0;

@@ -16,11 +16,15 @@
 namespace calib::drivers {
 
 StreamingDevice::StreamingDevice(std::unique_ptr<Transport> transport, std::string family)
-    : transport_(std::move(transport)), family_(std::move(family)), name_(transport_->description()) {
+    : transport_(std::move(transport)),
+      family_(std::move(family)),
+      name_(transport_->description()) {
   identity_.family = family_;
 }
 
-StreamingDevice::~StreamingDevice() { stop_reader(); }
+StreamingDevice::~StreamingDevice() {
+  stop_reader();
+}
 
 Result<void> StreamingDevice::start_reader() {
   wake_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
@@ -150,7 +154,8 @@ std::string StreamingDevice::gone_reason() const {
 
 Error StreamingDevice::gone_error() const {
   const std::string why = gone_reason();
-  return Error{ErrorCode::kDeviceGone, name_ + ": device gone" + (why.empty() ? "" : " (" + why + ")")};
+  return Error{ErrorCode::kDeviceGone,
+               name_ + ": device gone" + (why.empty() ? "" : " (" + why + ")")};
 }
 
 Error StreamingDevice::unsupported(const std::string& what) const {

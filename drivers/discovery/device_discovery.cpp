@@ -1,13 +1,13 @@
 // Device discovery (see discovery.hpp): arrivals from the HotplugMonitor are identified by
-// the probe chain and opened through the registry on a worker thread, de-duplicated by serial (DeviceTracker) and posted as
-// device events behind an eventfd. Problem: probing blocks (up to the probe timeout per
-// port), so it must not run on the daemon's event loop; a device can be unplugged while
-// being probed, and a node can stay present after its device died. Survives: probe
-// failures (posted as kProbeFailed, or kUnidentified when no family recognised the port;
-// neither is retried until the node reappears), duplicates
-// (the second Device is closed), departures of never-attached locations (ignored), a
-// device reporting gone() at a still-present node (detached, the location forgotten so a
-// later healthy device there is probed again), the daemon dropping its Device (weak_ptr).
+// the probe chain and opened through the registry on a worker thread, de-duplicated by serial
+// (DeviceTracker) and posted as device events behind an eventfd. Problem: probing blocks (up to the
+// probe timeout per port), so it must not run on the daemon's event loop; a device can be unplugged
+// while being probed, and a node can stay present after its device died. Survives: probe failures
+// (posted as kProbeFailed, or kUnidentified when no family recognised the port; neither is retried
+// until the node reappears), duplicates (the second Device is closed), departures of never-attached
+// locations (ignored), a device reporting gone() at a still-present node (detached, the location
+// forgotten so a later healthy device there is probed again), the daemon dropping its Device
+// (weak_ptr).
 #include <poll.h>
 #include <sys/eventfd.h>
 #include <unistd.h>
@@ -27,9 +27,11 @@ namespace {
 
 class Discovery final : public DeviceDiscovery {
  public:
-  Discovery(std::unique_ptr<HotplugMonitor> monitor, std::map<std::string, std::string> spec_options,
-            FamilyList families)
-      : monitor_(std::move(monitor)), spec_options_(std::move(spec_options)), families_(families.begin(), families.end()) {}
+  Discovery(std::unique_ptr<HotplugMonitor> monitor,
+            std::map<std::string, std::string> spec_options, FamilyList families)
+      : monitor_(std::move(monitor)),
+        spec_options_(std::move(spec_options)),
+        families_(families.begin(), families.end()) {}
 
   ~Discovery() override {
     stop_.store(true);
@@ -91,7 +93,13 @@ class Discovery final : public DeviceDiscovery {
         check_gone();
       }
     } catch (...) {
-      post({DeviceEventKind::kProbeFailed, {}, {}, false, nullptr, "discovery thread stopped on an exception", {}});
+      post({DeviceEventKind::kProbeFailed,
+            {},
+            {},
+            false,
+            nullptr,
+            "discovery thread stopped on an exception",
+            {}});
     }
   }
 
@@ -99,7 +107,8 @@ class Discovery final : public DeviceDiscovery {
     if (attached_.contains(port.location)) return;  // duplicate arrival of an attached node
     auto spec = parse_device_spec(port.spec, families_);
     if (!spec) {
-      post({DeviceEventKind::kProbeFailed, {}, port.spec, false, nullptr, spec.error().message, {}});
+      post(
+          {DeviceEventKind::kProbeFailed, {}, port.spec, false, nullptr, spec.error().message, {}});
       return;
     }
     for (const auto& [k, v] : spec_options_) spec->options.emplace(k, v);
@@ -111,7 +120,13 @@ class Discovery final : public DeviceDiscovery {
     }
     if (!dev) return;  // identify_and_open posted the event
     if (!*dev) {
-      post({DeviceEventKind::kProbeFailed, {}, port.spec, false, nullptr, dev->error().message, spec->option("family")});
+      post({DeviceEventKind::kProbeFailed,
+            {},
+            port.spec,
+            false,
+            nullptr,
+            dev->error().message,
+            spec->option("family")});
       return;
     }
     std::shared_ptr<Device> shared = std::move(**dev);
@@ -120,36 +135,60 @@ class Discovery final : public DeviceDiscovery {
     if (verdict == DeviceTracker::Verdict::kDuplicate) return;  // `shared` closes it
     attached_[port.location] = Attached{serial, port.spec, shared};
     const std::string family = shared->identity().family;
-    post({DeviceEventKind::kAttached, serial, port.spec, verdict == DeviceTracker::Verdict::kReconnected,
-          std::move(shared), {}, family});
+    post({DeviceEventKind::kAttached,
+          serial,
+          port.spec,
+          verdict == DeviceTracker::Verdict::kReconnected,
+          std::move(shared),
+          {},
+          family});
   }
 
   // Opens the port, runs the probe chain and opens the identified family on the same
   // transport. nullopt when it already posted kUnidentified or kProbeFailed itself.
-  std::optional<Result<std::unique_ptr<Device>>> identify_and_open(const PortCandidate& port, DeviceSpec spec) {
+  std::optional<Result<std::unique_ptr<Device>>> identify_and_open(const PortCandidate& port,
+                                                                   DeviceSpec spec) {
     const std::string name = format_device_spec(spec);
     auto transport = make_transport(spec);
     if (transport) {
       if (auto r = (*transport)->open(); !r) transport = std::unexpected(r.error());
     }
     if (!transport) {
-      post({DeviceEventKind::kProbeFailed, {}, port.spec, false, nullptr, name + ": " + transport.error().message, {}});
+      post({DeviceEventKind::kProbeFailed,
+            {},
+            port.spec,
+            false,
+            nullptr,
+            name + ": " + transport.error().message,
+            {}});
       return std::nullopt;
     }
     const PortHints hints{spec.path, port.usb_vendor_id, port.usb_product_id};
     const Identification id = identify_port(**transport, families_, hints);
     if (id.family == nullptr) {
-      post({DeviceEventKind::kUnidentified, {}, port.spec, false, nullptr,
-            name + ": unidentified device (" + id.summary() + ")", {}});
+      post({DeviceEventKind::kUnidentified,
+            {},
+            port.spec,
+            false,
+            nullptr,
+            name + ": unidentified device (" + id.summary() + ")",
+            {}});
       return std::nullopt;
     }
-    const bool has_serial_option = std::any_of(id.family->options.begin(), id.family->options.end(),
-                                               [](const OptionSpec& o) { return o.key == "serial"; });
-    if (has_serial_option && !port.serial_hint.empty()) spec.options.emplace("serial", port.serial_hint);
+    const bool has_serial_option =
+        std::any_of(id.family->options.begin(), id.family->options.end(),
+                    [](const OptionSpec& o) { return o.key == "serial"; });
+    if (has_serial_option && !port.serial_hint.empty())
+      spec.options.emplace("serial", port.serial_hint);
     auto dev = open_family(*id.family, std::move(*transport), spec);
     if (!dev) {
-      post({DeviceEventKind::kProbeFailed, {}, port.spec, false, nullptr,
-            name + ": identified as " + std::string(id.family->name) + ", but: " + dev.error().message,
+      post({DeviceEventKind::kProbeFailed,
+            {},
+            port.spec,
+            false,
+            nullptr,
+            name + ": identified as " + std::string(id.family->name) +
+                ", but: " + dev.error().message,
             std::string(id.family->name)});
       return std::nullopt;
     }
@@ -191,9 +230,8 @@ class Discovery final : public DeviceDiscovery {
 
 }  // namespace
 
-Result<std::unique_ptr<DeviceDiscovery>> DeviceDiscovery::create(HotplugOptions options,
-                                                                 std::map<std::string, std::string> spec_options,
-                                                                 FamilyList families) {
+Result<std::unique_ptr<DeviceDiscovery>> DeviceDiscovery::create(
+    HotplugOptions options, std::map<std::string, std::string> spec_options, FamilyList families) {
   auto monitor = HotplugMonitor::create(std::move(options));
   if (!monitor) return std::unexpected(monitor.error());
   auto d = std::make_unique<Discovery>(std::move(*monitor), std::move(spec_options), families);

@@ -39,8 +39,9 @@ class TextStreamDevice final : public StreamingDevice {
     const bool ok = probe_cv_.wait_for(lock, std::chrono::milliseconds(options_.probe_timeout_ms),
                                        [this] { return lines_ok_ > 0 || gone(); });
     if (lines_ok_ > 0) return {};
-    if (ok && gone()) return fail(ErrorCode::kDeviceGone, name() + ": gone before the first sample line (" +
-                                                             gone_reason() + ")");
+    if (ok && gone())
+      return fail(ErrorCode::kDeviceGone,
+                  name() + ": gone before the first sample line (" + gone_reason() + ")");
     return fail(ErrorCode::kTimeout, name() + ": no parsable sample line within " +
                                          std::to_string(options_.probe_timeout_ms) + " ms");
   }
@@ -126,7 +127,8 @@ Result<std::unique_ptr<Device>> open_text_stream_device(std::unique_ptr<Transpor
                                                         TextStreamOptions options) {
   if (!transport) return fail(ErrorCode::kInvalidArgument, "text-stream: no transport");
   if (options.serial.empty()) {
-    return fail(ErrorCode::kInvalidArgument, "text-stream: a serial number must be configured (serial=...)");
+    return fail(ErrorCode::kInvalidArgument,
+                "text-stream: a serial number must be configured (serial=...)");
   }
   if (options.format.units == TextUnits::kCounts && !(options.format.counts_per_g > 0.0)) {
     return fail(ErrorCode::kInvalidArgument, "text-stream: units=counts needs counts_per_g=...");

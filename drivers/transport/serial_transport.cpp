@@ -10,8 +10,8 @@
 // clears TIOCEXCL before closing so the next user is not locked out.
 #include <fcntl.h>
 #include <linux/serial.h>
-#include <sys/file.h>
 #include <poll.h>
+#include <sys/file.h>
 #include <sys/ioctl.h>
 #include <termios.h>
 #include <unistd.h>
@@ -30,20 +30,34 @@ namespace {
 
 Result<speed_t> baud_constant(std::uint32_t baud) {
   switch (baud) {
-    case 9600: return B9600;
-    case 19200: return B19200;
-    case 38400: return B38400;
-    case 57600: return B57600;
-    case 115200: return B115200;
-    case 230400: return B230400;
-    case 460800: return B460800;
-    case 500000: return B500000;
-    case 921600: return B921600;
-    case 1000000: return B1000000;
-    case 2000000: return B2000000;
-    case 3000000: return B3000000;
-    case 4000000: return B4000000;
-    default: return fail(ErrorCode::kInvalidArgument, "unsupported baud " + std::to_string(baud));
+    case 9600:
+      return B9600;
+    case 19200:
+      return B19200;
+    case 38400:
+      return B38400;
+    case 57600:
+      return B57600;
+    case 115200:
+      return B115200;
+    case 230400:
+      return B230400;
+    case 460800:
+      return B460800;
+    case 500000:
+      return B500000;
+    case 921600:
+      return B921600;
+    case 1000000:
+      return B1000000;
+    case 2000000:
+      return B2000000;
+    case 3000000:
+      return B3000000;
+    case 4000000:
+      return B4000000;
+    default:
+      return fail(ErrorCode::kInvalidArgument, "unsupported baud " + std::to_string(baud));
   }
 }
 
@@ -69,8 +83,10 @@ class SerialTransport final : public Transport {
     const int fd = ::open(path_.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
     if (fd < 0) {
       const int err = errno;
-      if (err == EBUSY) return fail(ErrorCode::kBusy, name_ + ": port already in use (opened exclusively by another program)");
-      const ErrorCode code = err == ENOENT ? ErrorCode::kNotFound
+      if (err == EBUSY)
+        return fail(ErrorCode::kBusy,
+                    name_ + ": port already in use (opened exclusively by another program)");
+      const ErrorCode code = err == ENOENT                     ? ErrorCode::kNotFound
                              : (err == EACCES || err == EPERM) ? ErrorCode::kPermission
                                                                : ErrorCode::kIo;
       return fail(code, name_ + ": " + detail::errno_text("open", err));
@@ -78,7 +94,8 @@ class SerialTransport final : public Transport {
     if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
       const int err = errno;
       ::close(fd);
-      if (err == EWOULDBLOCK) return fail(ErrorCode::kBusy, name_ + ": port already in use (locked by another program)");
+      if (err == EWOULDBLOCK)
+        return fail(ErrorCode::kBusy, name_ + ": port already in use (locked by another program)");
       return fail(ErrorCode::kIo, name_ + ": " + detail::errno_text("flock", err));
     }
     ::ioctl(fd, TIOCEXCL);  // best effort: some ttys refuse it, the flock still holds

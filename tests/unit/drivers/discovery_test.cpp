@@ -2,6 +2,8 @@
 // de-duplication tracker, and hotplug end to end: in-test wire peers on ptys appear and
 // disappear as symlinks in a temp dir; a second device with the same serial is ignored and a
 // re-arrival is reported as a reconnection.
+#include "calib/drivers/discovery.hpp"
+
 #include <gtest/gtest.h>
 #include <poll.h>
 
@@ -9,7 +11,6 @@
 #include <filesystem>
 #include <fstream>
 
-#include "calib/drivers/discovery.hpp"
 #include "calib/drivers/registry.hpp"
 #include "discovery/port_scan.hpp"
 #include "fake_wire_peer.hpp"
@@ -54,8 +55,9 @@ TEST(DeviceSpec, ParsesEveryForm) {
 }
 
 TEST(DeviceSpec, RejectsMalformed) {
-  for (const char* bad : {"", "ttyACM0", "usb:", "usb:12345:1", "usb:zz:1", "usb:1209", "usb:1209:1:",
-                          "hid:", "text:", "/dev/x?baud", "/dev/x?bogus=1", "/dev/x?baud=1&baud=2"}) {
+  for (const char* bad :
+       {"", "ttyACM0", "usb:", "usb:12345:1", "usb:zz:1", "usb:1209",
+        "usb:1209:1:", "hid:", "text:", "/dev/x?baud", "/dev/x?bogus=1", "/dev/x?baud=1&baud=2"}) {
     auto r = parse_device_spec(bad);
     EXPECT_FALSE(r) << bad;
     if (!r) {
@@ -103,7 +105,8 @@ TEST(Registry, OpensWireDeviceOnPtyAndTextFromFile) {
   testing::TempDir dir;
   const fs::path rec = dir.path / "rec.txt";
   std::ofstream(rec) << "# t,ax,ay,az\n0.0,0,0,9.80665\n0.01,0,0,9.80665\n";
-  auto text = open_device(*parse_device_spec("text:" + rec.string() + "?units=mps2&serial=REC-1&rate=100"));
+  auto text =
+      open_device(*parse_device_spec("text:" + rec.string() + "?units=mps2&serial=REC-1&rate=100"));
   ASSERT_TRUE(text) << text.error().message;
   EXPECT_EQ((*text)->identity().serial, "REC-1");
   EXPECT_EQ((*text)->capabilities().rate_hz, 100U);
@@ -119,9 +122,12 @@ TEST(PortScan, FakeDevAndSysTrees) {
   fs::create_directories(roots.sys / "class" / "tty" / "ttyACM0" / "device");
   fs::create_directories(roots.sys / "class" / "tty" / "ttyUSB0" / "device");
   fs::create_directories(roots.sys / "class" / "tty" / "tty5");  // virtual console: no device link
-  fs::create_directories(roots.sys / "class" / "tty" / "ttyS0" / "device");  // on-board UART: spec only
-  for (const char* n : {"ttyACM0", "ttyUSB0", "ttyS0", "tty5", "hidraw0", "null"}) std::ofstream(roots.dev / n) << "";
-  fs::create_symlink("../../ttyUSB0", roots.dev / "serial" / "by-id" / "usb-FTDI_FT232R_USB_UART_A10KZP3X-if00-port0");
+  fs::create_directories(roots.sys / "class" / "tty" / "ttyS0" /
+                         "device");  // on-board UART: spec only
+  for (const char* n : {"ttyACM0", "ttyUSB0", "ttyS0", "tty5", "hidraw0", "null"})
+    std::ofstream(roots.dev / n) << "";
+  fs::create_symlink("../../ttyUSB0", roots.dev / "serial" / "by-id" /
+                                          "usb-FTDI_FT232R_USB_UART_A10KZP3X-if00-port0");
   fs::create_symlink("../../gone", roots.dev / "serial" / "by-id" / "usb-dangling_X_Y-if00");
 
   auto ports = enumerate_serial_ports(roots);
@@ -132,8 +138,9 @@ TEST(PortScan, FakeDevAndSysTrees) {
   auto hid = enumerate_hidraw(roots);
   ASSERT_EQ(hid.size(), 1U);
   EXPECT_EQ(hid[0].spec, "hid:" + (roots.dev / "hidraw0").string());
-  EXPECT_EQ(detail::serial_from_by_id("usb-Arduino__www.arduino.cc__0043_85736323838351F0E1C2-if00"),
-            "85736323838351F0E1C2");
+  EXPECT_EQ(
+      detail::serial_from_by_id("usb-Arduino__www.arduino.cc__0043_85736323838351F0E1C2-if00"),
+      "85736323838351F0E1C2");
   EXPECT_TRUE(enumerate_serial_ports({root.path / "nope", root.path / "nope"}).empty());
 }
 
@@ -151,13 +158,15 @@ TEST(PortScan, RealSystemScansReturnCleanly) {
 TEST(DeviceTracker, DeduplicatesBySerial) {
   DeviceTracker t;
   EXPECT_EQ(t.attach("/dev/ttyACM0", "SN1"), DeviceTracker::Verdict::kNew);
-  EXPECT_EQ(t.attach("/dev/ttyACM0", "SN1"), DeviceTracker::Verdict::kDuplicate);  // duplicate arrival
-  EXPECT_EQ(t.attach("/dev/ttyACM1", "SN1"), DeviceTracker::Verdict::kDuplicate);  // same serial elsewhere
+  EXPECT_EQ(t.attach("/dev/ttyACM0", "SN1"),
+            DeviceTracker::Verdict::kDuplicate);  // duplicate arrival
+  EXPECT_EQ(t.attach("/dev/ttyACM1", "SN1"),
+            DeviceTracker::Verdict::kDuplicate);  // same serial elsewhere
   EXPECT_EQ(t.attached(), 1U);
-  EXPECT_FALSE(t.detach("/dev/ttyACM1"));   // the duplicate leaving changes nothing
-  EXPECT_FALSE(t.detach("/dev/ttyXYZ"));    // departure without arrival
+  EXPECT_FALSE(t.detach("/dev/ttyACM1"));  // the duplicate leaving changes nothing
+  EXPECT_FALSE(t.detach("/dev/ttyXYZ"));   // departure without arrival
   EXPECT_EQ(t.detach("/dev/ttyACM0").value_or(""), "SN1");
-  EXPECT_FALSE(t.detach("/dev/ttyACM0"));   // second departure
+  EXPECT_FALSE(t.detach("/dev/ttyACM0"));  // second departure
   EXPECT_EQ(t.attach("/dev/ttyACM3", "SN1"), DeviceTracker::Verdict::kReconnected);
   EXPECT_EQ(t.location_of("SN1").value_or(""), "/dev/ttyACM3");
 }
@@ -187,7 +196,7 @@ TEST(Hotplug, MonitorReportsExistingThenChanges) {
   EXPECT_EQ(first[0].kind, LocationEventKind::kArrived);
   EXPECT_EQ(first[0].port.location, fs::canonical(a.slave_path).string());
   EXPECT_EQ((*mon)->usb_mode(), "off");
-  fs::create_symlink(a.slave_path, dir.path / "imu-alias");  // same node: no event
+  fs::create_symlink(a.slave_path, dir.path / "imu-alias");       // same node: no event
   fs::create_symlink("/nonexistent", dir.path / "imu-dangling");  // not a node: no event
   fs::remove(dir.path / "imu0");
   std::vector<LocationEvent> evs;

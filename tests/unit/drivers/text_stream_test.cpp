@@ -1,6 +1,8 @@
 // text-stream family: the pure line parser (separators, units, comments, junk) and the
 // device over a socketpair (probe, streaming with host sequence numbers, rejected lines,
 // unsupported calibration write, EOF → gone).
+#include "calib/drivers/text_stream.hpp"
+
 #include <gtest/gtest.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -8,8 +10,6 @@
 #include <chrono>
 #include <string>
 #include <thread>
-
-#include "calib/drivers/text_stream.hpp"
 
 namespace calib::drivers {
 namespace {

@@ -1,6 +1,8 @@
 // calibd-wire device against an in-test protocol peer over a socketpair: probe identity
 // through garbage, streaming with contiguous seq, gap counting, ring overruns, the
 // calibration write sequence (success, NAK, read-back mismatch), probe timeout and device gone.
+#include "calib/drivers/wire_device.hpp"
+
 #include <gtest/gtest.h>
 #include <sys/socket.h>
 
@@ -8,7 +10,6 @@
 #include <thread>
 #include <vector>
 
-#include "calib/drivers/wire_device.hpp"
 #include "calibd_wire/cal_compare.hpp"
 #include "calibd_wire/cal_write.hpp"
 #include "calibd_wire/mailbox.hpp"
@@ -46,7 +47,8 @@ std::uint64_t drain_until(SampleRing& ring, std::uint64_t want, std::vector<Samp
 cal_record sample_record() {
   cal_record r{};
   r.model_id = CAL_MODEL_M9;
-  for (int i = 0; i < 9; ++i) r.matrix[i] = (i % 4 == 0) ? 0.0047F : 0.00001F * static_cast<float>(i);
+  for (int i = 0; i < 9; ++i)
+    r.matrix[i] = (i % 4 == 0) ? 0.0047F : 0.00001F * static_cast<float>(i);
   r.bias[0] = 12.5F;
   r.bias[1] = -3.25F;
   r.bias[2] = 40.0F;
@@ -56,7 +58,9 @@ cal_record sample_record() {
   return r;
 }
 
-Calibration sample_calibration() { return wire::calibration_from_record(sample_record()); }
+Calibration sample_calibration() {
+  return wire::calibration_from_record(sample_record());
+}
 
 TEST(WireDevice, ProbeReadsIdentityThroughGarbage) {
   Rig rig({});
@@ -270,7 +274,9 @@ struct ScriptedCal final : wire::CalRequests {
     staged = r;
     return {};
   }
-  Result<proto::CalInfo> cal_read_staged() override { return proto::CalInfo{0, staged.generation, true, staged}; }
+  Result<proto::CalInfo> cal_read_staged() override {
+    return proto::CalInfo{0, staged.generation, true, staged};
+  }
   Result<proto::CalInfo> cal_commit(std::uint32_t g, int& attempts) override {
     attempts = 1;
     if (nak_commit) return fail(ErrorCode::kNak, "CAL_COMMIT refused: flash_error");

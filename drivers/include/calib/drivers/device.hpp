@@ -24,10 +24,10 @@
 namespace calib::drivers {
 
 struct Identity {
-  std::string family;    // registry name: "calibd-wire", "text-stream", ...
+  std::string family;  // registry name: "calibd-wire", "text-stream", ...
   std::string vendor;
   std::string model;
-  std::string serial;    // stable key for the device; never the tty name
+  std::string serial;  // stable key for the device; never the tty name
   std::string firmware;
 };
 
@@ -37,7 +37,7 @@ struct Capabilities {
   bool calibrated_output = false;  // device can apply its flash record to its output
   bool flash_calibration = false;  // write_calibration is supported
   std::uint16_t range_g = 0;
-  double counts_per_g = 0.0;       // nominal sensitivity of the raw accel values in Sample
+  double counts_per_g = 0.0;  // nominal sensitivity of the raw accel values in Sample
   std::vector<std::uint32_t> rates_hz;
   std::uint32_t rate_hz = 0;
   int flash_slots = 0;
@@ -45,7 +45,7 @@ struct Capabilities {
 
 struct StreamStats {
   std::uint64_t samples_received = 0;
-  std::uint64_t sequence_gaps = 0;    // samples missing according to wire sequence numbers
+  std::uint64_t sequence_gaps = 0;  // samples missing according to wire sequence numbers
   std::uint64_t ring_overruns = 0;
   std::uint64_t frames_rejected = 0;  // CRC/COBS/length failures
   std::uint64_t bytes_discarded = 0;
@@ -71,7 +71,8 @@ class Device {
   // steps (calibd-wire: stage → read back and compare → commit → confirm → compare) happen
   // inside; on any failure the device keeps its previous calibration and the error message
   // starts with the failing step ("stage: …", "readback: …", "commit: …", "confirm: …").
-  virtual Result<CalibrationState> write_calibration(const Calibration& value, std::uint32_t generation) = 0;
+  virtual Result<CalibrationState> write_calibration(const Calibration& value,
+                                                     std::uint32_t generation) = 0;
   // What of `wanted` this device can hold. Default: all of it when
   // capabilities().flash_calibration, nothing otherwise.
   virtual StoragePlan plan_storage(const Calibration& wanted) const {

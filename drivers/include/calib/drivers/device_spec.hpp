@@ -27,10 +27,10 @@ enum class SpecKind : std::uint8_t { kTty, kUsb, kHid, kText };
 
 struct DeviceSpec {
   SpecKind kind = SpecKind::kTty;
-  std::string path;                // tty, hid, text
-  std::uint16_t vendor_id = 0;     // usb
-  std::uint16_t product_id = 0;    // usb
-  std::string usb_serial;          // usb (optional)
+  std::string path;              // tty, hid, text
+  std::uint16_t vendor_id = 0;   // usb
+  std::uint16_t product_id = 0;  // usb
+  std::string usb_serial;        // usb (optional)
   std::map<std::string, std::string> options;
 
   std::string option(const std::string& key, std::string fallback = {}) const {

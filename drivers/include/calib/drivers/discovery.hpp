@@ -37,10 +37,10 @@ struct DiscoveryRoots {
 };
 
 struct PortCandidate {
-  std::string spec;          // what to open: a device path, "hid:PATH" or "usb:VID:PID[:SERIAL]"
-  std::string location;      // canonical key of the node (resolved path, or usb bus-address)
-  std::string serial_hint;   // serial seen before probing (by-id name, USB descriptor), may be empty
-  std::uint16_t usb_vendor_id = 0;   // of the USB device behind the node, 0 when unknown
+  std::string spec;         // what to open: a device path, "hid:PATH" or "usb:VID:PID[:SERIAL]"
+  std::string location;     // canonical key of the node (resolved path, or usb bus-address)
+  std::string serial_hint;  // serial seen before probing (by-id name, USB descriptor), may be empty
+  std::uint16_t usb_vendor_id = 0;  // of the USB device behind the node, 0 when unknown
   std::uint16_t usb_product_id = 0;
   bool operator<(const PortCandidate& o) const { return location < o.location; }
 };
@@ -52,14 +52,15 @@ std::vector<PortCandidate> enumerate_serial_ports(const DiscoveryRoots& roots = 
 // hidraw nodes /dev/hidraw*.
 std::vector<PortCandidate> enumerate_hidraw(const DiscoveryRoots& roots = {});
 // USB devices matching vid:pid (0 = any) via libusb; empty without a USB bus.
-std::vector<PortCandidate> enumerate_usb_candidates(std::uint16_t vendor_id, std::uint16_t product_id);
+std::vector<PortCandidate> enumerate_usb_candidates(std::uint16_t vendor_id,
+                                                    std::uint16_t product_id);
 
 // A directory to watch and which entries in it count as device nodes.
 struct WatchDir {
   std::filesystem::path dir;
-  std::string prefix;          // entry name prefix ("tty", "hidraw", "" = any)
+  std::string prefix;              // entry name prefix ("tty", "hidraw", "" = any)
   bool require_sysfs_tty = false;  // only names with /sys/class/tty/<name>/device
-  std::string spec_prefix;     // prepended to the path in PortCandidate::spec ("hid:", "")
+  std::string spec_prefix;         // prepended to the path in PortCandidate::spec ("hid:", "")
 };
 
 struct HotplugOptions {
@@ -107,9 +108,9 @@ class DeviceTracker {
   std::size_t attached() const { return active_.size(); }
 
  private:
-  std::map<std::string, std::string> active_;        // serial → location
-  std::map<std::string, std::string> by_location_;   // location → serial (active or duplicate)
-  std::set<std::string> seen_;                       // every serial ever attached
+  std::map<std::string, std::string> active_;       // serial → location
+  std::map<std::string, std::string> by_location_;  // location → serial (active or duplicate)
+  std::set<std::string> seen_;                      // every serial ever attached
 };
 
 enum class DeviceEventKind : std::uint8_t {
@@ -122,12 +123,12 @@ enum class DeviceEventKind : std::uint8_t {
 };
 struct DeviceEvent {
   DeviceEventKind kind;
-  std::string serial;                  // empty for kProbeFailed, kUnidentified
-  std::string spec;                    // the spec it was opened from
-  bool reconnected = false;            // kAttached: this serial was attached before
-  std::shared_ptr<Device> device;      // kAttached only
-  std::string error;                   // kProbeFailed, kUnidentified
-  std::string family;                  // kAttached; kProbeFailed when a family was identified
+  std::string serial;              // empty for kProbeFailed, kUnidentified
+  std::string spec;                // the spec it was opened from
+  bool reconnected = false;        // kAttached: this serial was attached before
+  std::shared_ptr<Device> device;  // kAttached only
+  std::string error;               // kProbeFailed, kUnidentified
+  std::string family;              // kAttached; kProbeFailed when a family was identified
 };
 
 // Monitor + probe chain + tracker. Arrivals are handled on the worker thread: a spec that
@@ -138,9 +139,9 @@ struct DeviceEvent {
 // closed again (duplicate). A location's departure, or the device reporting gone(), detaches it.
 class DeviceDiscovery {
  public:
-  static Result<std::unique_ptr<DeviceDiscovery>> create(HotplugOptions options,
-                                                         std::map<std::string, std::string> spec_options = {},
-                                                         FamilyList families = device_families());
+  static Result<std::unique_ptr<DeviceDiscovery>> create(
+      HotplugOptions options, std::map<std::string, std::string> spec_options = {},
+      FamilyList families = device_families());
   virtual ~DeviceDiscovery() = default;
   virtual int fd() const noexcept = 0;
   virtual std::vector<DeviceEvent> drain() = 0;

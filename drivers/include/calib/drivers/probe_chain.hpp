@@ -39,7 +39,7 @@ struct ProbeAttempt {
 struct Identification {
   const FamilyDescriptor* family = nullptr;  // nullptr: no family recognised the port
   std::vector<ProbeAttempt> attempts;
-  bool gone = false;                         // the port vanished while being probed
+  bool gone = false;  // the port vanished while being probed
   // One line for the operator: "text-stream: no match (listened 600 ms, 12 bytes); calibd-wire: …"
   std::string summary() const;
 };
