@@ -1,36 +1,71 @@
-# calib_core: solver, session, control (varlink), store (SQLite), flash commit. calibd: the daemon.
+# SPDX-License-Identifier: MIT
+# The daemon's libraries, one per layer (docs/architecture.md §layers; lower never includes higher,
+# checked by tests/contract/layering_check.py):
+#   calib_runtime  event loop, worker executor
+#   calib_signal   still detection (block statistics)
+#   calib_store    SQLite persistence
+#   calib_flash    the flash commit flow and its device adapter            (runtime, signal)
+#   calib_session  the pose FSM                                            (flash, signal, runtime)
+#   calib_pool     the device pool                                         (runtime)
+#   calib_control  varlink server                                          (runtime)
+#   calib_service  the io.calibd methods and the session registry          (all of the above)
+# calib_core bundles them for tests and benchmarks; calibd is main.cpp on top.
 add_subdirectory(solver)
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/control/CMakeLists.txt)
-  add_subdirectory(control)
-endif()
 
-# Session FSM, store and flash write-back: no dependency on the control plane.
-add_library(calib_core STATIC
+add_library(calib_runtime STATIC runtime/src/event_loop.cpp runtime/src/worker_thread.cpp)
+target_include_directories(calib_runtime PUBLIC runtime/include)
+target_link_libraries(calib_runtime PUBLIC calib_proto Threads::Threads)
+calib_target_defaults(calib_runtime)
+
+add_library(calib_signal STATIC signal/src/still_detector.cpp)
+target_include_directories(calib_signal PUBLIC signal/include)
+target_link_libraries(calib_signal PUBLIC calib_proto Eigen3::Eigen)
+calib_target_defaults(calib_signal)
+
+add_library(calib_store STATIC store/src/store.cpp)
+target_include_directories(calib_store PUBLIC store/include)
+target_link_libraries(calib_store PUBLIC calib_solver nlohmann_json::nlohmann_json SQLite::SQLite3)
+calib_target_defaults(calib_store)
+
+add_library(calib_flash STATIC
+  flash/src/calibration_value.cpp
+  flash/src/verification.cpp
+  flash/src/verification_window.cpp
+  flash/src/commit_flow.cpp
+  flash/src/device_commit_target.cpp)
+target_include_directories(calib_flash PUBLIC flash/include)
+target_link_libraries(calib_flash PUBLIC calib_runtime calib_signal calib_solver calib_drivers calib_proto
+  Eigen3::Eigen nlohmann_json::nlohmann_json)
+calib_target_defaults(calib_flash)
+
+add_library(calib_session STATIC
   session/src/pose_plan.cpp
-  session/src/still_detector.cpp
   session/src/pose_classifier.cpp
   session/src/session_types.cpp
-  session/src/verification_window.cpp
-  session/src/session.cpp
-  store/src/store.cpp
-  flash/src/record_convert.cpp
-  flash/src/write_back.cpp)
-target_include_directories(calib_core PUBLIC session/include store/include flash/include)
-target_link_libraries(calib_core PUBLIC calib_solver calib_drivers calib_proto Eigen3::Eigen
-  nlohmann_json::nlohmann_json SQLite::SQLite3 spdlog::spdlog fmt::fmt Threads::Threads)
-calib_target_defaults(calib_core)
+  session/src/options_codec.cpp
+  session/src/session.cpp)
+target_include_directories(calib_session PUBLIC session/include)
+target_link_libraries(calib_session PUBLIC calib_flash calib_signal calib_runtime calib_solver calib_drivers
+  Eigen3::Eigen nlohmann_json::nlohmann_json)
+calib_target_defaults(calib_session)
 
-# The io.calibd service, the worker thread and the daemon need the control engineer's
-# event loop and varlink server.
-if(TARGET calib_control)
-  target_sources(calib_core PRIVATE
-    session/src/worker_thread.cpp
-    session/src/device_pool.cpp
-    control/calibd_service.cpp)
-  target_link_libraries(calib_core PUBLIC calib_control)
-  target_include_directories(calib_core PUBLIC control)
+add_library(calib_pool STATIC pool/src/device_pool.cpp)
+target_include_directories(calib_pool PUBLIC pool/include)
+target_link_libraries(calib_pool PUBLIC calib_runtime calib_drivers PRIVATE spdlog::spdlog)
+calib_target_defaults(calib_pool)
 
-  add_executable(calibd main.cpp)
-  target_link_libraries(calibd PRIVATE calib_core CLI11::CLI11)
-  calib_target_defaults(calibd)
-endif()
+add_subdirectory(control)
+
+add_library(calib_service STATIC service/calibd_service.cpp)
+target_include_directories(calib_service PUBLIC service)
+target_link_libraries(calib_service PUBLIC calib_session calib_store calib_pool calib_flash calib_control
+  PRIVATE spdlog::spdlog fmt::fmt)
+calib_target_defaults(calib_service)
+
+add_library(calib_core INTERFACE)
+target_link_libraries(calib_core INTERFACE calib_service calib_session calib_store calib_flash calib_pool
+  calib_signal calib_runtime)
+
+add_executable(calibd main.cpp)
+target_link_libraries(calibd PRIVATE calib_service CLI11::CLI11 spdlog::spdlog)
+calib_target_defaults(calibd)

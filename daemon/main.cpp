@@ -19,11 +19,12 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
-#include "calib/session/device_pool.hpp"
-#include "calib/session/executor.hpp"
+#include "calib/pool/device_pool.hpp"
+#include "calib/runtime/executor.hpp"
+#include "calib/session/options_codec.hpp"
 #include "calib/store/store.hpp"
 #include "calibd_service.hpp"
-#include "event_loop.hpp"
+#include "calib/runtime/event_loop.hpp"
 #include "varlink_idl.hpp"
 #include "varlink_server.hpp"
 
@@ -80,24 +81,13 @@ bool apply_config(const std::string& path, Options& o) {
     o.admin_group = j.value("admin_group", o.admin_group);
     if (j.contains("admin_uids")) o.admin_uids = j["admin_uids"].get<std::vector<uid_t>>();
     if (j.contains("session")) {
-      const auto& s = j["session"];
-      auto& d = o.defaults;
-      d.collect_s = s.value("collect_s", d.collect_s);
-      d.verify_s = s.value("verify_s", d.verify_s);
-      d.verify_timeout_s = s.value("verify_timeout_s", d.verify_timeout_s);
-      d.block_s = s.value("block_s", d.block_s);
-      d.drift_k = s.value("drift_k", d.drift_k);
-      d.solve.g_mps2 = s.value("g_mps2", d.solve.g_mps2);
-      if (s.contains("g_mps2")) d.solve.g_source = "given";
-      if (s.contains("thresholds")) {
-        const auto& t = s["thresholds"];
-        auto& th = d.thresholds;
-        th.still_factor = t.value("still_factor", th.still_factor);
-        th.still_threshold_mps2 = t.value("still_threshold_mps2", th.still_threshold_mps2);
-        th.still_s = t.value("still_s", th.still_s);
-        th.pose_tolerance_deg = t.value("pose_tolerance_deg", th.pose_tolerance_deg);
-        th.pose_timeout_s = t.value("pose_timeout_s", th.pose_timeout_s);
+      auto d = calib::session::decode_options(j["session"], o.defaults, calib::session::OptionsSource::kConfig);
+      if (!d) {
+        std::fprintf(stderr, "calibd: config %s: session.%s: %s\n", path.c_str(), d.error().parameter.c_str(),
+                     d.error().reason.c_str());
+        return false;
       }
+      o.defaults = std::move(*d);
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "calibd: config %s: %s\n", path.c_str(), e.what());
@@ -112,7 +102,7 @@ int run(Options& o) {
   spdlog::set_level(spdlog::level::from_str(o.log_level));
   spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ %v");
 
-  control::EventLoop loop;
+  runtime::EventLoop loop;
   if (!loop.valid()) {
     std::fprintf(stderr, "calibd: event loop: %s\n", loop.error().message.c_str());
     return 1;
@@ -147,17 +137,17 @@ int run(Options& o) {
   control::VarlinkServer server(loop, so);
   server.add_interface(std::string(control::kCalibdInterfaceName), std::string(control::calibd_interface_idl()));
 
-  auto worker = std::make_unique<session::WorkerThread>(loop);
+  auto worker = std::make_unique<runtime::WorkerThread>(loop);
   auto service = std::make_unique<control::CalibdService>(loop, server, **store, *worker,
                                                           control::ServiceOptions{o.defaults});
   service->register_methods();
 
-  session::DevicePoolOptions po;
+  pool::DevicePoolOptions po;
   po.specs = o.devices;
   po.discover = !o.no_discover;
   auto* svc = service.get();
-  session::DevicePool pool(loop, po,
-                           {[svc](const session::PoolDevice& d) { svc->on_attached(d); },
+  pool::DevicePool pool(loop, po,
+                           {[svc](const pool::PoolDevice& d) { svc->on_attached(d); },
                             [svc](const std::string& serial) { svc->on_detached(serial); },
                             [svc](const std::string& serial, std::span<const proto::Sample> s) {
                               svc->on_samples(serial, s);

@@ -9,7 +9,7 @@ packages=(
   libusb-1.0-0-dev libhidapi-dev libudev-dev
   nlohmann-json3-dev libsqlite3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libcli11-dev libspdlog-dev libfmt-dev
+  libcli11-dev libspdlog-dev libfmt-dev libyaml-cpp-dev
   python3
 )
 

@@ -26,9 +26,9 @@ std::vector<proto::Sample> still_samples(const Eigen::Vector3d& up, int n, std::
 }
 
 void BM_StillDetector(benchmark::State& state) {
-  session::StillDetectorConfig cfg;
+  signal::StillDetectorConfig cfg;
   cfg.ceiling_units = 10.0;
-  session::StillDetector det(cfg, 100.0);
+  signal::StillDetector det(cfg, 100.0);
   std::mt19937 rng(1);
   std::uint32_t seq = 0;
   const auto samples = still_samples(Eigen::Vector3d::UnitZ(), 4096, seq, rng);
@@ -50,8 +50,8 @@ struct NullObserver final : session::SessionObserver {
   void on_state(const std::string&, session::SessionState, double) override {}
 };
 
-struct DropExecutor final : session::Executor {
-  void submit(session::WorkerJob) override {}
+struct DropExecutor final : runtime::Executor {
+  void submit(runtime::WorkerJob) override {}
 };
 
 // Minimal device: only identity and capabilities are used by the collection phase.

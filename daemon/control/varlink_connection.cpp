@@ -16,7 +16,7 @@ constexpr std::size_t kReadChunkBytes = 64 * 1024;
 
 }  // namespace
 
-Connection::Connection(VarlinkServer& server, EventLoop& loop, int fd, std::uint64_t id,
+Connection::Connection(VarlinkServer& server, runtime::EventLoop& loop, int fd, std::uint64_t id,
                        PeerCredentials peer, bool admin)
     : server_(server), loop_(loop), fd_(fd), id_(id), peer_(peer), admin_(admin) {}
 

@@ -21,7 +21,7 @@ namespace calib::control {
 
 class Connection : public std::enable_shared_from_this<Connection> {
  public:
-  Connection(VarlinkServer& server, EventLoop& loop, int fd, std::uint64_t id,
+  Connection(VarlinkServer& server, runtime::EventLoop& loop, int fd, std::uint64_t id,
              PeerCredentials peer, bool admin);
   ~Connection();
   Connection(const Connection&) = delete;
@@ -51,7 +51,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
   std::size_t queued_bytes() const noexcept { return out_.size() - out_offset_; }
 
   VarlinkServer& server_;
-  EventLoop& loop_;
+  runtime::EventLoop& loop_;
   int fd_;
   std::uint64_t id_;
   PeerCredentials peer_;

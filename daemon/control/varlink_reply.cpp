@@ -7,7 +7,7 @@
 
 namespace calib::control {
 
-VarlinkReply::VarlinkReply(EventLoop& loop, std::weak_ptr<Connection> connection, bool more,
+VarlinkReply::VarlinkReply(runtime::EventLoop& loop, std::weak_ptr<Connection> connection, bool more,
                            bool oneway, std::uint64_t client_id)
     : loop_(loop),
       connection_(std::move(connection)),

@@ -107,7 +107,7 @@ bool socket_is_live(const std::string& path) {
 
 }  // namespace
 
-VarlinkServer::VarlinkServer(EventLoop& loop, ServerOptions options)
+VarlinkServer::VarlinkServer(runtime::EventLoop& loop, ServerOptions options)
     : loop_(loop), options_(std::move(options)) {
   interfaces_[kServiceInterface] = kServiceIdl;
 }

@@ -45,7 +45,7 @@
 #include <nlohmann/json.hpp>
 
 #include "calib/result.hpp"
-#include "event_loop.hpp"
+#include "calib/runtime/event_loop.hpp"
 
 namespace calib::control {
 
@@ -77,7 +77,7 @@ class Connection;
 
 class VarlinkReply : public std::enable_shared_from_this<VarlinkReply> {
  public:
-  VarlinkReply(EventLoop& loop, std::weak_ptr<Connection> connection, bool more,
+  VarlinkReply(runtime::EventLoop& loop, std::weak_ptr<Connection> connection, bool more,
                bool oneway, std::uint64_t client_id);
   VarlinkReply(const VarlinkReply&) = delete;
   VarlinkReply& operator=(const VarlinkReply&) = delete;
@@ -105,7 +105,7 @@ class VarlinkReply : public std::enable_shared_from_this<VarlinkReply> {
   void send(nlohmann::json message, bool final_reply);
   void connection_closed();
 
-  EventLoop& loop_;
+  runtime::EventLoop& loop_;
   std::weak_ptr<Connection> connection_;
   bool more_;
   bool oneway_;
@@ -141,7 +141,7 @@ struct ServerStats {
 
 class VarlinkServer {
  public:
-  VarlinkServer(EventLoop& loop, ServerOptions options);
+  VarlinkServer(runtime::EventLoop& loop, ServerOptions options);
   ~VarlinkServer();
   VarlinkServer(const VarlinkServer&) = delete;
   VarlinkServer& operator=(const VarlinkServer&) = delete;
@@ -174,10 +174,10 @@ class VarlinkServer {
   void connection_closed(std::uint64_t client_id);
   bool peer_is_admin(const PeerCredentials& peer) const;
 
-  EventLoop& loop_;
+  runtime::EventLoop& loop_;
   ServerOptions options_;
   int listen_fd_ = -1;
-  TimerId accept_pause_timer_ = 0;
+  runtime::TimerId accept_pause_timer_ = 0;
   bool created_socket_ = false;
   std::map<std::string, std::string> interfaces_;  // name → IDL text
   std::map<std::string, Method> methods_;

@@ -123,6 +123,24 @@ class WireDevice final : public Device, private wire::CalRequests {
     return wire::write_calibration_sequence(*this, record);
   }
 
+  Result<proto::CalInfo> revert_calibration(std::uint32_t generation) override {
+    if (!caps_.flash_calibration) {
+      return fail(ErrorCode::kUnsupported, name_ + ": device has no flash calibration");
+    }
+    proto::PayloadBuffer p{};
+    const std::size_t n = proto::encode_u32(generation, p);
+    int attempts = 0;
+    auto r = cal_request(MsgType::kCalRevert, std::span(p.data(), n), options_.flash_timeout_ms, &attempts);
+    // A retried revert whose first attempt succeeded (reply lost) is NAKed
+    // generation_mismatch; CAL_READ tells whether the record was dropped.
+    if (!r && r.error().code == ErrorCode::kNak && attempts > 1) {
+      auto now = cal_read();
+      if (now && (!now->has_record || now->generation != generation)) r = now;
+    }
+    if (!r) return std::unexpected(with_context(r.error(), "revert"));
+    return r;
+  }
+
   // wire::CalRequests, used by the write sequence.
   Result<proto::CalInfo> cal_read() override { return cal_request(MsgType::kCalRead, {}, options_.request_timeout_ms); }
   Result<void> cal_stage(const cal_record& record) override {

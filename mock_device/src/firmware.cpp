@@ -109,6 +109,10 @@ FirmwareEvents Firmware::handle(const proto::FrameView& f, std::vector<std::uint
         nak(f, f.payload.size() == 1 ? NakCode::kBadValue : NakCode::kBadLength, out);
         return ev;
       }
+      if (*mode == proto::OutputMode::kCalibrated && config_.fail_step == FirmwareConfig::FailStep::kOutput) {
+        nak(f, NakCode::kFlashError, out);
+        return ev;
+      }
       if (*mode == proto::OutputMode::kCalibrated && !active_) {
         nak(f, NakCode::kRecordInvalid, out);  // nothing to apply
         return ev;
@@ -128,6 +132,7 @@ FirmwareEvents Firmware::handle(const proto::FrameView& f, std::vector<std::uint
     case MsgType::kCalReadStaged:
     case MsgType::kCalCommit:
     case MsgType::kCalConfirm:
+    case MsgType::kCalRevert:
       return handle_cal(f, out);
     default:
       nak(f, NakCode::kUnknownType, out);
@@ -171,6 +176,7 @@ FirmwareEvents Firmware::handle_cal(const proto::FrameView& f, std::vector<std::
       ci.generation = staged_->generation;
       ci.has_record = true;
       ci.record = *staged_;
+      if (config_.fail_step == FirmwareConfig::FailStep::kReadback) ci.record.bias[0] += 1.0F;
       proto::PayloadBuffer p{};
       const std::size_t n = proto::encode_cal_info(ci, p);
       reply(MsgType::kCalInfo, f.header.seq, std::span(p.data(), n), out);
@@ -190,6 +196,10 @@ FirmwareEvents Firmware::handle_cal(const proto::FrameView& f, std::vector<std::
       }
       if (*gen != staged_->generation || (active_ && *gen <= active_->generation)) {
         nak(f, NakCode::kGenerationMismatch, out);
+        return ev;
+      }
+      if (config_.fail_step == FirmwareConfig::FailStep::kCommit) {
+        nak(f, NakCode::kFlashError, out);
         return ev;
       }
       const std::uint64_t before = flash_.ops();
@@ -225,6 +235,42 @@ FirmwareEvents Firmware::handle_cal(const proto::FrameView& f, std::vector<std::
         nak(f, NakCode::kGenerationMismatch, out);
         return ev;
       }
+      if (config_.fail_step == FirmwareConfig::FailStep::kConfirm) {
+        nak(f, NakCode::kFlashError, out);
+        return ev;
+      }
+      cal_info(f, out);
+      return ev;
+    }
+    case MsgType::kCalRevert: {
+      const auto gen = proto::parse_u32(f.payload);
+      if (!gen) break;
+      if (config_.nak_writes) {
+        ++writes_refused_;
+        nak(f, NakCode::kWriteRefused, out);
+        return ev;
+      }
+      if (!active_ || active_->generation != *gen) {
+        nak(f, NakCode::kGenerationMismatch, out);
+        return ev;
+      }
+      const std::uint64_t before = flash_.ops();
+      const int r = store_ok_ ? cal_store_revert(&store_, *gen) : CAL_STORE_ERR_CONFIG;
+      flash_ops_last_update_ = flash_.ops() - before;
+      ++commits_;
+      ev.committed = true;
+      if (r != CAL_STORE_OK) {
+        nak(f, r == CAL_STORE_ERR_GENERATION ? NakCode::kGenerationMismatch : NakCode::kFlashError, out);
+        return ev;
+      }
+      active_.reset();
+      active_slot_ = CAL_STORE_NO_SLOT;
+      cal_store_state st{};
+      if (cal_store_load(&store_, &st) == CAL_STORE_OK) {
+        active_ = st.record;
+        active_slot_ = st.active_slot;
+      }
+      if (!active_) mode_ = proto::OutputMode::kRaw;  // nothing left to apply
       cal_info(f, out);
       return ev;
     }

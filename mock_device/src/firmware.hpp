@@ -27,7 +27,16 @@ inline constexpr std::size_t kFlashBytes = 2 * NorFlash::kSectorSize;
 
 struct FirmwareConfig {
   proto::DeviceInfo info;      // rate_hz = the power-on rate
-  bool nak_writes = false;     // refuse CAL_STAGE / CAL_COMMIT with kWriteRefused
+  bool nak_writes = false;     // refuse CAL_STAGE / CAL_COMMIT / CAL_REVERT with kWriteRefused
+  // One calibration step that misbehaves (--fail-cal-step), for the host's failure paths:
+  // kReadback: CAL_READ_STAGED reports a record that differs from the staged one;
+  // kCommit: CAL_COMMIT answers NAK flash_error without touching flash;
+  // kConfirm: CAL_COMMIT writes the record, CAL_CONFIRM answers NAK flash_error;
+  // kOutput: SET_OUTPUT_MODE calibrated answers NAK flash_error;
+  // kApply: calibrated output is a tenth of what the active record gives (a firmware that
+  // applies its record wrongly, so the host's verification pose fails).
+  enum class FailStep { kNone, kReadback, kCommit, kConfirm, kOutput, kApply };
+  FailStep fail_step = FailStep::kNone;
 };
 
 // What the handler asks of the device around it after a request.

@@ -166,6 +166,14 @@ struct App {
       c.noise_density_ug_rthz = o.noise_ug_rthz;
       c.firmware.info = make_info(o, c.truth.serial);
       c.firmware.nak_writes = faulty && o.nak_writes;
+      using FailStep = FirmwareConfig::FailStep;
+      const FailStep step = o.fail_cal_step == "readback" ? FailStep::kReadback
+                            : o.fail_cal_step == "commit" ? FailStep::kCommit
+                            : o.fail_cal_step == "confirm" ? FailStep::kConfirm
+                            : o.fail_cal_step == "output" ? FailStep::kOutput
+                            : o.fail_cal_step == "apply" ? FailStep::kApply
+                                                          : FailStep::kNone;
+      c.firmware.fail_step = faulty ? step : FailStep::kNone;
       if (faulty) c.faults = {o.corrupt_rate, o.garbage_rate, o.drop_rate};
       c.fault_seed = device_seed(o.seed, i) ^ 0x6661756C74ULL;
       c.gyro = o.gyro;

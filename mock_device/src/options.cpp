@@ -23,7 +23,9 @@ Result<Options> parse_options(int argc, char** argv, int& exit_status) {
   app.add_option("--corrupt-rate", o.corrupt_rate, "per-byte bit-flip probability")->check(CLI::Range(0.0, 1.0));
   app.add_option("--garbage-rate", o.garbage_rate, "per-frame garbage burst probability")->check(CLI::Range(0.0, 1.0));
   app.add_option("--drop-rate", o.drop_rate, "per-frame drop probability")->check(CLI::Range(0.0, 1.0));
-  app.add_flag("--nak-writes", o.nak_writes, "refuse CAL_STAGE / CAL_COMMIT");
+  app.add_flag("--nak-writes", o.nak_writes, "refuse CAL_STAGE / CAL_COMMIT / CAL_REVERT");
+  app.add_option("--fail-cal-step", o.fail_cal_step, "make one calibration step fail")
+      ->check(CLI::IsMember({"none", "readback", "commit", "confirm", "output", "apply"}));
   app.add_option("--power-cut-at-op", o.power_cut_at_op, "end abruptly at the N-th flash program/erase op");
   app.add_option("--torn", o.torn, "how the cut op is torn")->check(CLI::IsMember({"none", "one-bit", "all-but-one-bit"}));
   app.add_option("--stats-out", o.stats_out, "write statistics JSON");

@@ -23,6 +23,7 @@ struct Options {
   double garbage_rate = 0.0;
   double drop_rate = 0.0;
   bool nak_writes = false;
+  std::string fail_cal_step = "none";  // none, readback, commit, confirm, output, apply
   std::uint64_t power_cut_at_op = 0;  // 0: never
   std::string torn = "none";
   std::string stats_out;

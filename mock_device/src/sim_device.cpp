@@ -133,7 +133,8 @@ void SimDevice::emit_batch(std::uint64_t first_index, std::uint32_t count) {
       // Without a temperature channel the device applies the record at its reference temperature.
       const float apply_temp_c = config_.temperature ? static_cast<float>(temp) : rec->ref_temp_c;
       cal_record_apply(&*rec, raw.accel.data(), apply_temp_c, out);
-      for (int a = 0; a < 3; ++a) s.accel[static_cast<std::size_t>(a)] = to_micro_mps2(out[a]);
+      const float gain = config_.firmware.fail_step == FirmwareConfig::FailStep::kApply ? 0.1F : 1.0F;
+      for (int a = 0; a < 3; ++a) s.accel[static_cast<std::size_t>(a)] = to_micro_mps2(gain * out[a]);
     }
     if (config_.gyro) s.gyro = raw.gyro;
     if (config_.temperature) s.temp_centi_c = raw.temp_centi_c;

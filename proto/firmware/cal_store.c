@@ -110,6 +110,18 @@ static int verify(const cal_flash* f, uint32_t addr, const uint8_t* expected, ui
   return CAL_STORE_OK;
 }
 
+static int verify_zero(const cal_flash* f, uint32_t addr, uint32_t len) {
+  uint8_t chunk[64];
+  for (uint32_t off = 0; off < len; off += (uint32_t)sizeof chunk) {
+    const uint32_t n = len - off < (uint32_t)sizeof chunk ? len - off : (uint32_t)sizeof chunk;
+    if (f->read(f->ctx, addr + off, chunk, n) != 0) return CAL_STORE_ERR_IO;
+    for (uint32_t i = 0; i < n; ++i) {
+      if (chunk[i] != 0x00u) return CAL_STORE_ERR_VERIFY;
+    }
+  }
+  return CAL_STORE_OK;
+}
+
 int cal_store_update(cal_store* store, const cal_record* rec) {
   if (store == NULL || rec == NULL) return CAL_STORE_ERR_CONFIG;
   const cal_flash* f = &store->flash;
@@ -153,6 +165,26 @@ int cal_store_update(cal_store* store, const cal_record* rec) {
   r = program_units(f, base + record_len, marker, marker_len);
   if (r != CAL_STORE_OK) return r;
   return verify(f, base + record_len, marker, marker_len);
+}
+
+int cal_store_revert(cal_store* store, uint32_t generation) {
+  if (store == NULL) return CAL_STORE_ERR_CONFIG;
+  const cal_flash* f = &store->flash;
+  cal_store_state state;
+  const int loaded = cal_store_load(store, &state);
+  if (loaded < 0) return loaded;
+  if (loaded != CAL_STORE_OK || state.generation != generation) return CAL_STORE_ERR_GENERATION;
+  /* Clearing every bit of the marker unit: a torn program leaves a marker that is neither
+   * exact nor erased (the slot is invalid, the revert happened) or the exact marker (the
+   * operation did not happen); the other slot is not touched. */
+  const uint32_t unit = f->program_unit;
+  const uint32_t marker_addr = store->slot_addr[state.active_slot] + cal_store_marker_offset(unit);
+  const uint32_t marker_len = align_up(4u, unit);
+  uint8_t zeros[CAL_STORE_MAX_PROGRAM_UNIT];
+  fill_bytes(zeros, 0x00u, marker_len);
+  int r = program_units(f, marker_addr, zeros, marker_len);
+  if (r != CAL_STORE_OK) return r;
+  return verify_zero(f, marker_addr, marker_len);
 }
 
 const char* cal_store_status_name(int status) {

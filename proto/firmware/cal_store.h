@@ -88,6 +88,15 @@ int cal_store_load(const cal_store* store, cal_store_state* state);
  * On any error the previously active record stays the one load() returns. */
 int cal_store_update(cal_store* store, const cal_record* rec);
 
+/* Drops the active record, which must have generation `generation`, so that load() returns
+ * the other slot's record (the one that was active before the last update) or, when that
+ * slot holds no valid record, nothing (factory state). Only the active slot's marker unit
+ * is programmed to all zeros (bits are only cleared, no erase), so after a cut at any point
+ * load() returns exactly the dropped record or exactly the previous state. Returns
+ * CAL_STORE_OK, CAL_STORE_ERR_GENERATION (no active record or another generation is
+ * active), CAL_STORE_ERR_IO or CAL_STORE_ERR_VERIFY (the marker did not read back zero). */
+int cal_store_revert(cal_store* store, uint32_t generation);
+
 const char* cal_store_status_name(int status);
 
 #ifdef __cplusplus

@@ -33,6 +33,8 @@ std::string_view msg_type_name(MsgType type) noexcept {
       return "CAL_COMMIT";
     case MsgType::kCalConfirm:
       return "CAL_CONFIRM";
+    case MsgType::kCalRevert:
+      return "CAL_REVERT";
     case MsgType::kAck:
       return "ACK";
     case MsgType::kNak:

@@ -205,7 +205,7 @@ class FakeCalibd : public ::testing::Test {
   TestServer server_;
   std::unique_ptr<FakeRig> rig_;
   std::shared_ptr<control::VarlinkReply> subscriber_;
-  control::TimerId timer_ = 0;
+  runtime::TimerId timer_ = 0;
   int seq_ = 0;
   int done_ = 0;
   std::mutex mutex_;

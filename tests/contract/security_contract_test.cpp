@@ -83,7 +83,7 @@ TEST(Security, UnknownSocketGroupFailsToStart) {
 TEST(Security, LiveSocketIsNotStolenStaleSocketIsReplaced) {
   TestServer first;
   ASSERT_TRUE(first.start());
-  control::EventLoop loop;
+  runtime::EventLoop loop;
   control::ServerOptions o;
   o.socket_path = first.socket_path();
   {

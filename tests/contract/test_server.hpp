@@ -19,7 +19,7 @@
 
 #include <gtest/gtest.h>
 
-#include "event_loop.hpp"
+#include "calib/runtime/event_loop.hpp"
 #include "varlink_client.hpp"
 #include "varlink_idl.hpp"
 #include "varlink_server.hpp"
@@ -75,7 +75,7 @@ class TestServer {
 
   std::string socket_path() const { return server_->options().socket_path; }
   control::VarlinkServer& server() { return *server_; }
-  control::EventLoop& loop() { return loop_; }
+  runtime::EventLoop& loop() { return loop_; }
   const std::filesystem::path& dir() const { return dir_; }
 
   calibctl::VarlinkClient connect() {
@@ -117,7 +117,7 @@ class TestServer {
     server_->add_method("test.echo.Stream", [this](const VarlinkCall& call, std::shared_ptr<VarlinkReply> r) {
       const int count = call.parameters.value("count", 3);
       auto sent = std::make_shared<int>(0);
-      auto id = std::make_shared<control::TimerId>(0);
+      auto id = std::make_shared<runtime::TimerId>(0);
       auto t = loop_.add_timer(std::chrono::milliseconds(2), [this, r, count, sent, id] {
         ++*sent;
         const bool last = *sent >= count || !r->more();
@@ -128,7 +128,7 @@ class TestServer {
     });
     // Streams ~64 KiB events every millisecond until the client goes away.
     server_->add_method("test.echo.Flood", [this](const VarlinkCall&, std::shared_ptr<VarlinkReply> r) {
-      auto id = std::make_shared<control::TimerId>(0);
+      auto id = std::make_shared<runtime::TimerId>(0);
       const std::string blob(64 * 1024, 'x');
       auto t = loop_.add_timer(std::chrono::milliseconds(1), [r, blob] {
         if (r->open()) r->reply({{"blob", blob}}, true);
@@ -146,7 +146,7 @@ class TestServer {
 
  private:
   std::filesystem::path dir_;
-  control::EventLoop loop_;
+  runtime::EventLoop loop_;
   std::unique_ptr<control::VarlinkServer> server_;
   std::thread thread_;
 };

@@ -44,13 +44,18 @@ std::string describe_error(const std::string& fq_error, const nlohmann::json& p)
   }
   if (fq_error == "io.calibd.DeviceBusy") return "device " + s("id") + " is busy (session " + s("session") + ")";
   if (fq_error == "io.calibd.DeviceGone") return "device " + s("id") + " is unplugged";
+  // What the device runs after a failed write (null: no calibration); older daemons omit it.
+  auto kept = [&p]() -> std::string {
+    auto it = p.find("generation_kept");
+    if (it == p.end()) return "";
+    return "; the device keeps " + (it->is_null() ? std::string("no calibration") : "generation " + it->dump());
+  };
   if (fq_error == "io.calibd.WriteFailed") {
-    return "flash write to " + s("device") + " failed at " + s("step") + ": " + s("reason") +
-           " (device keeps generation " + s("generation_kept") + ")";
+    return "flash write to " + s("device") + " failed at " + s("step") + ": " + s("reason") + kept();
   }
   if (fq_error == "io.calibd.VerifyFailed") {
-    return "verification of " + s("device") + " failed: ‖a‖ − g = " + s("norm_error_mps2") + " m/s² > " +
-           s("tolerance_mps2") + " m/s²";
+    return "verification of " + s("device") + " failed: |‖a‖ − g| = " + s("norm_error_mps2") +
+           " m/s² exceeds the tolerance " + s("tolerance_mps2") + " m/s²" + kept();
   }
   if (fq_error == "io.calibd.WrongState") return "session " + s("session") + " is " + s("state") + ": " + s("reason");
   if (fq_error == "org.varlink.service.MethodNotFound") return "calibd does not implement " + s("method");

@@ -6,7 +6,8 @@
 #include <cmath>
 #include <cstdio>
 
-#include "calib/flash/write_back.hpp"
+#include "calib/flash/calibration_value.hpp"
+#include "calib/flash/device_commit_target.hpp"
 
 namespace calib::session {
 namespace {
@@ -113,14 +114,14 @@ void Session::configure_slot(Slot& slot) {
   const auto& caps = slot.device->capabilities();
   slot.units_per_g = caps.counts_per_g > 0 ? caps.counts_per_g : 1.0;
   slot.rate_hz = caps.rate_hz > 0 ? caps.rate_hz : 100.0;
-  StillDetectorConfig cfg;
+  signal::StillDetectorConfig cfg;
   cfg.block_s = options_.block_s;
   cfg.k_sigma = options_.thresholds.still_factor;
   cfg.ceiling_units = options_.thresholds.still_threshold_mps2 / options_.solve.g_mps2 * slot.units_per_g;
   // Integer counts quantise: a still block can show σ of one count.
   cfg.floor_units = slot.units_per_g >= 1000.0 ? 1.0 : 2e-5 * slot.units_per_g;
   cfg.floor_units = std::min(cfg.floor_units, cfg.ceiling_units);
-  if (!slot.detector) slot.detector = std::make_unique<StillDetector>(cfg, slot.rate_hz);
+  if (!slot.detector) slot.detector = std::make_unique<signal::StillDetector>(cfg, slot.rate_hz);
   // The still time that qualifies a pose is part of its collection (no added latency).
   const double collect_s = std::max(options_.collect_s, options_.thresholds.still_s);
   slot.collect_samples = std::max(slot.detector->block_samples(),
@@ -153,11 +154,8 @@ void Session::detach(const std::string& serial) {
   ev["message"] = "device " + slot->spec.serial + " is gone; the session resumes when it comes back";
   emit(std::move(ev));
   if (slot->phase == Phase::kVerifying || slot->phase == Phase::kWriting || slot->phase == Phase::kRestoring) {
-    // The worker's request fails on its own; a verification cannot continue without samples.
-    if (slot->phase == Phase::kVerifying) {
-      end_verification(static_cast<std::size_t>(slot - slots_.data()), false,
-                       "verify: device unplugged during the verification pose");
-    }
+    // A running device request fails on its own; a verification cannot continue without samples.
+    slot->commit->target_gone();
     return;
   }
   pause_if_detached();
@@ -189,7 +187,7 @@ bool Session::collecting_phase() const {
 void Session::reset_all_collections() {
   for (auto& s : slots_) {
     s.collecting = -1;
-    s.acc = BlockStats{};
+    s.acc = signal::BlockStats{};
     s.hold_pose = -1;
     s.retry_sent = false;
     if (s.detector) s.detector->reset_block();
@@ -208,13 +206,11 @@ void Session::feed(const std::string& serial, std::span<const proto::Sample> sam
   Slot* slot_ptr = find(serial);
   if (slot_ptr == nullptr || !slot_ptr->device) return;
   Slot& slot = *slot_ptr;
-  const std::size_t index = static_cast<std::size_t>(slot_ptr - slots_.data());
+  if (slot.phase == Phase::kVerifying) {
+    slot.commit->feed(samples);
+    return;
+  }
   for (const auto& s : samples) {
-    if (slot.phase == Phase::kVerifying) {
-      if (auto check = slot.verify->push(s, *slot.outcome.result)) on_verify_check(index, *check);
-      if (slot.phase != Phase::kVerifying) return;
-      continue;
-    }
     if (slot.phase != Phase::kCollect) return;
     if (state_ != SessionState::kWaitingStill && state_ != SessionState::kCollecting) return;
     if ((s.flags & proto::kSampleCalibrated) != 0) continue;
@@ -239,7 +235,7 @@ void Session::feed(const std::string& serial, std::span<const proto::Sample> sam
 
 // ---------------------------------------------------------------- collection
 
-void Session::on_block(Slot& slot, const BlockVerdict& v) {
+void Session::on_block(Slot& slot, const signal::BlockVerdict& v) {
   slot.stillness = v.stillness;
   if (!v.still) {
     slot.last_still_mean.reset();
@@ -314,7 +310,7 @@ void Session::on_block(Slot& slot, const BlockVerdict& v) {
 void Session::restart_collection(Slot& slot, const std::string& reason_code, const std::string& detail) {
   const int pose = slot.collecting;
   slot.collecting = -1;
-  slot.acc = BlockStats{};
+  slot.acc = signal::BlockStats{};
   emit_retry(reason_code, detail, pose, 0.0);
   if (std::none_of(slots_.begin(), slots_.end(), [](const Slot& s) { return s.collecting >= 0; }) &&
       state_ == SessionState::kCollecting) {
@@ -322,7 +318,7 @@ void Session::restart_collection(Slot& slot, const std::string& reason_code, con
   }
 }
 
-void Session::start_collection(Slot& slot, int pose, const BlockStats& first) {
+void Session::start_collection(Slot& slot, int pose, const signal::BlockStats& first) {
   slot.collecting = pose;
   slot.acc = first;
   slot.retry_sent = false;
@@ -342,7 +338,7 @@ void Session::finish_collection(Slot& slot) {
   w.gravity_dir = options_.plan[static_cast<std::size_t>(pose)].up;
   slot.windows[pose] = w;
   slot.collecting = -1;
-  slot.acc = BlockStats{};
+  slot.acc = signal::BlockStats{};
   slot.hold_pose = pose;
   check_pose_complete(pose);
 }
@@ -454,10 +450,8 @@ void Session::tick() {
                "no still, on-plan pose for " + std::to_string(options_.thresholds.pose_timeout_s) + " s",
                prompt_pose(), 0.0);
   }
-  for (std::size_t i = 0; i < slots_.size(); ++i) {
-    if (slots_[i].phase == Phase::kVerifying && now > slots_[i].verify_deadline_s) {
-      end_verification(i, false, "verify: no still calibrated output within the verification timeout");
-    }
+  for (auto& slot : slots_) {
+    if (slot.commit) slot.commit->tick();
   }
 }
 
@@ -489,7 +483,7 @@ Result<void> Session::confirm(std::optional<int> pose_index) {
     const auto c = classify_pose(*slot.last_still_mean, options_.plan, status, tol, 0.5 * slot.units_per_g);
     if (c.kind != Classification::Kind::kAccept) return fail(ErrorCode::kState, c.reason);
     slot.collecting = c.pose;
-    slot.acc = BlockStats{};
+    slot.acc = signal::BlockStats{};
     if (state_ == SessionState::kWaitingStill) set_state(SessionState::kCollecting);
   }
   return {};
@@ -506,7 +500,7 @@ Result<void> Session::skip(int pose_index) {
     s.windows.erase(pose_index);
     if (s.collecting == pose_index) {
       s.collecting = -1;
-      s.acc = BlockStats{};
+      s.acc = signal::BlockStats{};
     }
   }
   deps_.observer->on_pose_status(id_, pose_index, PoseStatus::kSkipped);
@@ -544,14 +538,8 @@ void Session::abort() {
   if (is_terminal(state_)) return;
   for (std::size_t i = 0; i < slots_.size(); ++i) {
     auto& s = slots_[i];
-    if (s.phase == Phase::kVerifying && s.device) {
-      // Leave the device in raw output; the written record stays (the write completed).
-      auto dev = s.device;
-      deps_.executor->submit([dev]() -> Continuation {
-        (void)dev->set_output_mode(proto::OutputMode::kRaw);
-        return {};
-      });
-    }
+    // An unverified calibration does not stay: the flow restores the previous one.
+    if (s.phase == Phase::kVerifying) s.commit->cancel("aborted during the verification pose");
     if (s.phase != Phase::kFinal) {
       if (!s.outcome.error) s.outcome.error = "aborted";
       s.phase = Phase::kFinal;
@@ -586,7 +574,7 @@ void Session::begin_solve() {
     }
     auto solve = deps_.solver.solve;
     std::weak_ptr<Session> weak = weak_from_this();
-    deps_.executor->submit([weak, i, solve, windows = std::move(windows), opt]() -> Continuation {
+    deps_.executor->submit([weak, i, solve, windows = std::move(windows), opt]() -> runtime::Continuation {
       auto result = solve(windows, opt);
       return [weak, i, result = std::move(result)]() mutable {
         if (auto self = weak.lock()) self->on_solved(i, std::move(result));
@@ -632,145 +620,97 @@ void Session::begin_write(std::size_t i) {
     finalize(i);
     return;
   }
+  auto value = flash::calibration_from_result(*slot.outcome.result, static_cast<std::uint64_t>(deps_.now_s()));
+  if (!value) {
+    slot.outcome.error = "write failed at stage: " + error_text(value.error()) + "; nothing written";
+    finalize(i);
+    return;
+  }
   slot.phase = Phase::kWriting;
   if (state_ == SessionState::kSolving) set_state(SessionState::kWriting);
-  auto dev = slot.device;
-  const auto result = *slot.outcome.result;
-  const bool verify = options_.verify && dev->capabilities().calibrated_output;
-  const auto unix_s = static_cast<std::uint64_t>(deps_.now_s());
+  flash::CommitRequest request;
+  request.value = std::move(*value);
+  request.result = *slot.outcome.result;
+  request.verify.enabled = options_.verify;
+  request.verify.rate_hz = slot.rate_hz;
+  request.verify.verify_s = options_.verify_s;
+  request.verify.block_s = options_.block_s;
+  request.verify.still_factor = options_.thresholds.still_factor;
+  request.verify.still_ceiling_mps2 = options_.thresholds.still_threshold_mps2;
+  request.verify.timeout_s = options_.verify_timeout_s;
   std::weak_ptr<Session> weak = weak_from_this();
-  deps_.executor->submit([weak, i, dev, result, verify, unix_s]() -> Continuation {
-    auto written = flash::write_back(*dev, result, unix_s);
-    nlohmann::json failure = nullptr;
-    std::optional<std::uint32_t> old_gen;
-    std::optional<std::uint32_t> new_gen;
-    std::optional<cal_record> previous;
-    bool calibrated = false;
-    if (!written) {
-      failure = {{"step", written.error().step}, {"reason", error_text(written.error().error)}};
-      old_gen = written.error().generation_kept;
-    } else {
-      old_gen = written->previous_generation;
-      new_gen = written->generation;
-      previous = written->previous_record;
-      if (verify) {
-        auto mode = dev->set_output_mode(proto::OutputMode::kCalibrated);
-        calibrated = mode.has_value();
-        if (!mode) failure = {{"step", "verify"}, {"reason", "set calibrated output: " + error_text(mode.error())}};
-      }
+  const std::string serial = slot.spec.serial;
+  flash::CommitCallbacks callbacks;
+  callbacks.now_s = deps_.now_s;
+  callbacks.audit = [weak, serial](const flash::AuditEntry& a) {
+    if (auto self = weak.lock()) {
+      self->deps_.observer->on_flash_write(self->id_, serial, self->options_.uid, a.old_generation, a.new_generation,
+                                           a.text);
     }
-    return [weak, i, failure, old_gen, new_gen, previous, calibrated]() {
-      if (auto self = weak.lock()) self->on_written(i, failure, old_gen, new_gen, previous, calibrated);
-    };
-  });
+  };
+  callbacks.phase = [weak, i](flash::CommitPhase p, const flash::CommitOutcome& o) {
+    if (auto self = weak.lock()) self->on_commit_phase(i, p, o);
+  };
+  callbacks.done = [weak, i](const flash::CommitOutcome& o) {
+    if (auto self = weak.lock()) self->on_commit_done(i, o);
+  };
+  slot.commit = std::make_shared<flash::CommitFlow>(std::make_shared<flash::DeviceCommitTarget>(slot.device),
+                                                    *deps_.executor, std::move(request), std::move(callbacks));
+  slot.commit->start();
 }
 
-void Session::on_written(std::size_t i, nlohmann::json failure, std::optional<std::uint32_t> old_gen,
-                         std::optional<std::uint32_t> new_gen, std::optional<cal_record> previous,
-                         bool calibrated_mode) {
+void Session::apply_commit(DeviceOutcome& out, const flash::CommitOutcome& o) {
+  out.written = o.written_generation.has_value();
+  out.generation = o.active_generation;
+  out.previous_generation = o.previous_generation;
+  out.verified = o.verified;
+  if (o.check) {
+    out.verify_error_mps2 = o.check->error_mps2;
+    out.verify_tolerance_mps2 = o.check->tolerance_mps2;
+  }
+}
+
+void Session::on_commit_phase(std::size_t i, flash::CommitPhase phase, const flash::CommitOutcome& o) {
+  if (is_terminal(state_)) return;
   auto& slot = slots_[i];
-  const bool wrote = new_gen.has_value();
-  deps_.observer->on_flash_write(id_, slot.spec.serial, options_.uid, old_gen, new_gen,
-                                 failure.is_null() ? std::string() : failure.dump());
-  slot.outcome.written = wrote;
-  slot.outcome.generation = new_gen;
-  slot.outcome.previous_generation = old_gen;
-  slot.previous_record = previous;
-  if (is_terminal(state_)) return;  // aborted while writing: the audit trail has it
-  nlohmann::json ev = new_event("written");
-  ev["device"] = slot.spec.id;
-  if (!wrote) {
-    slot.outcome.error = "write failed at " + failure.value("step", std::string("write")) + ": " +
-                         failure.value("reason", std::string()) + "; the device keeps generation " +
-                         (old_gen ? std::to_string(*old_gen) : std::string("none (factory)"));
-    ev["outcome"] = outcome_json(slot.outcome);
-    emit(std::move(ev));
-    finalize(i);
+  if (phase == flash::CommitPhase::kRestoring) {
+    slot.phase = Phase::kRestoring;
     return;
   }
-  ev["outcome"] = outcome_json(slot.outcome);
-  emit(std::move(ev));
-  if (!failure.is_null()) {
-    slot.outcome.error = failure.value("reason", std::string("verification not possible"));
-    finalize(i);
-    return;
-  }
-  if (!calibrated_mode) {
-    finalize(i);  // verification not requested or not supported: written, not verified
-    return;
-  }
+  if (phase != flash::CommitPhase::kVerifying) return;
   slot.phase = Phase::kVerifying;
+  apply_commit(slot.outcome, o);
+  emit_outcome_event("written", slot);
+  slot.written_reported = true;
   set_state(SessionState::kVerifying);
-  slot.verify = std::make_unique<VerificationWindow>(slot.rate_hz, options_.verify_s, options_.block_s,
-                                                     options_.thresholds.still_factor,
-                                                     options_.thresholds.still_threshold_mps2);
-  slot.verify_deadline_s = deps_.now_s() + options_.verify_timeout_s;
   nlohmann::json p = new_event("log");
   p["device"] = slot.spec.id;
   p["message"] = "verification pose: hold the fixture still";
   emit(std::move(p));
 }
 
-void Session::on_verify_check(std::size_t i, const flash::VerifyCheck& check) {
+void Session::on_commit_done(std::size_t i, const flash::CommitOutcome& o) {
   auto& slot = slots_[i];
-  slot.outcome.verify_error_mps2 = check.error_mps2;
-  slot.outcome.verify_tolerance_mps2 = check.tolerance_mps2;
-  char buf[160];
-  std::snprintf(buf, sizeof buf, "verify: |‖a‖ − g| = %.5f m/s² exceeds the tolerance %.5f m/s²",
-                std::abs(check.error_mps2), check.tolerance_mps2);
-  end_verification(i, check.passed, check.passed ? std::string() : std::string(buf));
-}
-
-void Session::end_verification(std::size_t i, bool passed, const std::string& error) {
-  auto& slot = slots_[i];
-  if (slot.phase != Phase::kVerifying) return;
-  slot.phase = Phase::kRestoring;
-  slot.outcome.verified = passed;
-  auto dev = slot.device;
-  if (!dev) {
-    slot.outcome.error = error;
-    nlohmann::json ev = new_event("verified");
-    ev["device"] = slot.spec.id;
-    ev["outcome"] = outcome_json(slot.outcome);
-    emit(std::move(ev));
-    finalize(i);
+  apply_commit(slot.outcome, o);
+  if (!o.ok()) {
+    const bool at_write = o.failure->step != flash::CommitStep::kOutput && o.failure->step != flash::CommitStep::kVerify;
+    slot.outcome.error = (at_write ? "write failed at " : "") + o.error_text();
+  } else if (!o.note.empty()) {
+    slot.outcome.error = o.note;
+  }
+  if (is_terminal(state_)) {
+    deps_.observer->on_outcome(id_, slot.outcome);  // aborted meanwhile: the store gets the final state
     return;
   }
-  const auto previous = slot.previous_record;
-  const auto generation = slot.outcome.generation.value_or(0);
-  std::weak_ptr<Session> weak = weak_from_this();
-  deps_.executor->submit([weak, i, dev, passed, error, previous, generation]() -> Continuation {
-    std::string message = error;
-    std::optional<std::uint32_t> restored;
-    auto raw = dev->set_output_mode(proto::OutputMode::kRaw);
-    if (!passed && previous) {
-      // Leave the device on what it had before: write the previous parameters back.
-      auto r = flash::restore_previous(*dev, *previous, generation);
-      if (r) {
-        restored = *r;
-        message += "; previous calibration restored as generation " + std::to_string(*r);
-      } else {
-        message += "; restoring the previous calibration failed: " + error_text(r.error());
-      }
-    }
-    if (!raw) message += (message.empty() ? "" : "; ") + std::string("could not switch back to raw output: ") + error_text(raw.error());
-    return [weak, i, message, restored, generation]() {
-      auto self = weak.lock();
-      if (!self) return;
-      auto& s = self->slots_[i];
-      if (!message.empty()) s.outcome.error = message;
-      if (restored) {
-        s.outcome.generation = restored;
-        self->deps_.observer->on_flash_write(self->id_, s.spec.serial, self->options_.uid, generation, restored,
-                                             "restore after failed verification");
-      }
-      nlohmann::json ev = self->new_event("verified");
-      ev["device"] = s.spec.id;
-      ev["outcome"] = self->outcome_json(s.outcome);
-      self->emit(std::move(ev));
-      self->finalize(i);
-    };
-  });
+  emit_outcome_event(slot.written_reported ? "verified" : "written", slot);
+  finalize(i);
+}
+
+void Session::emit_outcome_event(std::string_view type, const Slot& slot) {
+  nlohmann::json ev = new_event(type);
+  ev["device"] = slot.spec.id;
+  ev["outcome"] = outcome_json(slot.outcome);
+  emit(std::move(ev));
 }
 
 void Session::finalize(std::size_t i) {

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # Unit tests of calibd's session, store and flash modules (label: unit).
 calib_add_gtest(daemon_unit_tests LABEL unit
   SOURCES
@@ -9,19 +10,17 @@ calib_add_gtest(daemon_unit_tests LABEL unit
     test_flash.cpp
   LIBS calib_core)
 
-# control: event loop, calibctl's varlink client and UI pieces (control engineer).
-if(TARGET calib_control)
-  calib_add_gtest(control_unit_test LABEL unit
-    SOURCES
-      control_event_loop_test.cpp
-      control_varlink_client_test.cpp
-      control_calibctl_ui_test.cpp
-      ${PROJECT_SOURCE_DIR}/tools/calibctl/varlink_client.cpp
-      ${PROJECT_SOURCE_DIR}/tools/calibctl/daemon_rig.cpp
-      ${PROJECT_SOURCE_DIR}/tools/calibctl/ui_args.cpp
-      ${PROJECT_SOURCE_DIR}/tools/calibctl/ui_events.cpp
-      ${PROJECT_SOURCE_DIR}/tools/calibctl/ui_render.cpp
-    LIBS calib_control fmt::fmt
-    TIMEOUT 60)
-  target_include_directories(control_unit_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/calibctl)
-endif()
+# runtime and control: event loop, calibctl's varlink client and UI pieces.
+calib_add_gtest(control_unit_test LABEL unit
+  SOURCES
+    control_event_loop_test.cpp
+    control_varlink_client_test.cpp
+    control_calibctl_ui_test.cpp
+    ${PROJECT_SOURCE_DIR}/tools/calibctl/varlink_client.cpp
+    ${PROJECT_SOURCE_DIR}/tools/calibctl/daemon_rig.cpp
+    ${PROJECT_SOURCE_DIR}/tools/calibctl/ui_args.cpp
+    ${PROJECT_SOURCE_DIR}/tools/calibctl/ui_events.cpp
+    ${PROJECT_SOURCE_DIR}/tools/calibctl/ui_render.cpp
+  LIBS calib_control fmt::fmt
+  TIMEOUT 60)
+target_include_directories(control_unit_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/calibctl)

@@ -1,4 +1,4 @@
-// Unit tests of calib::control::EventLoop: fd readiness, self-removal inside a callback,
+// Unit tests of calib::runtime::EventLoop: fd readiness, self-removal inside a callback,
 // timers (one-shot, repeating, cancel), cross-thread post ordering, signals, and that a
 // throwing callback does not stop the loop.
 #include <sys/eventfd.h>
@@ -11,9 +11,9 @@
 
 #include <gtest/gtest.h>
 
-#include "event_loop.hpp"
+#include "calib/runtime/event_loop.hpp"
 
-namespace calib::control {
+namespace calib::runtime {
 namespace {
 
 using namespace std::chrono_literals;
@@ -171,4 +171,4 @@ TEST(EventLoop, PendingEventOfAFdRemovedEarlierInTheBatchIsDropped) {
 }
 
 }  // namespace
-}  // namespace calib::control
+}  // namespace calib::runtime

@@ -44,10 +44,20 @@ class FakeDevice final : public drivers::Device {
   Result<proto::CalInfo> write_calibration(const cal_record& record) override {
     ++write_attempts_;
     if (nak_writes_) return fail(ErrorCode::kNak, "commit: NAK write_refused");
+    previous_ = info_;
     info_.has_record = true;
     info_.generation = record.generation;
     info_.record = record;
     info_.active_slot = static_cast<std::uint8_t>(record.generation % 2);
+    return info_;
+  }
+
+  // Like the two-slot store: the record before the last write becomes active again.
+  Result<proto::CalInfo> revert_calibration(std::uint32_t generation) override {
+    if (!info_.has_record || info_.generation != generation) return fail(ErrorCode::kNak, "NAK generation_mismatch");
+    info_ = previous_;
+    previous_ = proto::CalInfo{};
+    if (!info_.has_record) mode_ = proto::OutputMode::kRaw;
     return info_;
   }
 
@@ -117,15 +127,16 @@ class FakeDevice final : public drivers::Device {
   std::uint64_t t_us_ = 1000000;
   proto::OutputMode mode_ = proto::OutputMode::kRaw;
   proto::CalInfo info_{};
+  proto::CalInfo previous_{};
   bool nak_writes_ = false;
   double calibrated_gain_ = 1.0;
   int write_attempts_ = 0;
 };
 
 // Jobs run when run_all() is called (like a worker whose continuations are posted back).
-class QueueExecutor final : public session::Executor {
+class QueueExecutor final : public runtime::Executor {
  public:
-  void submit(session::WorkerJob job) override { jobs_.push_back(std::move(job)); }
+  void submit(runtime::WorkerJob job) override { jobs_.push_back(std::move(job)); }
   int run_all() {
     int n = 0;
     while (!jobs_.empty()) {
@@ -139,7 +150,7 @@ class QueueExecutor final : public session::Executor {
   std::size_t pending() const { return jobs_.size(); }
 
  private:
-  std::deque<session::WorkerJob> jobs_;
+  std::deque<runtime::WorkerJob> jobs_;
 };
 
 struct Recorder final : session::SessionObserver {

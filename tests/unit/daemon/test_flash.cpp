@@ -1,14 +1,22 @@
-// Flash write-back: record conversion, generation handling, failure reporting, the
-// verification verdict.
+// SPDX-License-Identifier: MIT
+// The flash commit flow against a scripted CommitTarget that fails at any chosen step: after
+// every failure the active record is exactly the one before (or the empty state), the device
+// is back in raw output and the audit trail says what happened; plus the calibration value
+// conversions, the calibd-wire adapter's record mapping and the verification verdict.
 #include <gtest/gtest.h>
 
-#include "calib/flash/record_convert.hpp"
-#include "calib/flash/write_back.hpp"
+#include <limits>
+
+#include "calib/flash/calibration_value.hpp"
+#include "calib/flash/commit_flow.hpp"
+#include "calib/flash/device_commit_target.hpp"
 #include "fake_device.hpp"
 
 using namespace calib;
+using flash::CommitStep;
 
 namespace {
+
 solver::CalibrationResult result_for(const Eigen::Matrix3d& k, const Eigen::Vector3d& b) {
   solver::CalibrationResult r;
   r.model = solver::Model::kM9;
@@ -20,67 +28,280 @@ solver::CalibrationResult result_for(const Eigen::Matrix3d& k, const Eigen::Vect
   r.rms_norm_error_after = 2e-4;
   return r;
 }
+
+// A device with a two-slot store: `fail_at` makes one step fail the way a real device does.
+class ScriptedTarget final : public flash::CommitTarget {
+ public:
+  enum class Fail { kNone, kRead, kStage, kReadback, kCommit, kConfirm, kOutput, kRevert };
+  Fail fail_at = Fail::kNone;
+  bool revert_supported = true;
+  std::optional<drivers::CalibrationState> active;  // none: empty state
+  std::optional<drivers::CalibrationState> other;   // the other slot
+  drivers::OutputMode mode = drivers::OutputMode::kRaw;
+  int writes = 0;
+
+  bool can_store() const override { return true; }
+  bool can_apply() const override { return true; }
+  Result<drivers::CalibrationState> read() override {
+    if (fail_at == Fail::kRead) return fail(ErrorCode::kTimeout, "no reply");
+    return state();
+  }
+  Result<drivers::CalibrationState> write(const drivers::Calibration& v, std::uint32_t generation) override {
+    ++writes;
+    if (fail_at == Fail::kStage) return fail(ErrorCode::kNak, "stage: NAK write_refused");
+    if (fail_at == Fail::kReadback) return fail(ErrorCode::kVerifyFailed, "readback: differs in bias[0]");
+    if (fail_at == Fail::kCommit) return fail(ErrorCode::kNak, "commit: NAK flash_error");
+    other = active;
+    active = drivers::CalibrationState{true, generation, v, "slot"};
+    if (fail_at == Fail::kConfirm) return fail(ErrorCode::kNak, "confirm: NAK flash_error");
+    return state();
+  }
+  Result<drivers::CalibrationState> revert(std::uint32_t generation) override {
+    if (!revert_supported) return fail(ErrorCode::kUnsupported, "no revert");
+    if (fail_at == Fail::kRevert) return fail(ErrorCode::kTimeout, "no reply");
+    if (!active || active->generation != generation) return fail(ErrorCode::kNak, "generation_mismatch");
+    active = other;
+    other.reset();
+    return state();
+  }
+  Result<void> set_output(drivers::OutputMode m) override {
+    if (m == drivers::OutputMode::kCalibrated && fail_at == Fail::kOutput) return fail(ErrorCode::kNak, "flash_error");
+    mode = m;
+    return {};
+  }
+  drivers::CalibrationState state() const { return active ? *active : drivers::CalibrationState{}; }
+};
+
+// Calibrated samples (µm/s²) of a device at rest whose output has the norm `norm_mps2`.
+std::vector<proto::Sample> calibrated_samples(double norm_mps2, int n) {
+  std::vector<proto::Sample> out;
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 2000.0);  // 2 mm/s² per sample
+  for (int i = 0; i < n; ++i) {
+    proto::Sample s{};
+    s.seq = static_cast<std::uint32_t>(i);
+    s.t_us = static_cast<std::uint64_t>(i) * 10000;
+    s.accel = {static_cast<std::int32_t>(noise(rng)), static_cast<std::int32_t>(noise(rng)),
+               static_cast<std::int32_t>(std::lround(norm_mps2 * 1e6 + noise(rng)))};
+    s.flags = proto::kSampleCalibrated;
+    out.push_back(s);
+  }
+  return out;
+}
+
+struct FlowRun {
+  test::QueueExecutor exec;
+  std::shared_ptr<ScriptedTarget> target = std::make_shared<ScriptedTarget>();
+  std::vector<flash::AuditEntry> audit;
+  std::optional<flash::CommitOutcome> done;
+  std::shared_ptr<flash::CommitFlow> flow;
+  double clock_s = 100.0;
+
+  void start(const solver::CalibrationResult& r, bool verify = true) {
+    flash::CommitRequest req;
+    req.value = *flash::calibration_from_result(r, 1700000000);
+    req.result = r;
+    req.verify.enabled = verify;
+    flash::CommitCallbacks cb;
+    cb.audit = [this](const flash::AuditEntry& a) { audit.push_back(a); };
+    cb.done = [this](const flash::CommitOutcome& o) { done = o; };
+    cb.now_s = [this] { return clock_s; };
+    flow = std::make_shared<flash::CommitFlow>(target, exec, std::move(req), std::move(cb));
+    flow->start();
+    exec.run_all();
+  }
+  void hold_still(double norm_mps2) {
+    flow->feed(calibrated_samples(norm_mps2, 300));
+    exec.run_all();
+  }
+};
+
+bool same(const drivers::CalibrationState& a, const drivers::CalibrationState& b) {
+  return a.has_calibration == b.has_calibration && a.generation == b.generation && a.value == b.value;
+}
+
+drivers::CalibrationState previous_record() {
+  drivers::CalibrationState st;
+  st.has_calibration = true;
+  st.generation = 5;
+  st.value.model = "m6";
+  st.value.matrix = {6e-4, 0, 0, 0, 6e-4, 0, 0, 0, 6e-4};
+  return st;
+}
+
+const auto kGood = result_for(Eigen::Matrix3d::Identity() * 6e-4, Eigen::Vector3d::Zero());
+
 }  // namespace
 
-TEST(FlashRecord, FromResultAndToJson) {
+TEST(FlashCommit, VerifiedWriteLeavesTheNewRecordAndRawOutput) {
+  FlowRun run;
+  run.target->active = previous_record();
+  run.start(kGood);
+  ASSERT_EQ(run.flow->phase(), flash::CommitPhase::kVerifying);
+  EXPECT_EQ(run.target->mode, drivers::OutputMode::kCalibrated);
+  run.hold_still(9.80665);
+  ASSERT_TRUE(run.done);
+  EXPECT_TRUE(run.done->ok()) << run.done->error_text();
+  EXPECT_TRUE(run.done->verified);
+  EXPECT_EQ(run.done->previous_generation, 5U);
+  EXPECT_EQ(run.done->active_generation, 6U);
+  EXPECT_EQ(run.target->state().generation, 6U);
+  EXPECT_EQ(run.target->mode, drivers::OutputMode::kRaw);
+  ASSERT_EQ(run.audit.size(), 1U);
+  EXPECT_EQ(run.audit[0].old_generation, 5U);
+  EXPECT_EQ(run.audit[0].new_generation, 6U);
+  EXPECT_EQ(run.audit[0].text, "");
+}
+
+TEST(FlashCommit, FailedVerificationRestoresThePreviousRecordExactly) {
+  FlowRun run;
+  run.target->active = previous_record();
+  run.start(kGood);
+  run.hold_still(0.980665);  // the device's output is a tenth of gravity
+  ASSERT_TRUE(run.done);
+  ASSERT_FALSE(run.done->ok());
+  EXPECT_EQ(run.done->failure->step, CommitStep::kVerify);
+  ASSERT_TRUE(run.done->check);
+  EXPECT_GT(run.done->check->tolerance_mps2, 0.0);
+  EXPECT_TRUE(run.done->restored);
+  EXPECT_EQ(run.done->active_generation, 5U);
+  EXPECT_TRUE(same(run.target->state(), previous_record()));
+  EXPECT_EQ(run.target->mode, drivers::OutputMode::kRaw);
+  const std::string text = run.done->error_text();
+  EXPECT_NE(text.find("exceeds the tolerance"), std::string::npos) << text;
+  EXPECT_NE(text.find("generation 5"), std::string::npos) << text;
+  ASSERT_EQ(run.audit.size(), 2U);
+  EXPECT_EQ(run.audit[1].old_generation, 6U);
+  EXPECT_EQ(run.audit[1].new_generation, 5U);
+  EXPECT_EQ(run.audit[1].text, "restore after verify failure (revert): generation 5 active");
+}
+
+TEST(FlashCommit, FreshDeviceReturnsToTheEmptyState) {
+  FlowRun run;
+  run.start(kGood);
+  run.hold_still(0.980665);
+  ASSERT_TRUE(run.done && !run.done->ok());
+  EXPECT_TRUE(run.done->restored);
+  EXPECT_FALSE(run.done->active_generation);
+  EXPECT_FALSE(run.target->state().has_calibration);
+  ASSERT_EQ(run.audit.size(), 2U);
+  EXPECT_FALSE(run.audit[0].old_generation);
+  EXPECT_EQ(run.audit[0].new_generation, 1U);
+  EXPECT_EQ(run.audit[1].old_generation, 1U);
+  EXPECT_FALSE(run.audit[1].new_generation);
+  EXPECT_NE(run.done->error_text().find("the empty state"), std::string::npos) << run.done->error_text();
+}
+
+TEST(FlashCommit, EveryStepFailureLeavesThePreviousState) {
+  using Fail = ScriptedTarget::Fail;
+  const std::pair<Fail, CommitStep> cases[] = {{Fail::kRead, CommitStep::kRead},       {Fail::kStage, CommitStep::kStage},
+                                               {Fail::kReadback, CommitStep::kReadback}, {Fail::kCommit, CommitStep::kCommit},
+                                               {Fail::kConfirm, CommitStep::kConfirm},   {Fail::kOutput, CommitStep::kOutput}};
+  for (const bool fresh : {false, true}) {
+    for (const auto& [fail_at, step] : cases) {
+      FlowRun run;
+      if (!fresh) run.target->active = previous_record();
+      const auto before = run.target->state();
+      run.target->fail_at = fail_at;
+      run.start(kGood);
+      ASSERT_TRUE(run.done) << flash::step_name(step);
+      ASSERT_FALSE(run.done->ok());
+      EXPECT_EQ(run.done->failure->step, step);
+      EXPECT_TRUE(same(run.target->state(), before)) << flash::step_name(step) << " fresh " << fresh;
+      EXPECT_EQ(run.target->mode, drivers::OutputMode::kRaw);
+      // The attempt row names the failing step; a confirmed write (then the output failed) is
+      // a plain write row; a committed record adds the restore row.
+      ASSERT_FALSE(run.audit.empty());
+      const std::string name(flash::step_name(step));
+      if (fail_at == Fail::kOutput) {
+        EXPECT_EQ(run.audit[0].text, "");
+      } else {
+        EXPECT_TRUE(run.audit[0].text.starts_with(name + ":")) << run.audit[0].text;
+      }
+      const bool committed = fail_at == Fail::kConfirm || fail_at == Fail::kOutput;
+      ASSERT_EQ(run.audit.size(), committed ? 2U : 1U) << name;
+      if (committed) {
+        EXPECT_TRUE(run.audit[1].text.starts_with("restore after " + name + " failure (revert)")) << run.audit[1].text;
+      }
+    }
+  }
+}
+
+TEST(FlashCommit, TimeoutUnplugAndCancelRestoreToo) {
+  for (int how = 0; how < 3; ++how) {
+    FlowRun run;
+    run.target->active = previous_record();
+    run.start(kGood);
+    ASSERT_EQ(run.flow->phase(), flash::CommitPhase::kVerifying);
+    if (how == 0) {
+      run.clock_s += 21.0;
+      run.flow->tick();
+    } else if (how == 1) {
+      run.flow->target_gone();
+    } else {
+      run.flow->cancel("aborted");
+    }
+    run.exec.run_all();
+    ASSERT_TRUE(run.done);
+    EXPECT_EQ(run.done->failure->step, CommitStep::kVerify);
+    EXPECT_TRUE(same(run.target->state(), previous_record())) << how;
+  }
+}
+
+TEST(FlashCommit, WithoutRevertThePreviousValueIsRewritten) {
+  FlowRun run;
+  run.target->active = previous_record();
+  run.target->revert_supported = false;
+  run.start(kGood);
+  run.hold_still(0.980665);
+  ASSERT_TRUE(run.done);
+  EXPECT_TRUE(run.done->restored);
+  EXPECT_EQ(run.done->active_generation, 7U);
+  EXPECT_EQ(run.target->state().value, previous_record().value);
+}
+
+TEST(FlashCommit, FailedRestoreIsReportedAndAudited) {
+  FlowRun run;
+  run.target->active = previous_record();
+  run.start(kGood);
+  run.target->fail_at = ScriptedTarget::Fail::kRevert;
+  run.hold_still(0.980665);
+  ASSERT_TRUE(run.done);
+  EXPECT_FALSE(run.done->restored);
+  EXPECT_EQ(run.done->active_generation, 6U);
+  EXPECT_NE(run.done->error_text().find("could not be removed"), std::string::npos) << run.done->error_text();
+  ASSERT_EQ(run.audit.size(), 2U);
+  EXPECT_NE(run.audit[1].text.find("failed"), std::string::npos);
+}
+
+TEST(FlashValue, FromResultToRecordAndBack) {
   auto r = result_for(test::truth_k(), Eigen::Vector3d(120, -85, 40));
-  auto rec = flash::record_from_result(r, 7, 1700000000);
+  auto v = flash::calibration_from_result(r, 1700000000);
+  ASSERT_TRUE(v);
+  EXPECT_EQ(v->model, "m9");
+  auto rec = flash::record_of(*v, 7);
   ASSERT_TRUE(rec);
   EXPECT_EQ(rec->generation, 7U);
   EXPECT_EQ(rec->model_id, CAL_MODEL_M9);
   EXPECT_EQ(rec->flags, 0);
   EXPECT_FLOAT_EQ(rec->matrix[3], static_cast<float>(r.matrix(1, 0)));
   EXPECT_FLOAT_EQ(rec->bias[1], -85.0F);
-  auto j = flash::calibration_json(*rec);
+  proto::CalInfo info;
+  info.has_record = true;
+  info.generation = 7;
+  info.record = *rec;
+  auto j = flash::calibration_json(flash::state_of(info));
   EXPECT_EQ(j["generation"], 7);
   EXPECT_EQ(j["model"], "m9");
   EXPECT_EQ(j["matrix"].size(), 3U);
   EXPECT_TRUE(j["quadratic"].is_null());
+  EXPECT_EQ(j["bias"][1].get<double>(), -85.0);
   r.bias[0] = std::numeric_limits<double>::infinity();
-  EXPECT_FALSE(flash::record_from_result(r, 1, 0));
-  proto::CalInfo none;
-  EXPECT_TRUE(flash::calibration_json(none).is_null());
-}
-
-TEST(FlashWriteBack, IncrementsGenerationAndReportsPrevious) {
-  test::FakeDevice dev("A", test::truth_k(), Eigen::Vector3d::Zero(), 1.0, 1);
-  auto r = result_for(test::truth_k(), Eigen::Vector3d(1, 2, 3));
-  auto first = flash::write_back(dev, r, 1);
-  ASSERT_TRUE(first);
-  EXPECT_FALSE(first->previous_generation);
-  EXPECT_EQ(first->generation, 1U);
-  auto second = flash::write_back(dev, r, 2);
-  ASSERT_TRUE(second);
-  EXPECT_EQ(second->previous_generation, 1U);
-  EXPECT_EQ(second->generation, 2U);
-  EXPECT_EQ(dev.info().generation, 2U);
-}
-
-TEST(FlashWriteBack, NakNamesTheStepAndKeepsGeneration) {
-  test::FakeDevice dev("A", test::truth_k(), Eigen::Vector3d::Zero(), 1.0, 1);
-  auto r = result_for(test::truth_k(), Eigen::Vector3d(1, 2, 3));
-  ASSERT_TRUE(flash::write_back(dev, r, 1));
-  dev.set_nak_writes(true);
-  auto failed = flash::write_back(dev, r, 2);
-  ASSERT_FALSE(failed);
-  EXPECT_EQ(failed.error().step, "commit");
-  EXPECT_EQ(failed.error().error.code, ErrorCode::kNak);
-  EXPECT_EQ(failed.error().generation_kept, 1U);
-  EXPECT_EQ(dev.info().generation, 1U);
-}
-
-TEST(FlashWriteBack, RestorePreviousWritesOldParametersAsNewGeneration) {
-  test::FakeDevice dev("A", test::truth_k(), Eigen::Vector3d::Zero(), 1.0, 1);
-  auto r = result_for(test::truth_k(), Eigen::Vector3d(1, 2, 3));
-  auto first = flash::write_back(dev, r, 1);
-  ASSERT_TRUE(first);
-  auto r2 = result_for(test::truth_k() * 1.1, Eigen::Vector3d(9, 9, 9));
-  auto second = flash::write_back(dev, r2, 2);
-  ASSERT_TRUE(second && second->previous_record);
-  auto restored = flash::restore_previous(dev, *second->previous_record, second->generation);
-  ASSERT_TRUE(restored);
-  EXPECT_EQ(*restored, 3U);
-  EXPECT_FLOAT_EQ(dev.info().record.bias[0], 1.0F);
+  EXPECT_FALSE(flash::calibration_from_result(r, 0));
+  EXPECT_TRUE(flash::calibration_json(drivers::CalibrationState{}).is_null());
+  drivers::Calibration unknown;
+  unknown.model = "m7";
+  EXPECT_FALSE(flash::record_of(unknown, 1));
 }
 
 TEST(FlashVerify, ToleranceComesFromNoiseFitAndParameters) {
@@ -97,4 +318,10 @@ TEST(FlashVerify, ToleranceComesFromNoiseFitAndParameters) {
   EXPECT_NEAR(bad.error_mps2, 0.0980665, 1e-9);
   auto none = flash::check_verification(Eigen::Vector3d::Zero(), cov, 0, r);
   EXPECT_FALSE(none.passed);
+  // A hand-made calibration without uncertainties still gets a finite tolerance.
+  r.rms_norm_error_after = std::numeric_limits<double>::quiet_NaN();
+  r.matrix_std = Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  auto handmade = flash::check_verification(Eigen::Vector3d(0, 0, 0.98), cov, 100, r);
+  EXPECT_TRUE(std::isfinite(handmade.tolerance_mps2));
+  EXPECT_FALSE(handmade.passed);
 }

@@ -305,9 +305,17 @@ TEST(Session, FailedVerificationRestoresPreviousCalibration) {
   EXPECT_TRUE(out[0].written);
   EXPECT_FALSE(out[0].verified);
   ASSERT_TRUE(out[0].error);
-  EXPECT_NE(out[0].error->find("restored as generation 5"), std::string::npos) << *out[0].error;
-  // The device runs the old parameters again, under a newer generation.
-  EXPECT_EQ(rig.devices[0]->info().generation, 5U);
+  EXPECT_NE(out[0].error->find("the previous calibration is active again (generation 3)"), std::string::npos)
+      << *out[0].error;
+  EXPECT_NE(out[0].error->find("exceeds the tolerance"), std::string::npos) << *out[0].error;
+  // The device runs exactly the record it had before.
+  EXPECT_EQ(out[0].generation, 3U);
+  EXPECT_EQ(rig.devices[0]->info().generation, 3U);
+  ASSERT_EQ(rig.rec.writes.size(), 2U);
+  EXPECT_EQ(rig.rec.writes[1].old_gen, 4U);
+  EXPECT_EQ(rig.rec.writes[1].new_gen, 3U);
+  EXPECT_NE(rig.rec.writes[1].error.find("restore after verify failure (revert)"), std::string::npos)
+      << rig.rec.writes[1].error;
   EXPECT_EQ(rig.devices[0]->info().record.model_id, CAL_MODEL_M6);
   EXPECT_EQ(rig.devices[0]->mode(), proto::OutputMode::kRaw);
 }

@@ -3,9 +3,9 @@
 
 #include <random>
 
-#include "calib/session/still_detector.hpp"
+#include "calib/signal/still_detector.hpp"
 
-using namespace calib::session;
+using namespace calib::signal;
 using calib::proto::Sample;
 
 namespace {

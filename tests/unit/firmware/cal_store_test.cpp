@@ -286,5 +286,46 @@ TEST(CalStore, RefusesARecordThatWouldNotParse) {
   EXPECT_EQ(flash.ops(), 0U);
 }
 
+// CAL_REVERT: a power cut at every operation of a revert (every torn mode and program unit)
+// leaves exactly the dropped record or exactly the previous state (the older record, or
+// nothing when the dropped record was the only one); a completed revert exposes the
+// previous record byte for byte, and the next update writes the dropped slot.
+TEST(CalStore, RevertAtEveryCutPointLeavesDroppedOrPrevious) {
+  for (const std::uint32_t unit : {1U, 4U, 16U, 256U}) {
+    for (const TornMode torn : {TornMode::kNone, TornMode::kOneBit, TornMode::kAllButOneBit}) {
+      for (const Prior prior : {Prior::kOneValid, Prior::kTwoValid}) {
+        const std::uint32_t marker_units = (4 + unit - 1) / unit;
+        for (std::uint64_t n = 1; n <= marker_units + 1; ++n) {
+          NorFlash flash(kFlashBytes, unit);
+          const std::uint32_t gen = prepare(flash, prior);
+          cal_store store = make_store(flash);
+          bool cut = false;
+          flash.arm_power_cut(flash.ops() + n, torn, [&] { cut = true; });
+          const int r = cal_store_revert(&store, gen);
+          EXPECT_EQ(r == CAL_STORE_OK, !cut) << "unit " << unit << " op " << n << " " << cal_store_status_name(r);
+          const std::optional<cal_record> loaded = reboot_and_load(flash, unit);
+          const bool is_dropped = loaded && bytes_of(*loaded) == bytes_of(make_record(gen));
+          const bool is_previous = gen == 1 ? !loaded : loaded && bytes_of(*loaded) == bytes_of(make_record(gen - 1));
+          EXPECT_TRUE(is_dropped || is_previous) << "unit " << unit << " op " << n;
+          if (!cut) EXPECT_TRUE(is_previous) << "completed revert, unit " << unit;
+        }
+      }
+    }
+  }
+  // After a revert the next update writes the dropped slot and the previous record stays.
+  NorFlash flash(kFlashBytes, 16);
+  const std::uint32_t gen = prepare(flash, Prior::kTwoValid);
+  cal_store store = make_store(flash);
+  EXPECT_EQ(cal_store_revert(&store, gen - 1), CAL_STORE_ERR_GENERATION);  // not the active one
+  ASSERT_EQ(cal_store_revert(&store, gen), CAL_STORE_OK);
+  EXPECT_EQ(cal_store_revert(&store, gen), CAL_STORE_ERR_GENERATION);      // a repeat changes nothing
+  const cal_record again = make_record(gen);
+  ASSERT_EQ(cal_store_update(&store, &again), CAL_STORE_OK);
+  cal_store_state st{};
+  ASSERT_EQ(cal_store_load(&store, &st), CAL_STORE_OK);
+  EXPECT_EQ(st.generation, gen);
+  EXPECT_EQ(st.slot_generation[0] + st.slot_generation[1], gen + gen - 1);
+}
+
 }  // namespace
 }  // namespace calib::mock

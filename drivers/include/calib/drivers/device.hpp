@@ -70,6 +70,14 @@ class Device {
   // Stage → read back and compare field by field → commit → confirm (reload) → compare.
   // On any failure the device keeps its previous calibration; the error says which step.
   virtual Result<proto::CalInfo> write_calibration(const cal_record& record) = 0;
+  // Drops the active record, which must be generation `generation`, so that the device
+  // applies what it applied before that record was written: the previous record, or none
+  // (calibd-wire CAL_REVERT). Power-loss safe: afterwards either the dropped record or the
+  // previous state is active. Families without it keep this default.
+  virtual Result<proto::CalInfo> revert_calibration(std::uint32_t generation) {
+    (void)generation;
+    return fail(ErrorCode::kUnsupported, "revert: the device cannot drop its active record");
+  }
 };
 
 }  // namespace calib::drivers

@@ -42,6 +42,7 @@ enum class MsgType : std::uint8_t {
   kCalReadStaged = 0x23,  // → kCalInfo describing the staged record
   kCalCommit = 0x24,      // u32 generation → kCalInfo (power-loss-safe two-slot update done)
   kCalConfirm = 0x25,     // u32 generation → kCalInfo after reloading flash as at boot
+  kCalRevert = 0x26,      // u32 active generation → kCalInfo: that record dropped, the previous one (or none) active
   kAck = 0x7E,
   kNak = 0x7F,
 };
@@ -219,7 +220,7 @@ class FrameDecoder {
 std::size_t encode_info(const DeviceInfo& info, PayloadBuffer& out);
 Result<DeviceInfo> parse_info(std::span<const std::uint8_t> payload);
 
-std::size_t encode_u32(std::uint32_t value, PayloadBuffer& out);  // kSetRate, kCalCommit, kCalConfirm
+std::size_t encode_u32(std::uint32_t value, PayloadBuffer& out);  // kSetRate, kCalCommit, kCalConfirm, kCalRevert
 Result<std::uint32_t> parse_u32(std::span<const std::uint8_t> payload);
 
 std::size_t encode_output_mode(OutputMode mode, PayloadBuffer& out);

@@ -15,9 +15,10 @@
 // sample-sequence gap restarts it with a retry event. A pose is done for the group when
 // every device holds a collected window for it; refused orientations emit one retry per
 // still episode (already_done / off_plan / devices_disagree). After the last pose each
-// device is solved on the worker, and (if accepted and write was asked) written on the
-// worker, switched to calibrated output, verified from its own still samples
-// (check_verification) and switched back to raw. A failure ends only that device's outcome.
+// device is solved on the worker, and (if accepted and write was asked) handed to the flash
+// commit flow (flash::CommitFlow: write, calibrated output, verification from its own still
+// samples, raw output; the previous calibration restored on any failure, also on Abort
+// during the verification pose). A failure ends only that device's outcome.
 //
 // Threading: every method runs on the event-loop thread; blocking work goes through the
 // Executor and comes back as a continuation that holds only a weak_ptr to the session.
@@ -33,11 +34,11 @@
 #include <vector>
 
 #include "calib/drivers/device.hpp"
-#include "calib/session/executor.hpp"
+#include "calib/flash/commit_flow.hpp"
+#include "calib/runtime/executor.hpp"
 #include "calib/session/pose_classifier.hpp"
 #include "calib/session/session_types.hpp"
-#include "calib/session/still_detector.hpp"
-#include "calib/session/verification_window.hpp"
+#include "calib/signal/still_detector.hpp"
 #include "calib/solver/types.hpp"
 
 namespace calib::session {
@@ -66,7 +67,7 @@ struct SolverApi {
 };
 
 struct SessionDeps {
-  Executor* executor = nullptr;
+  runtime::Executor* executor = nullptr;
   SessionObserver* observer = nullptr;
   SolverApi solver;
   std::function<double()> now_s;  // wall clock, seconds since the epoch
@@ -123,13 +124,13 @@ class Session : public std::enable_shared_from_this<Session> {
   struct Slot {
     SlotSpec spec;
     std::shared_ptr<drivers::Device> device;
-    std::unique_ptr<StillDetector> detector;
+    std::unique_ptr<signal::StillDetector> detector;
     double units_per_g = 0.0;
     double rate_hz = 100.0;
     int collect_samples = 200;
       // collection
     int collecting = -1;
-    BlockStats acc;
+    signal::BlockStats acc;
     int hold_pose = -1;          // window just finished; suppress already_done until it moves
     bool retry_sent = false;     // one retry per still episode
     bool moving_since_retry = true;
@@ -141,16 +142,15 @@ class Session : public std::enable_shared_from_this<Session> {
     // after collection
     Phase phase = Phase::kCollect;
     DeviceOutcome outcome;
-    std::optional<cal_record> previous_record;
-    std::unique_ptr<VerificationWindow> verify;
-    double verify_deadline_s = 0.0;
+    std::shared_ptr<flash::CommitFlow> commit;  // from the write on
+    bool written_reported = false;              // the "written" event went out
   };
 
   // FSM steps
   void set_state(SessionState s);
-  void on_block(Slot& slot, const BlockVerdict& v);
+  void on_block(Slot& slot, const signal::BlockVerdict& v);
   void restart_collection(Slot& slot, const std::string& reason_code, const std::string& detail);
-  void start_collection(Slot& slot, int pose, const BlockStats& first);
+  void start_collection(Slot& slot, int pose, const signal::BlockStats& first);
   void finish_collection(Slot& slot);
   void check_pose_complete(int pose);
   void after_pose_change();
@@ -159,11 +159,10 @@ class Session : public std::enable_shared_from_this<Session> {
   void begin_solve();
   void on_solved(std::size_t slot_index, Result<solver::CalibrationResult> result);
   void begin_write(std::size_t slot_index);
-  void on_written(std::size_t slot_index, nlohmann::json failure, std::optional<std::uint32_t> old_gen,
-                  std::optional<std::uint32_t> new_gen, std::optional<cal_record> previous,
-                  bool calibrated_mode);
-  void on_verify_check(std::size_t slot_index, const flash::VerifyCheck& check);
-  void end_verification(std::size_t slot_index, bool passed, const std::string& error);
+  void on_commit_phase(std::size_t slot_index, flash::CommitPhase phase, const flash::CommitOutcome& outcome);
+  void on_commit_done(std::size_t slot_index, const flash::CommitOutcome& outcome);
+  static void apply_commit(DeviceOutcome& out, const flash::CommitOutcome& outcome);
+  void emit_outcome_event(std::string_view type, const Slot& slot);
   void finalize(std::size_t slot_index);
   void maybe_finish();
   void pause_if_detached();

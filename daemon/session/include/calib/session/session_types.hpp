@@ -57,8 +57,7 @@ struct SessionOptions {
   std::uint32_t uid = 0;           // who started it (flash audit trail)
 };
 
-nlohmann::json options_to_json(const SessionOptions& o);
-Result<SessionOptions> options_from_json(const nlohmann::json& j);
+// JSON form and validation: options_codec.hpp.
 
 struct DeviceOutcome {
   std::string id;

@@ -39,7 +39,7 @@ struct DeviceRow {
 struct SessionRow {
   std::string id;
   std::string state;
-  nlohmann::json options;           // session::options_to_json
+  nlohmann::json options;           // session::encode_options
   std::vector<std::string> serials; // in slot order
   std::vector<std::string> ids;
   double created_s = 0.0;

@@ -31,7 +31,7 @@
 
 #include "calib/result.hpp"
 
-namespace calib::control {
+namespace calib::runtime {
 
 using FdCallback = std::function<void(std::uint32_t epoll_events)>;
 using TimerCallback = std::function<void()>;
@@ -103,4 +103,4 @@ class EventLoop {
   std::atomic<std::thread::id> loop_thread_{};
 };
 
-}  // namespace calib::control
+}  // namespace calib::runtime

@@ -1,11 +1,11 @@
 // Block statistics and the noise-adaptive still detector (see still_detector.hpp).
-#include "calib/session/still_detector.hpp"
+#include "calib/signal/still_detector.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
-namespace calib::session {
+namespace calib::signal {
 
 void BlockStats::add(const proto::Sample& s) {
   const Eigen::Vector3d u(s.accel[0], s.accel[1], s.accel[2]);
@@ -92,4 +92,4 @@ std::optional<BlockVerdict> StillDetector::push(const proto::Sample& s) {
   return v;
 }
 
-}  // namespace calib::session
+}  // namespace calib::signal

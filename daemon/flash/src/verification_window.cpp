@@ -1,13 +1,13 @@
 // Still-window averaging of calibrated output for the verification pose.
-#include "calib/session/verification_window.hpp"
+#include "calib/flash/verification_window.hpp"
 
 #include <algorithm>
 #include <cmath>
 
-namespace calib::session {
+namespace calib::flash {
 namespace {
-StillDetectorConfig verify_config(double block_s, double still_factor, double ceiling_mps2) {
-  StillDetectorConfig c;
+signal::StillDetectorConfig verify_config(double block_s, double still_factor, double ceiling_mps2) {
+  signal::StillDetectorConfig c;
   c.block_s = block_s;
   c.k_sigma = still_factor;
   c.ceiling_units = ceiling_mps2 * 1e6;  // calibrated samples are µm/s²
@@ -28,7 +28,7 @@ std::optional<flash::VerifyCheck> VerificationWindow::push(const proto::Sample& 
   auto v = detector_.push(s);
   if (!v) return std::nullopt;
   if (!v->still) {
-    acc_ = BlockStats{};
+    acc_ = signal::BlockStats{};
     return std::nullopt;
   }
   acc_.merge(v->stats);
@@ -36,8 +36,8 @@ std::optional<flash::VerifyCheck> VerificationWindow::push(const proto::Sample& 
   const Eigen::Vector3d mean = acc_.mean() * 1e-6;
   const Eigen::Matrix3d cov = acc_.cov() * 1e-12;
   auto check = flash::check_verification(mean, cov, acc_.n, result);
-  acc_ = BlockStats{};
+  acc_ = signal::BlockStats{};
   return check;
 }
 
-}  // namespace calib::session
+}  // namespace calib::flash

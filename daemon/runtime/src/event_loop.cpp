@@ -4,7 +4,7 @@
 // Failures it survives: EINTR from epoll_wait; callbacks that remove their own (or any
 // other) fd or timer while events for them are still in the current batch; callbacks
 // that throw (logged, the loop keeps running); post() from any thread at any time.
-#include "event_loop.hpp"
+#include "calib/runtime/event_loop.hpp"
 
 #include <sys/eventfd.h>
 #include <sys/signalfd.h>
@@ -19,7 +19,7 @@
 #include <exception>
 #include <string>
 
-namespace calib::control {
+namespace calib::runtime {
 namespace {
 
 constexpr int kMaxEventsPerWait = 64;
@@ -248,4 +248,4 @@ Result<void> EventLoop::run() {
   return outcome;
 }
 
-}  // namespace calib::control
+}  // namespace calib::runtime

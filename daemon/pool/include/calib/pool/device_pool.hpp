@@ -24,13 +24,13 @@
 #include <vector>
 
 #include "calib/drivers/device.hpp"
-#include "event_loop.hpp"
+#include "calib/runtime/event_loop.hpp"
 
 namespace calib::drivers {
 class DeviceDiscovery;
 }
 
-namespace calib::session {
+namespace calib::pool {
 
 struct PoolDevice {
   std::string id;         // stable id used by io.calibd (= the serial)
@@ -57,7 +57,7 @@ struct DevicePoolCallbacks {
 
 class DevicePool {
  public:
-  DevicePool(control::EventLoop& loop, DevicePoolOptions options, DevicePoolCallbacks callbacks);
+  DevicePool(runtime::EventLoop& loop, DevicePoolOptions options, DevicePoolCallbacks callbacks);
   ~DevicePool();
   DevicePool(const DevicePool&) = delete;
   DevicePool& operator=(const DevicePool&) = delete;
@@ -83,12 +83,12 @@ class DevicePool {
   void detach(const std::string& serial);
   void bury(std::shared_ptr<drivers::Device> device);
 
-  control::EventLoop& loop_;
+  runtime::EventLoop& loop_;
   DevicePoolOptions options_;
   DevicePoolCallbacks callbacks_;
   std::map<std::string, PoolDevice> devices_;  // serial → device (loop thread)
   std::vector<proto::Sample> buffer_;
-  control::TimerId timer_ = 0;
+  runtime::TimerId timer_ = 0;
   std::unique_ptr<drivers::DeviceDiscovery> discovery_;
 
   // Shared with the opener thread.
@@ -102,4 +102,4 @@ class DevicePool {
   std::thread opener_;
 };
 
-}  // namespace calib::session
+}  // namespace calib::pool

@@ -3,12 +3,12 @@
 #include <cstdio>
 #include <exception>
 
-#include "calib/session/executor.hpp"
-#include "event_loop.hpp"
+#include "calib/runtime/event_loop.hpp"
+#include "calib/runtime/executor.hpp"
 
-namespace calib::session {
+namespace calib::runtime {
 
-WorkerThread::WorkerThread(control::EventLoop& loop) : loop_(loop), thread_([this] { run(); }) {}
+WorkerThread::WorkerThread(EventLoop& loop) : loop_(loop), thread_([this] { run(); }) {}
 
 WorkerThread::~WorkerThread() {
   {
@@ -50,4 +50,4 @@ void WorkerThread::run() {
   }
 }
 
-}  // namespace calib::session
+}  // namespace calib::runtime

@@ -14,12 +14,12 @@
 #include <string>
 #include <vector>
 
-#include "calib/session/device_pool.hpp"
-#include "calib/session/executor.hpp"
+#include "calib/flash/commit_flow.hpp"
+#include "calib/pool/device_pool.hpp"
+#include "calib/runtime/executor.hpp"
 #include "calib/session/session.hpp"
-#include "calib/session/verification_window.hpp"
 #include "calib/store/store.hpp"
-#include "event_loop.hpp"
+#include "calib/runtime/event_loop.hpp"
 #include "varlink_server.hpp"
 
 namespace calib::control {
@@ -30,17 +30,17 @@ struct ServiceOptions {
 
 class CalibdService final : public session::SessionObserver {
  public:
-  CalibdService(EventLoop& loop, VarlinkServer& server, store::Store& store, session::Executor& executor,
+  CalibdService(runtime::EventLoop& loop, VarlinkServer& server, store::Store& store, runtime::Executor& executor,
                 ServiceOptions options);
   ~CalibdService() override;
 
   void register_methods();
   // Re-creates every unfinished session from the store (paused until its devices attach).
   Result<int> restore_sessions();
-  void set_pool(session::DevicePool* pool) { pool_ = pool; }
+  void set_pool(pool::DevicePool* pool) { pool_ = pool; }
 
   // DevicePool callbacks.
-  void on_attached(const session::PoolDevice& device);
+  void on_attached(const pool::PoolDevice& device);
   void on_detached(const std::string& serial);
   void on_samples(const std::string& serial, std::span<const proto::Sample> samples);
   // Periodic: session timeouts and direct-write verification deadlines.
@@ -63,17 +63,6 @@ class CalibdService final : public session::SessionObserver {
     std::uint64_t token = 0;
     ReplyPtr reply;
   };
-  // A WriteCalibration waiting for its verification pose.
-  struct DirectVerify {
-    ReplyPtr reply;
-    std::shared_ptr<drivers::Device> device;
-    solver::CalibrationResult result;
-    std::unique_ptr<session::VerificationWindow> window;
-    double deadline_s = 0.0;
-    std::uint32_t generation = 0;
-    std::optional<std::uint32_t> previous_generation;
-  };
-
   void list_devices(const VarlinkCall& call, ReplyPtr reply);
   void describe_device(const VarlinkCall& call, ReplyPtr reply);
   void start_session(const VarlinkCall& call, ReplyPtr reply);
@@ -96,23 +85,22 @@ class CalibdService final : public session::SessionObserver {
   // session; on any failure it has already replied with the error and returns null.
   std::shared_ptr<session::Session> pose_call_session(const VarlinkCall& call, const ReplyPtr& reply,
                                                       std::optional<int>& pose, bool pose_required) const;
-  nlohmann::json device_json(const session::PoolDevice& d) const;
-  void finish_direct_verify(const std::string& serial, bool passed, const std::string& error,
-                            const flash::VerifyCheck& check);
+  nlohmann::json device_json(const pool::PoolDevice& d) const;
+  void finish_direct_write(const std::string& serial, const std::string& id, const ReplyPtr& reply,
+                           const flash::CommitOutcome& outcome);
   Result<nlohmann::json> export_json(const std::string& session_id);
   void log_store_error(const Result<void>& r, const char* what);
   void reply_missing_device(const ReplyPtr& reply, const std::string& id);
 
-  EventLoop& loop_;
+  runtime::EventLoop& loop_;
   VarlinkServer& server_;
   store::Store& store_;
-  session::Executor& executor_;
+  runtime::Executor& executor_;
   ServiceOptions options_;
-  session::DevicePool* pool_ = nullptr;
+  pool::DevicePool* pool_ = nullptr;
   std::map<std::string, std::shared_ptr<session::Session>> sessions_;  // this run's sessions
   std::map<std::string, std::vector<Subscriber>> subscribers_;
-  std::map<std::string, std::unique_ptr<DirectVerify>> direct_verify_;  // serial → pending verify
-  std::set<std::string> writing_;                                       // serials with a direct write
+  std::map<std::string, std::shared_ptr<flash::CommitFlow>> direct_writes_;  // serial → WriteCalibration
   std::uint64_t next_token_ = 1;
   std::shared_ptr<bool> alive_ = std::make_shared<bool>(true);
 };

@@ -18,7 +18,7 @@
 
 #include "calib/proto/wire.hpp"
 
-namespace calib::session {
+namespace calib::signal {
 
 // Sufficient statistics of a run of samples; additive, so blocks merge exactly.
 struct BlockStats {
@@ -77,4 +77,4 @@ class StillDetector {
   int learned_blocks_ = 0;
 };
 
-}  // namespace calib::session
+}  // namespace calib::signal

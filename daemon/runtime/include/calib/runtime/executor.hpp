@@ -10,11 +10,9 @@
 #include <mutex>
 #include <thread>
 
-namespace calib::control {
-class EventLoop;
-}
+namespace calib::runtime {
 
-namespace calib::session {
+class EventLoop;
 
 using Continuation = std::function<void()>;
 using WorkerJob = std::function<Continuation()>;
@@ -27,7 +25,7 @@ class Executor {
 
 class WorkerThread final : public Executor {
  public:
-  explicit WorkerThread(control::EventLoop& loop);
+  explicit WorkerThread(EventLoop& loop);
   ~WorkerThread() override;  // finishes the running job, drops queued ones, joins
   WorkerThread(const WorkerThread&) = delete;
   WorkerThread& operator=(const WorkerThread&) = delete;
@@ -37,7 +35,7 @@ class WorkerThread final : public Executor {
  private:
   void run();
 
-  control::EventLoop& loop_;
+  EventLoop& loop_;
   std::mutex mutex_;
   std::condition_variable cv_;
   std::deque<WorkerJob> jobs_;
@@ -45,4 +43,4 @@ class WorkerThread final : public Executor {
   std::thread thread_;
 };
 
-}  // namespace calib::session
+}  // namespace calib::runtime

@@ -9,10 +9,10 @@
 #include <memory>
 #include <optional>
 
-#include "calib/flash/write_back.hpp"
-#include "calib/session/still_detector.hpp"
+#include "calib/flash/verification.hpp"
+#include "calib/signal/still_detector.hpp"
 
-namespace calib::session {
+namespace calib::flash {
 
 class VerificationWindow {
  public:
@@ -24,9 +24,9 @@ class VerificationWindow {
   std::optional<flash::VerifyCheck> push(const proto::Sample& s, const solver::CalibrationResult& result);
 
  private:
-  StillDetector detector_;
-  BlockStats acc_;
+  signal::StillDetector detector_;
+  signal::BlockStats acc_;
   int needed_ = 0;
 };
 
-}  // namespace calib::session
+}  // namespace calib::flash

@@ -9,9 +9,10 @@
 #include <random>
 #include <sstream>
 
-#include "calib/flash/record_convert.hpp"
-#include "calib/flash/write_back.hpp"
+#include "calib/flash/calibration_value.hpp"
+#include "calib/flash/device_commit_target.hpp"
 #include "calib/solver/result_json.hpp"
+#include "calib/session/options_codec.hpp"
 #include "calib/solver/solve.hpp"
 
 namespace calib::control {
@@ -146,7 +147,7 @@ void to_yaml(const json& j, std::ostringstream& out, int indent) {
 
 }  // namespace
 
-CalibdService::CalibdService(EventLoop& loop, VarlinkServer& server, store::Store& store, session::Executor& executor,
+CalibdService::CalibdService(runtime::EventLoop& loop, VarlinkServer& server, store::Store& store, runtime::Executor& executor,
                              ServiceOptions options)
     : loop_(loop), server_(server), store_(store), executor_(executor), options_(std::move(options)) {}
 
@@ -229,9 +230,9 @@ Result<int> CalibdService::restore_sessions() {
   if (!rows) return std::unexpected(rows.error());
   int restored = 0;
   for (const auto& row : *rows) {
-    auto options = session::options_from_json(row.options);
+    auto options = session::decode_options(row.options, session::SessionOptions{}, session::OptionsSource::kStored);
     if (!options) {
-      spdlog::error("session {}: cannot restore: {}", row.id, options.error().message);
+      spdlog::error("session {}: cannot restore: {}: {}", row.id, options.error().parameter, options.error().reason);
       log_store_error(store_.set_session_state(row.id, "failed", std::nullopt), "mark unrestorable session");
       continue;
     }
@@ -266,7 +267,7 @@ Result<int> CalibdService::restore_sessions() {
   return restored;
 }
 
-void CalibdService::on_attached(const session::PoolDevice& d) {
+void CalibdService::on_attached(const pool::PoolDevice& d) {
   const auto& ident = d.device->identity();
   log_store_error(store_.upsert_device({d.serial, d.id, ident.family, ident.vendor, ident.model, ident.firmware,
                                         d.transport},
@@ -277,25 +278,12 @@ void CalibdService::on_attached(const session::PoolDevice& d) {
 
 void CalibdService::on_detached(const std::string& serial) {
   if (auto s = active_session_of(serial)) s->detach(serial);
-  auto it = direct_verify_.find(serial);
-  if (it != direct_verify_.end()) {
-    flash::VerifyCheck none;
-    finish_direct_verify(serial, false, "device unplugged during the verification pose", none);
-  }
+  if (auto it = direct_writes_.find(serial); it != direct_writes_.end()) it->second->target_gone();
 }
 
 void CalibdService::on_samples(const std::string& serial, std::span<const proto::Sample> samples) {
-  auto dv = direct_verify_.find(serial);
-  if (dv != direct_verify_.end()) {
-    for (const auto& s : samples) {
-      if (auto check = dv->second->window->push(s, dv->second->result)) {
-        char buf[160];
-        std::snprintf(buf, sizeof buf, "|‖a‖ − g| = %.5f m/s² exceeds the tolerance %.5f m/s²",
-                      std::abs(check->error_mps2), check->tolerance_mps2);
-        finish_direct_verify(serial, check->passed, check->passed ? "" : buf, *check);
-        break;
-      }
-    }
+  if (auto it = direct_writes_.find(serial); it != direct_writes_.end()) {
+    it->second->feed(samples);
     return;
   }
   if (auto s = active_session_of(serial)) s->feed(serial, samples);
@@ -305,15 +293,10 @@ void CalibdService::tick() {
   for (auto& [id, s] : sessions_) {
     if (!session::is_terminal(s->state())) s->tick();
   }
-  const double now = now_s();
-  std::vector<std::string> expired;
-  for (const auto& [serial, dv] : direct_verify_) {
-    if (now > dv->deadline_s) expired.push_back(serial);
-  }
-  for (const auto& serial : expired) {
-    flash::VerifyCheck none;
-    finish_direct_verify(serial, false, "no still calibrated output within the verification timeout", none);
-  }
+  // A flow may finish (and leave the map) inside tick().
+  std::vector<std::shared_ptr<flash::CommitFlow>> flows;
+  for (const auto& [serial, flow] : direct_writes_) flows.push_back(flow);
+  for (const auto& flow : flows) flow->tick();
 }
 
 // ---------------------------------------------------------------- SessionObserver
@@ -367,7 +350,7 @@ void CalibdService::on_state(const std::string& session_id, session::SessionStat
 
 // ---------------------------------------------------------------- devices
 
-json CalibdService::device_json(const session::PoolDevice& d) const {
+json CalibdService::device_json(const pool::PoolDevice& d) const {
   const auto& ident = d.device->identity();
   std::string state = "streaming";
   json session_id = nullptr;
@@ -378,7 +361,7 @@ json CalibdService::device_json(const session::PoolDevice& d) const {
             : st == session::SessionState::kWriting || st == session::SessionState::kVerifying ? "writing"
                                                                                                 : "in_session";
   }
-  if (writing_.contains(d.serial)) state = "writing";
+  if (direct_writes_.contains(d.serial)) state = "writing";
   if (d.device->gone()) state = "gone";
   return {{"id", d.id},
           {"serial", d.serial},
@@ -434,8 +417,9 @@ void CalibdService::describe_device(const VarlinkCall& call, ReplyPtr reply) {
   }
   json dev = device_json(*d);
   auto device = d->device;
-  executor_.submit([device, dev, reply]() -> session::Continuation {
-    auto info = device->read_calibration();
+  auto target = std::make_shared<flash::DeviceCommitTarget>(d->device);
+  executor_.submit([target, dev, reply]() -> runtime::Continuation {
+    auto info = target->read();
     json cal = info ? flash::calibration_json(*info) : json(nullptr);
     return [reply, dev, cal]() { reply->reply({{"device", dev}, {"calibration", cal}}); };
   });
@@ -449,9 +433,9 @@ void CalibdService::read_calibration(const VarlinkCall& call, ReplyPtr reply) {
     reply_missing_device(reply, id);
     return;
   }
-  auto device = d->device;
-  executor_.submit([device, reply, id]() -> session::Continuation {
-    auto info = device->read_calibration();
+  auto target = std::make_shared<flash::DeviceCommitTarget>(d->device);
+  executor_.submit([target, reply, id]() -> runtime::Continuation {
+    auto info = target->read();
     if (!info) {
       const Error e = info.error();
       return [reply, e, id]() {
@@ -477,116 +461,15 @@ void CalibdService::start_session(const VarlinkCall& call, ReplyPtr reply) {
     invalid(reply, "devices", "a non-empty array of device ids");
     return;
   }
-  session::SessionOptions o = options_.defaults;
+  auto decoded = session::decode_options(p, options_.defaults, session::OptionsSource::kRequest);
+  if (!decoded) {
+    invalid(reply, decoded.error().parameter, decoded.error().reason);
+    return;
+  }
+  session::SessionOptions o = std::move(*decoded);
   o.uid = call.peer.uid;
-  std::optional<std::string> plan, model, method;
-  std::optional<double> g, collect_s;
-  std::optional<bool> write, verify;
-  if (!get_opt(p, "plan", plan, reply) || !get_opt(p, "model", model, reply) || !get_opt(p, "method", method, reply) ||
-      !get_opt(p, "g_mps2", g, reply) || !get_opt(p, "collect_s", collect_s, reply) ||
-      !get_opt(p, "write", write, reply) || !get_opt(p, "verify", verify, reply)) {
-    return;
-  }
-  o.plan_name = plan.value_or(o.plan_name);
-  if (o.plan_name == "custom" || (!plan && p.contains("poses") && !p["poses"].is_null())) {
-    if (!p.contains("poses") || !p["poses"].is_array()) {
-      invalid(reply, "poses", "plan \"custom\" needs poses");
-      return;
-    }
-    json poses = json::array();
-    for (const auto& item : p["poses"]) {
-      json q = item;
-      if (item.is_object() && item.contains("gravity")) q["up"] = item["gravity"];
-      poses.push_back(q);
-    }
-    auto custom = session::plan_from_json(poses);
-    if (!custom) {
-      invalid(reply, "poses", custom.error().message);
-      return;
-    }
-    o.plan = std::move(*custom);
-    o.plan_name = "custom";
-  } else {
-    int count = 0;
-    try {
-      count = std::stoi(o.plan_name);
-    } catch (const std::exception&) {
-      count = 0;
-    }
-    auto builtin = session::builtin_plan(count);
-    if (!builtin || std::to_string(count) != o.plan_name) {
-      invalid(reply, "plan", "must be \"6\", \"12\", \"18\", \"26\" or \"custom\"");
-      return;
-    }
-    o.plan = std::move(*builtin);
-  }
-  o.model_text = model.value_or(o.model_text);
-  const auto plus = o.model_text.find('+');
-  const std::string base_model = o.model_text.substr(0, plus);
-  const std::string ext = plus == std::string::npos ? "" : o.model_text.substr(plus);
-  auto m = solver::parse_model(base_model);
-  if (!m || (ext != "" && ext != "+t")) {
-    invalid(reply, "model", m ? "unknown extension " + ext : m.error().message);
-    return;
-  }
-  o.solve.model = *m;
-  o.solve.temperature_terms = ext == "+t";
-  o.method_text = method.value_or(o.method_text);
-  auto meth = solver::parse_method(o.method_text);
-  if (!meth) {
-    invalid(reply, "method", meth.error().message);
-    return;
-  }
-  o.solve.method = *meth;
-  if (!solver::pair_is_valid(o.solve.model, o.solve.method, o.solve.temperature_terms)) {
-    invalid(reply, "method", o.method_text + " cannot solve " + o.model_text);
-    return;
-  }
-  if (g) {
-    if (!(*g > 9.7 && *g < 9.9)) {
-      invalid(reply, "g_mps2", "must be a plausible local gravity (9.7 .. 9.9 m/s²)");
-      return;
-    }
-    o.solve.g_mps2 = *g;
-    o.solve.g_source = "given";
-  }
-  if (collect_s) {
-    if (!(*collect_s > 0.0 && *collect_s <= 600.0)) {
-      invalid(reply, "collect_s", "must be in (0, 600] s");
-      return;
-    }
-    o.collect_s = *collect_s;
-  }
-  o.write = write.value_or(false);
-  o.verify = verify.value_or(true);
   if (o.write && !call.peer_is_admin) {
     reply->error(kErrPermissionDenied, {{"method", "io.calibd.StartSession (write: true)"}, {"uid", call.peer.uid}});
-    return;
-  }
-  if (p.contains("thresholds") && p["thresholds"].is_object()) {
-    const json& t = p["thresholds"];
-    std::optional<double> v;
-    const auto take = [&](const char* name, double& field, double lo, double hi) {
-      v.reset();
-      if (!get_opt(t, name, v, reply)) return false;
-      if (!v) return true;
-      if (!(*v >= lo && *v <= hi)) {
-        invalid(reply, std::string("thresholds.") + name, "out of range");
-        return false;
-      }
-      field = *v;
-      return true;
-    };
-    if (!take("still_factor", o.thresholds.still_factor, 1.0, 100.0) ||
-        !take("still_threshold_mps2", o.thresholds.still_threshold_mps2, 1e-5, 10.0) ||
-        !take("still_s", o.thresholds.still_s, 0.0, 60.0) ||
-        !take("pose_tolerance_deg", o.thresholds.pose_tolerance_deg, 0.1, 60.0) ||
-        !take("pose_timeout_s", o.thresholds.pose_timeout_s, 0.0, 86400.0)) {
-      return;
-    }
-  }
-  if (o.plan.size() > 1 && o.thresholds.pose_tolerance_deg >= 0.5 * session::min_separation_deg(o.plan)) {
-    invalid(reply, "thresholds.pose_tolerance_deg", "must be below half the smallest angle between plan poses");
     return;
   }
   std::vector<session::SlotSpec> slots;
@@ -611,7 +494,7 @@ void CalibdService::start_session(const VarlinkCall& call, ReplyPtr reply) {
       reply->error(kErrBusy, {{"id", d->id}, {"session", busy->id()}});
       return;
     }
-    if (writing_.contains(d->serial)) {
+    if (direct_writes_.contains(d->serial)) {
       reply->error(kErrBusy, {{"id", d->id}, {"session", nullptr}});
       return;
     }
@@ -626,7 +509,7 @@ void CalibdService::start_session(const VarlinkCall& call, ReplyPtr reply) {
   store::SessionRow row;
   row.id = id;
   row.state = "starting";
-  row.options = session::options_to_json(o);
+  row.options = session::encode_options(o);
   row.created_s = now_s();
   for (const auto& s : slots) {
     row.serials.push_back(s.serial);
@@ -868,7 +751,7 @@ void CalibdService::write_calibration(const VarlinkCall& call, ReplyPtr reply) {
     reply->error(kErrBusy, {{"id", d->id}, {"session", busy->id()}});
     return;
   }
-  if (writing_.contains(d->serial)) {
+  if (direct_writes_.contains(d->serial)) {
     reply->error(kErrBusy, {{"id", d->id}, {"session", nullptr}});
     return;
   }
@@ -877,80 +760,64 @@ void CalibdService::write_calibration(const VarlinkCall& call, ReplyPtr reply) {
     reply->error(kErrUnsupported, {{"id", d->id}, {"reason", "the device has no flash calibration"}});
     return;
   }
-  const bool do_verify = verify.value_or(true) && caps.calibrated_output;
-  writing_.insert(d->serial);
-  auto device = d->device;
+  auto value = flash::calibration_from_result(*result, static_cast<std::uint64_t>(now_s()));
+  if (!value) {
+    invalid(reply, "calibration", value.error().message);
+    return;
+  }
+  flash::CommitRequest request;
+  request.value = std::move(*value);
+  request.result = *result;
+  request.verify.enabled = verify.value_or(true);
+  request.verify.rate_hz = caps.rate_hz > 0 ? caps.rate_hz : 100.0;
+  request.verify.verify_s = options_.defaults.verify_s;
+  request.verify.block_s = options_.defaults.block_s;
+  request.verify.still_factor = options_.defaults.thresholds.still_factor;
+  request.verify.still_ceiling_mps2 = options_.defaults.thresholds.still_threshold_mps2;
+  request.verify.timeout_s = options_.defaults.verify_timeout_s;
   const std::string serial = d->serial;
   const std::uint32_t uid = call.peer.uid;
-  const auto unix_s = static_cast<std::uint64_t>(now_s());
-  const double rate_hz = caps.rate_hz > 0 ? caps.rate_hz : 100.0;
   std::weak_ptr<bool> alive = alive_;
-  const auto res = *result;
-  executor_.submit([=, this]() -> session::Continuation {
-    auto written = flash::write_back(*device, res, unix_s);
-    std::optional<Error> mode_error;
-    if (written && do_verify) {
-      if (auto m = device->set_output_mode(proto::OutputMode::kCalibrated); !m) mode_error = m.error();
-    }
-    return [=, this]() {
-      if (alive.expired()) return;
-      if (!written) {
-        writing_.erase(serial);
-        const auto& f = written.error();
-        on_flash_write("", serial, uid, f.generation_kept, std::nullopt, f.step + ": " + error_text(f.error));
-        reply->error(kErrWriteFailed, {{"device", id},
-                                       {"step", f.step},
-                                       {"reason", error_text(f.error)},
-                                       {"generation_kept", f.generation_kept ? json(*f.generation_kept) : json(nullptr)}});
-        return;
-      }
-      on_flash_write("", serial, uid, written->previous_generation, written->generation, "");
-      json prev = written->previous_generation ? json(*written->previous_generation) : json(nullptr);
-      if (!do_verify || mode_error) {
-        writing_.erase(serial);
-        reply->reply({{"generation", written->generation}, {"previous_generation", prev}, {"verified", false}});
-        return;
-      }
-      auto dv = std::make_unique<DirectVerify>();
-      dv->reply = reply;
-      dv->device = device;
-      dv->result = res;
-      dv->window = std::make_unique<session::VerificationWindow>(
-          rate_hz, options_.defaults.verify_s, options_.defaults.block_s, options_.defaults.thresholds.still_factor,
-          options_.defaults.thresholds.still_threshold_mps2);
-      dv->deadline_s = now_s() + options_.defaults.verify_timeout_s;
-      dv->generation = written->generation;
-      dv->previous_generation = written->previous_generation;
-      direct_verify_[serial] = std::move(dv);
-    };
-  });
+  flash::CommitCallbacks callbacks;
+  callbacks.now_s = now_s;
+  callbacks.audit = [this, alive, serial, uid](const flash::AuditEntry& a) {
+    if (!alive.expired()) on_flash_write("", serial, uid, a.old_generation, a.new_generation, a.text);
+  };
+  callbacks.done = [this, alive, serial, id, reply](const flash::CommitOutcome& o) {
+    if (!alive.expired()) finish_direct_write(serial, id, reply, o);
+  };
+  auto flow = std::make_shared<flash::CommitFlow>(std::make_shared<flash::DeviceCommitTarget>(d->device), executor_,
+                                                  std::move(request), std::move(callbacks));
+  direct_writes_[serial] = flow;
+  flow->start();
 }
 
-void CalibdService::finish_direct_verify(const std::string& serial, bool passed, const std::string& error,
-                                         const flash::VerifyCheck& check) {
-  auto it = direct_verify_.find(serial);
-  if (it == direct_verify_.end()) return;
-  std::shared_ptr<DirectVerify> dv(std::move(it->second));
-  direct_verify_.erase(it);
-  std::weak_ptr<bool> alive = alive_;
-  executor_.submit([=, this]() -> session::Continuation {
-    (void)dv->device->set_output_mode(proto::OutputMode::kRaw);
-    return [=, this]() {
-      if (alive.expired()) return;
-      writing_.erase(serial);
-      json prev = dv->previous_generation ? json(*dv->previous_generation) : json(nullptr);
-      if (passed) {
-        dv->reply->reply({{"generation", dv->generation}, {"previous_generation", prev}, {"verified", true}});
-      } else if (check.n > 0) {
-        spdlog::warn("WriteCalibration {}: verification failed: {}", serial, error);
-        dv->reply->error(kErrVerifyFailed, {{"device", serial},
-                                            {"norm_error_mps2", check.error_mps2},
-                                            {"tolerance_mps2", check.tolerance_mps2}});
-      } else {
-        dv->reply->error(kErrTimeout, {{"id", serial}, {"step", "verify: " + error}});
-      }
-    };
-  });
+void CalibdService::finish_direct_write(const std::string& serial, const std::string& id, const ReplyPtr& reply,
+                                        const flash::CommitOutcome& o) {
+  direct_writes_.erase(serial);
+  const json prev = o.previous_generation ? json(*o.previous_generation) : json(nullptr);
+  if (o.ok()) {
+    if (!o.note.empty()) spdlog::warn("WriteCalibration {}: {}", serial, o.note);
+    reply->reply({{"generation", *o.written_generation}, {"previous_generation", prev}, {"verified", o.verified}});
+    return;
+  }
+  const auto& f = *o.failure;
+  spdlog::warn("WriteCalibration {}: {}", serial, o.error_text());
+  if (f.step == flash::CommitStep::kVerify && f.check) {
+    reply->error(kErrVerifyFailed, {{"device", id},
+                                    {"norm_error_mps2", f.check->error_mps2},
+                                    {"tolerance_mps2", f.check->tolerance_mps2},
+                                    {"reason", o.reason_text()},
+                                    {"generation_kept", o.active_generation ? json(*o.active_generation) : json(nullptr)}});
+  } else if (f.step == flash::CommitStep::kVerify) {  // no verdict: timeout, unplug
+    reply->error(kErrTimeout, {{"id", id}, {"step", o.error_text()}});
+  } else {
+    reply->error(kErrWriteFailed,
+                 {{"device", id},
+                  {"step", std::string(flash::step_name(f.step))},
+                  {"reason", o.reason_text()},
+                  {"generation_kept", o.active_generation ? json(*o.active_generation) : json(nullptr)}});
+  }
 }
 
 // ---------------------------------------------------------------- export

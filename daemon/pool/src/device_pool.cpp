@@ -1,5 +1,5 @@
 // Device pool: opener thread, ring draining and gone-detection (see device_pool.hpp).
-#include "calib/session/device_pool.hpp"
+#include "calib/pool/device_pool.hpp"
 
 #include <spdlog/spdlog.h>
 
@@ -9,7 +9,7 @@
 #include "calib/drivers/discovery.hpp"
 #include "calib/drivers/registry.hpp"
 
-namespace calib::session {
+namespace calib::pool {
 namespace {
 
 // Keeps the ring alive as long as anyone holds the device; the device is destroyed first.
@@ -21,7 +21,7 @@ struct Holder {
 
 }  // namespace
 
-DevicePool::DevicePool(control::EventLoop& loop, DevicePoolOptions options, DevicePoolCallbacks callbacks)
+DevicePool::DevicePool(runtime::EventLoop& loop, DevicePoolOptions options, DevicePoolCallbacks callbacks)
     : loop_(loop), options_(std::move(options)), callbacks_(std::move(callbacks)) {
   buffer_.resize(1024);
 }
@@ -233,4 +233,4 @@ void DevicePool::drain() {
   for (const auto& s : gone) detach(s);
 }
 
-}  // namespace calib::session
+}  // namespace calib::pool

@@ -1,0 +1,138 @@
+// SPDX-License-Identifier: MIT
+// The one flash commit flow: puts a new calibration on one device and proves the device
+// applies it, or leaves the device exactly as it was. Used by a session's --write and by
+// io.calibd.WriteCalibration alike.
+//
+// Problem: a write can fail at every step (NAK, timeout, unplug, a read-back that differs,
+// a device that stores or applies something else than it was sent, a calibration that is
+// simply wrong), and a device must never be left applying a calibration that did not pass.
+//
+// States (per device; blocking steps run on the executor, the rest on the event loop):
+//   writing:   read the active state (generation g₀, or the empty state) → write as g₀+1
+//              (stage → read back and compare → commit → confirm → compare, inside the target)
+//   output:    switch to calibrated output                       (only when verifying)
+//   verifying: average still calibrated output (VerificationWindow) until the verdict, the
+//              timeout, an unplug or a cancel
+//   restoring: raw output, then revert the new record so that the previous record — or the
+//              empty state on a fresh device — is active again (a target that cannot revert
+//              gets the previous value written back as a new generation)
+//   done:      raw output; the outcome says what is active
+// Any failure after the write is confirmed (confirm, output, verify) leads to restoring; a
+// failure before it (read, stage, readback, commit) leaves the device's previous record
+// active, which the flow checks by reading it back. Every change to the active record and
+// every failure is reported once through `audit`, in one format (docs/daemon.md §audit).
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+
+#include "calib/drivers/calibration.hpp"
+#include "calib/flash/commit_target.hpp"
+#include "calib/flash/verification.hpp"
+#include "calib/flash/verification_window.hpp"
+#include "calib/proto/wire.hpp"
+#include "calib/runtime/executor.hpp"
+#include "calib/solver/types.hpp"
+
+namespace calib::flash {
+
+enum class CommitStep { kRead, kStage, kReadback, kCommit, kConfirm, kOutput, kVerify };
+std::string_view step_name(CommitStep step) noexcept;  // "read", "stage", ..., "verify"
+
+// The flow's one failure type: the first step that failed and why.
+struct CommitFailure {
+  CommitStep step = CommitStep::kStage;
+  Error error;
+  std::optional<VerifyCheck> check;  // kVerify with a verdict (not a timeout or unplug)
+};
+// "<step>: <reason>"; for a failed verdict: "verify: |‖a‖ − g| = … m/s² exceeds the tolerance … m/s²".
+std::string failure_text(const CommitFailure& failure);
+
+// One row of the flash audit trail: an attempt or a change of the active record.
+struct AuditEntry {
+  std::optional<std::uint32_t> old_generation;  // active before (none: empty state)
+  std::optional<std::uint32_t> new_generation;  // made active by this step (none: nothing / empty state)
+  std::string text;                             // "" for a confirmed write, else what happened
+};
+
+struct CommitOutcome {
+  std::optional<std::uint32_t> previous_generation;  // active before the flow (none: empty)
+  std::optional<std::uint32_t> written_generation;   // committed by the flow (also when later reverted)
+  std::optional<std::uint32_t> active_generation;    // active at the end (none: empty state)
+  bool verified = false;
+  bool restored = false;                             // the previous state is active again
+  std::optional<VerifyCheck> check;
+  std::optional<CommitFailure> failure;
+  std::string note;                                  // restore or raw-output trouble, for the operator
+  bool ok() const noexcept { return !failure; }
+  // Operator text for a failed flow: the failure, then what is active now.
+  std::string error_text() const;
+  // For a reply that names the step and the active generation itself: why it failed and
+  // whether the new record was removed again.
+  std::string reason_text() const;
+};
+
+struct VerifySettings {
+  bool enabled = true;        // only used when the target can apply its calibration
+  double rate_hz = 100.0;
+  double verify_s = 1.0;
+  double block_s = 0.1;
+  double still_factor = 3.0;
+  double still_ceiling_mps2 = 0.05;
+  double timeout_s = 20.0;
+};
+
+struct CommitRequest {
+  drivers::Calibration value;          // the generation is assigned by the flow
+  solver::CalibrationResult result;    // the fit, for the verification tolerance
+  VerifySettings verify;
+};
+
+enum class CommitPhase { kWriting, kVerifying, kRestoring, kDone };
+
+struct CommitCallbacks {
+  std::function<void(const AuditEntry&)> audit;
+  std::function<void(CommitPhase, const CommitOutcome&)> phase;  // entering a phase (not kDone)
+  std::function<void(const CommitOutcome&)> done;
+  std::function<double()> now_s;
+};
+
+class CommitFlow : public std::enable_shared_from_this<CommitFlow> {
+ public:
+  CommitFlow(std::shared_ptr<CommitTarget> target, runtime::Executor& executor, CommitRequest request,
+             CommitCallbacks callbacks);
+
+  // Event-loop thread only.
+  void start();
+  void feed(std::span<const proto::Sample> samples);  // samples of this device while verifying
+  void tick();                                         // verification timeout
+  void target_gone();                                  // unplugged: a running verification fails
+  void cancel(const std::string& reason);              // e.g. Abort: a running verification fails
+  CommitPhase phase() const noexcept { return phase_; }
+  const CommitOutcome& outcome() const noexcept { return outcome_; }
+
+ private:
+  struct Written;
+  void on_written(Written w);
+  void on_output(Result<void> r);
+  void end_verification(std::optional<CommitFailure> failure);
+  void restore(CommitFailure failure, std::uint32_t active_generation);
+  void finish(const Result<void>& raw);
+  void enter(CommitPhase p);
+
+  std::shared_ptr<CommitTarget> target_;
+  runtime::Executor& executor_;
+  CommitRequest request_;
+  CommitCallbacks callbacks_;
+  CommitPhase phase_ = CommitPhase::kWriting;
+  CommitOutcome outcome_;
+  std::optional<drivers::Calibration> previous_value_;
+  std::unique_ptr<VerificationWindow> window_;
+  double deadline_s_ = 0.0;
+};
+
+}  // namespace calib::flash

@@ -1,0 +1,299 @@
+// SPDX-License-Identifier: MIT
+// The flash commit state machine (see commit_flow.hpp).
+#include "calib/flash/commit_flow.hpp"
+
+#include <cmath>
+#include <cstdio>
+
+namespace calib::flash {
+namespace {
+
+std::string error_text(const Error& e) { return std::string(error_code_name(e.code)) + ": " + e.message; }
+
+std::string generation_text(std::optional<std::uint32_t> g) {
+  return g ? "generation " + std::to_string(*g) : std::string("the empty state (no calibration)");
+}
+
+std::optional<std::uint32_t> active_of(const drivers::CalibrationState& st) {
+  return st.has_calibration ? std::optional<std::uint32_t>(st.generation) : std::nullopt;
+}
+
+CommitStep step_from_message(const std::string& message) {
+  constexpr std::pair<std::string_view, CommitStep> kSteps[] = {
+      {"read:", CommitStep::kRead},         {"stage:", CommitStep::kStage},     {"readback:", CommitStep::kReadback},
+      {"commit:", CommitStep::kCommit},     {"confirm:", CommitStep::kConfirm},
+  };
+  for (const auto& [prefix, step] : kSteps) {
+    if (message.starts_with(prefix)) return step;
+  }
+  return CommitStep::kStage;
+}
+
+// The message without its leading "<step>: ", so failure_text() does not repeat it.
+std::string strip_step(const std::string& message) {
+  const auto colon = message.find(": ");
+  if (colon == std::string::npos || colon > 9) return message;
+  return message.substr(colon + 2);
+}
+
+}  // namespace
+
+std::string_view step_name(CommitStep step) noexcept {
+  switch (step) {
+    case CommitStep::kRead: return "read";
+    case CommitStep::kStage: return "stage";
+    case CommitStep::kReadback: return "readback";
+    case CommitStep::kCommit: return "commit";
+    case CommitStep::kConfirm: return "confirm";
+    case CommitStep::kOutput: return "output";
+    case CommitStep::kVerify: return "verify";
+  }
+  return "stage";
+}
+
+std::string failure_text(const CommitFailure& f) {
+  if (f.step == CommitStep::kVerify && f.check) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "verify: |‖a‖ − g| = %.5f m/s² exceeds the tolerance %.5f m/s²",
+                  std::abs(f.check->error_mps2), f.check->tolerance_mps2);
+    return buf;
+  }
+  return std::string(step_name(f.step)) + ": " + error_text(f.error);
+}
+
+std::string CommitOutcome::error_text() const {
+  if (!failure) return note;
+  std::string s = failure_text(*failure);
+  if (restored) {
+    s += "; the previous calibration is active again (" + generation_text(active_generation) + ")";
+  } else if (written_generation && active_generation == written_generation) {
+    s += "; the new calibration could not be removed: the device applies " + generation_text(active_generation);
+  } else {
+    s += "; the device keeps " + generation_text(active_generation);
+  }
+  if (!note.empty()) s += "; " + note;
+  return s;
+}
+
+std::string CommitOutcome::reason_text() const {
+  if (!failure) return note;
+  std::string s = failure->step == CommitStep::kVerify && failure->check
+                      ? failure_text(*failure).substr(std::string("verify: ").size())
+                      : flash::error_text(failure->error);
+  if (restored) s += "; the new record was removed again";
+  if (!note.empty()) s += "; " + note;
+  return s;
+}
+
+// What the worker learnt in the writing phase.
+struct CommitFlow::Written {
+  std::optional<Error> read_error;
+  drivers::CalibrationState before;
+  std::uint32_t generation = 0;
+  Result<drivers::CalibrationState> write = fail(ErrorCode::kInternal, "not written");
+  std::optional<Result<drivers::CalibrationState>> after;  // re-read after a failed write
+};
+
+CommitFlow::CommitFlow(std::shared_ptr<CommitTarget> target, runtime::Executor& executor, CommitRequest request,
+                       CommitCallbacks callbacks)
+    : target_(std::move(target)), executor_(executor), request_(std::move(request)), callbacks_(std::move(callbacks)) {}
+
+void CommitFlow::enter(CommitPhase p) {
+  phase_ = p;
+  if (p != CommitPhase::kDone && callbacks_.phase) callbacks_.phase(p, outcome_);
+}
+
+void CommitFlow::start() {
+  enter(CommitPhase::kWriting);
+  auto self = shared_from_this();
+  auto target = target_;
+  const auto value = request_.value;
+  executor_.submit([self, target, value]() -> runtime::Continuation {
+    Written w;
+    auto before = target->read();
+    if (!before) {
+      w.read_error = before.error();
+    } else {
+      w.before = *before;
+      w.generation = before->has_calibration ? before->generation + 1 : 1;
+      w.write = target->write(value, w.generation);
+      if (!w.write) w.after = target->read();
+    }
+    return [self, w = std::move(w)]() mutable { self->on_written(std::move(w)); };
+  });
+}
+
+void CommitFlow::on_written(Written w) {
+  if (w.read_error) {
+    outcome_.failure = CommitFailure{CommitStep::kRead, *w.read_error, std::nullopt};
+    callbacks_.audit({std::nullopt, std::nullopt, failure_text(*outcome_.failure)});
+    finish({});
+    return;
+  }
+  outcome_.previous_generation = active_of(w.before);
+  if (w.before.has_calibration) previous_value_ = w.before.value;
+  outcome_.active_generation = outcome_.previous_generation;
+  if (!w.write) {
+    const Error& e = w.write.error();
+    outcome_.failure = CommitFailure{step_from_message(e.message), Error{e.code, strip_step(e.message)}, std::nullopt};
+    // Where did the device end up? If the re-read failed too: before the commit the device
+    // keeps its record by contract; after it (confirm) assume the new record and revert it,
+    // which the device refuses if it is not active.
+    std::optional<std::uint32_t> active = outcome_.previous_generation;
+    if (w.after && *w.after) {
+      active = active_of(**w.after);
+    } else if (outcome_.failure->step == CommitStep::kConfirm) {
+      active = w.generation;
+    }
+    const bool changed = active != outcome_.previous_generation;
+    if (changed) outcome_.written_generation = w.generation;
+    callbacks_.audit({outcome_.previous_generation, changed ? active : std::nullopt, failure_text(*outcome_.failure)});
+    if (changed && active) {
+      restore(*outcome_.failure, *active);
+      return;
+    }
+    finish({});
+    return;
+  }
+  const auto confirmed = active_of(*w.write);
+  if (confirmed != w.generation) {
+    outcome_.failure = CommitFailure{
+        CommitStep::kConfirm,
+        Error{ErrorCode::kVerifyFailed, "device reports " + generation_text(confirmed) + " after writing generation " +
+                                            std::to_string(w.generation)},
+        std::nullopt};
+    outcome_.written_generation = w.generation;
+    callbacks_.audit({outcome_.previous_generation, confirmed, failure_text(*outcome_.failure)});
+    if (confirmed && confirmed != outcome_.previous_generation) {
+      restore(*outcome_.failure, *confirmed);
+    } else {
+      outcome_.active_generation = confirmed;
+      finish({});
+    }
+    return;
+  }
+  outcome_.written_generation = w.generation;
+  outcome_.active_generation = w.generation;
+  callbacks_.audit({outcome_.previous_generation, w.generation, ""});
+  if (!request_.verify.enabled || !target_->can_apply()) {
+    finish({});
+    return;
+  }
+  auto self = shared_from_this();
+  auto target = target_;
+  executor_.submit([self, target]() -> runtime::Continuation {
+    auto r = target->set_output(drivers::OutputMode::kCalibrated);
+    return [self, r]() { self->on_output(r); };
+  });
+}
+
+void CommitFlow::on_output(Result<void> r) {
+  if (!r) {
+    restore(CommitFailure{CommitStep::kOutput, Error{r.error().code, "set calibrated output: " + r.error().message},
+                          std::nullopt},
+            *outcome_.written_generation);
+    return;
+  }
+  const auto& v = request_.verify;
+  window_ = std::make_unique<VerificationWindow>(v.rate_hz, v.verify_s, v.block_s, v.still_factor,
+                                                 v.still_ceiling_mps2);
+  deadline_s_ = callbacks_.now_s() + v.timeout_s;
+  enter(CommitPhase::kVerifying);
+}
+
+void CommitFlow::feed(std::span<const proto::Sample> samples) {
+  for (const auto& s : samples) {
+    if (phase_ != CommitPhase::kVerifying) return;
+    if (auto check = window_->push(s, request_.result)) {
+      outcome_.check = *check;
+      if (check->passed) {
+        end_verification(std::nullopt);
+      } else {
+        end_verification(CommitFailure{CommitStep::kVerify, Error{ErrorCode::kVerifyFailed, "verification failed"},
+                                       *check});
+      }
+    }
+  }
+}
+
+void CommitFlow::tick() {
+  if (phase_ == CommitPhase::kVerifying && callbacks_.now_s() > deadline_s_) {
+    end_verification(CommitFailure{CommitStep::kVerify,
+                                   Error{ErrorCode::kTimeout, "no still calibrated output within the verification timeout"},
+                                   std::nullopt});
+  }
+}
+
+void CommitFlow::target_gone() {
+  if (phase_ != CommitPhase::kVerifying) return;
+  end_verification(CommitFailure{
+      CommitStep::kVerify, Error{ErrorCode::kDeviceGone, "device unplugged during the verification pose"}, std::nullopt});
+}
+
+void CommitFlow::cancel(const std::string& reason) {
+  if (phase_ != CommitPhase::kVerifying) return;
+  end_verification(CommitFailure{CommitStep::kVerify, Error{ErrorCode::kState, reason}, std::nullopt});
+}
+
+void CommitFlow::end_verification(std::optional<CommitFailure> failure) {
+  window_.reset();
+  if (failure) {
+    restore(std::move(*failure), *outcome_.written_generation);
+    return;
+  }
+  outcome_.verified = true;
+  phase_ = CommitPhase::kRestoring;  // no callback: only the output goes back to raw
+  auto self = shared_from_this();
+  auto target = target_;
+  executor_.submit([self, target]() -> runtime::Continuation {
+    auto raw = target->set_output(drivers::OutputMode::kRaw);
+    return [self, raw]() { self->finish(raw); };
+  });
+}
+
+void CommitFlow::restore(CommitFailure failure, std::uint32_t active_generation) {
+  outcome_.failure = std::move(failure);
+  enter(CommitPhase::kRestoring);
+  auto self = shared_from_this();
+  auto target = target_;
+  const auto previous = previous_value_;
+  const auto previous_generation = outcome_.previous_generation;
+  executor_.submit([self, target, previous, previous_generation, active_generation]() -> runtime::Continuation {
+    auto raw = target->set_output(drivers::OutputMode::kRaw);
+    auto st = target->revert(active_generation);
+    std::string how = "revert";
+    if (!st && st.error().code == ErrorCode::kUnsupported && previous) {
+      st = target->write(*previous, active_generation + 1);  // same parameters, a new generation
+      how = "rewrite of the previous parameters";
+    }
+    return [self, raw, st, how, previous_generation, active_generation]() {
+      auto& o = self->outcome_;
+      const std::string after = "restore after " + std::string(step_name(o.failure->step)) + " failure";
+      if (!st) {
+        o.active_generation = active_generation;
+        o.note = "restoring the previous calibration failed: " + error_text(st.error());
+        self->callbacks_.audit({active_generation, active_generation, after + " failed: " + error_text(st.error())});
+      } else {
+        o.active_generation = active_of(*st);
+        // A rewrite carries the old parameters under a new generation; a revert must show
+        // exactly the previous generation (or the empty state).
+        o.restored = how == "revert" ? o.active_generation == previous_generation : st->has_calibration;
+        if (!o.restored) o.note = "the device reports " + generation_text(o.active_generation) + " after the " + how;
+        self->callbacks_.audit({active_generation, o.active_generation,
+                                after + " (" + how + "): " + generation_text(o.active_generation) + " active"});
+      }
+      self->finish(raw);
+    };
+  });
+}
+
+void CommitFlow::finish(const Result<void>& raw) {
+  if (!raw) {
+    const std::string text = "could not switch back to raw output: " + error_text(raw.error());
+    outcome_.note = outcome_.note.empty() ? text : outcome_.note + "; " + text;
+  }
+  enter(CommitPhase::kDone);
+  if (callbacks_.done) callbacks_.done(outcome_);
+}
+
+}  // namespace calib::flash
