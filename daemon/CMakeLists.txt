@@ -43,7 +43,10 @@ add_library(calib_session STATIC
   session/src/pose_classifier.cpp
   session/src/session_types.cpp
   session/src/options_codec.cpp
-  session/src/session.cpp)
+  session/src/session_events.cpp
+  session/src/session.cpp
+  session/src/session_collect.cpp
+  session/src/session_finish.cpp)
 target_include_directories(calib_session PUBLIC session/include)
 target_link_libraries(calib_session PUBLIC calib_flash calib_signal calib_runtime calib_solver calib_drivers
   Eigen3::Eigen nlohmann_json::nlohmann_json)
@@ -56,10 +59,33 @@ calib_target_defaults(calib_pool)
 
 add_subdirectory(control)
 
-add_library(calib_service STATIC service/calibd_service.cpp)
-target_include_directories(calib_service PUBLIC service)
+# The interface's error names, generated from the IDL (service/idl_errors.hpp.in).
+set(CALIB_IDL ${PROJECT_SOURCE_DIR}/proto/control/io.calibd.varlink)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CALIB_IDL})
+file(STRINGS ${CALIB_IDL} calib_idl_error_lines REGEX "^error [A-Za-z]+ \\(")
+set(CALIB_IDL_ERROR_CONSTANTS "")
+set(CALIB_IDL_ERROR_LIST "")
+list(LENGTH calib_idl_error_lines CALIB_IDL_ERROR_COUNT)
+foreach(line IN LISTS calib_idl_error_lines)
+  string(REGEX REPLACE "^error ([A-Za-z]+) .*" "\\1" name "${line}")
+  string(APPEND CALIB_IDL_ERROR_CONSTANTS "inline constexpr const char* k${name} = \"io.calibd.${name}\";\n")
+  string(APPEND CALIB_IDL_ERROR_LIST "    k${name},\n")
+endforeach()
+configure_file(service/idl_errors.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/calib/service/idl_errors.hpp @ONLY)
+
+find_package(yaml-cpp REQUIRED)
+add_library(calib_service STATIC
+  service/service_context.cpp
+  service/event_json.cpp
+  service/session_export.cpp
+  service/session_registry.cpp
+  service/device_methods.cpp
+  service/session_methods.cpp
+  service/flash_methods.cpp
+  service/calibd_service.cpp)
+target_include_directories(calib_service PUBLIC service ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(calib_service PUBLIC calib_session calib_store calib_pool calib_flash calib_control
-  PRIVATE spdlog::spdlog fmt::fmt)
+  PRIVATE calib_solver yaml-cpp spdlog::spdlog fmt::fmt)
 calib_target_defaults(calib_service)
 
 add_library(calib_core INTERFACE)

@@ -138,23 +138,22 @@ int run(Options& o) {
   server.add_interface(std::string(control::kCalibdInterfaceName), std::string(control::calibd_interface_idl()));
 
   auto worker = std::make_unique<runtime::WorkerThread>(loop);
-  auto service = std::make_unique<control::CalibdService>(loop, server, **store, *worker,
-                                                          control::ServiceOptions{o.defaults});
-  service->register_methods();
+  auto calibd = std::make_unique<service::CalibdService>(loop, server, **store, *worker, o.defaults);
+  calibd->register_methods();
 
   pool::DevicePoolOptions po;
   po.specs = o.devices;
   po.discover = !o.no_discover;
-  auto* svc = service.get();
+  auto* svc = calibd.get();
   pool::DevicePool pool(loop, po,
                            {[svc](const pool::PoolDevice& d) { svc->on_attached(d); },
                             [svc](const std::string& serial) { svc->on_detached(serial); },
                             [svc](const std::string& serial, std::span<const proto::Sample> s) {
                               svc->on_samples(serial, s);
                             }});
-  service->set_pool(&pool);
+  calibd->set_pool(&pool);
 
-  if (auto restored = service->restore_sessions(); !restored) {
+  if (auto restored = calibd->restore_sessions(); !restored) {
     spdlog::error("restoring sessions: {}", restored.error().message);
   } else if (*restored > 0) {
     spdlog::info("{} unfinished session(s) restored; they resume when their devices attach", *restored);
@@ -178,7 +177,7 @@ int run(Options& o) {
   pool.stop();
   worker.reset();  // joins; queued jobs are dropped, continuations never run
   server.stop();
-  service.reset();
+  calibd.reset();
   if (!ran) {
     std::fprintf(stderr, "calibd: event loop: %s\n", ran.error().message.c_str());
     return 1;

@@ -41,7 +41,7 @@ BENCHMARK(BM_StillDetector);
 
 struct NullObserver final : session::SessionObserver {
   std::size_t events = 0;
-  void on_event(const std::string&, const nlohmann::json&) override { ++events; }
+  void on_event(const std::string&, const session::SessionEvent&) override { ++events; }
   void on_pose_window(const std::string&, const std::string&, int, const solver::PoseWindow&) override {}
   void on_pose_status(const std::string&, int, session::PoseStatus) override {}
   void on_outcome(const std::string&, const session::DeviceOutcome&) override {}

@@ -8,6 +8,7 @@ calib_add_gtest(daemon_unit_tests LABEL unit
     test_session.cpp
     test_store.cpp
     test_flash.cpp
+    test_idl_names.cpp
   LIBS calib_core)
 
 # runtime and control: event loop, calibctl's varlink client and UI pieces.

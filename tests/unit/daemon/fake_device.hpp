@@ -11,6 +11,7 @@
 
 #include "calib/drivers/device.hpp"
 #include "calib/session/session.hpp"
+#include "event_json.hpp"
 
 namespace calib::test {
 
@@ -165,7 +166,10 @@ struct Recorder final : session::SessionObserver {
   std::vector<Write> writes;
   std::vector<session::SessionState> states;
 
-  void on_event(const std::string&, const nlohmann::json& e) override { events.push_back(e); }
+  // Kept as io.calibd JSON, so the tests see what a subscriber sees.
+  void on_event(const std::string& id, const session::SessionEvent& e) override {
+    events.push_back(service::event_json(id, e));
+  }
   void on_pose_window(const std::string&, const std::string& serial, int pose, const solver::PoseWindow& w) override {
     windows[serial][pose] = w;
   }

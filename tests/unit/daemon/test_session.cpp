@@ -28,10 +28,9 @@ struct Rig {
     SessionDeps d;
     d.executor = &exec;
     d.observer = &rec;
-    d.solver.solve = [](std::span<const solver::PoseWindow> p, const solver::SolveOptions& o) {
+    d.solve = [](std::span<const solver::PoseWindow> p, const solver::SolveOptions& o) {
       return solver::solve(p, o);
     };
-    d.solver.to_json = [](const solver::CalibrationResult& r) { return solver::result_to_json(r); };
     d.now_s = [this] { return clock_s; };
     return d;
   }

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // One guided-pose calibration session for a group of devices on one fixture.
 //
 // Problem: turn a stream of raw samples from N devices that move together into one still,
@@ -27,7 +28,6 @@
 #include <functional>
 #include <map>
 #include <memory>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <span>
 #include <string>
@@ -37,6 +37,7 @@
 #include "calib/flash/commit_flow.hpp"
 #include "calib/runtime/executor.hpp"
 #include "calib/session/pose_classifier.hpp"
+#include "calib/session/session_events.hpp"
 #include "calib/session/session_types.hpp"
 #include "calib/signal/still_detector.hpp"
 #include "calib/solver/types.hpp"
@@ -47,8 +48,8 @@ namespace calib::session {
 class SessionObserver {
  public:
   virtual ~SessionObserver() = default;
-  // A complete io.calibd Event object (seq, state, type, time_s, ...).
-  virtual void on_event(const std::string& session_id, const nlohmann::json& event) = 0;
+  // Every event, numbered; the control layer serializes it (io.calibd Event).
+  virtual void on_event(const std::string& session_id, const SessionEvent& event) = 0;
   virtual void on_pose_window(const std::string& session_id, const std::string& serial, int pose_index,
                               const solver::PoseWindow& window) = 0;
   virtual void on_pose_status(const std::string& session_id, int pose_index, PoseStatus status) = 0;
@@ -59,17 +60,13 @@ class SessionObserver {
   virtual void on_state(const std::string& session_id, SessionState state, double wall_s) = 0;
 };
 
-struct SolverApi {
-  std::function<Result<solver::CalibrationResult>(std::span<const solver::PoseWindow>,
-                                                  const solver::SolveOptions&)>
-      solve;
-  std::function<nlohmann::json(const solver::CalibrationResult&)> to_json;
-};
+using SolveFn = std::function<Result<solver::CalibrationResult>(std::span<const solver::PoseWindow>,
+                                                              const solver::SolveOptions&)>;
 
 struct SessionDeps {
   runtime::Executor* executor = nullptr;
   SessionObserver* observer = nullptr;
-  SolverApi solver;
+  SolveFn solve;
   std::function<double()> now_s;  // wall clock, seconds since the epoch
 };
 
@@ -116,7 +113,6 @@ class Session : public std::enable_shared_from_this<Session> {
   double created_s() const noexcept { return created_s_; }
   std::optional<double> wall_s() const;
   std::uint64_t last_seq() const noexcept { return seq_; }
-  nlohmann::json outcome_json(const DeviceOutcome& o) const;
 
  private:
   enum class Phase { kCollect, kSolving, kSolved, kWriting, kVerifying, kRestoring, kFinal };
@@ -162,7 +158,7 @@ class Session : public std::enable_shared_from_this<Session> {
   void on_commit_phase(std::size_t slot_index, flash::CommitPhase phase, const flash::CommitOutcome& outcome);
   void on_commit_done(std::size_t slot_index, const flash::CommitOutcome& outcome);
   static void apply_commit(DeviceOutcome& out, const flash::CommitOutcome& outcome);
-  void emit_outcome_event(std::string_view type, const Slot& slot);
+  void emit_outcome_event(EventType type, const Slot& slot);
   void finalize(std::size_t slot_index);
   void maybe_finish();
   void pause_if_detached();
@@ -172,10 +168,10 @@ class Session : public std::enable_shared_from_this<Session> {
   void reset_all_collections();
 
   // events
-  nlohmann::json new_event(std::string_view type);
-  void emit(nlohmann::json event);
+  SessionEvent new_event(EventType type) const;
+  void emit(SessionEvent event);
   void emit_retry(const std::string& reason, const std::string& detail, int closest, double angle_deg);
-  nlohmann::json prompt_json(int pose) const;
+  Prompt prompt_view(int pose) const;
   int prompt_pose() const;
 
   Slot* find(const std::string& serial);

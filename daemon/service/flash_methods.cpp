@@ -1,0 +1,137 @@
+// SPDX-License-Identifier: MIT
+// io.calibd.WriteCalibration over the flash commit flow (see flash_methods.hpp).
+#include "flash_methods.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <vector>
+
+#include "calib/flash/calibration_value.hpp"
+#include "calib/flash/device_commit_target.hpp"
+#include "calib/solver/result_json.hpp"
+#include "method_binding.hpp"
+
+namespace calib::service {
+namespace {
+using nlohmann::json;
+}  // namespace
+
+void FlashMethods::register_methods(control::VarlinkServer& server) {
+  bind_method(server, "io.calibd.WriteCalibration", this, &FlashMethods::write_calibration, /*admin=*/true);
+}
+
+bool FlashMethods::samples(const std::string& serial, std::span<const proto::Sample> samples) {
+  auto it = writes_.find(serial);
+  if (it == writes_.end()) return false;
+  auto flow = it->second;  // the flow may finish (and leave the map) while it is fed
+  flow->feed(samples);
+  return true;
+}
+
+void FlashMethods::detached(const std::string& serial) {
+  if (auto it = writes_.find(serial); it != writes_.end()) {
+    auto flow = it->second;
+    flow->target_gone();
+  }
+}
+
+void FlashMethods::tick() {
+  std::vector<std::shared_ptr<flash::CommitFlow>> flows;
+  for (const auto& [serial, flow] : writes_) flows.push_back(flow);
+  for (const auto& flow : flows) flow->tick();
+}
+
+void FlashMethods::write_calibration(const VarlinkCall& call, ReplyPtr reply) {
+  std::string id;
+  if (!get_string(call.parameters, "device", id, reply)) return;
+  std::optional<bool> verify;
+  if (!get_opt(call.parameters, "verify", verify, reply)) return;
+  if (!call.parameters.contains("calibration") || !call.parameters["calibration"].is_object()) {
+    invalid(reply, "calibration", "an object in the calibctl solve JSON shape");
+    return;
+  }
+  auto result = solver::result_from_json(call.parameters["calibration"]);
+  if (!result) {
+    invalid(reply, "calibration", result.error().message);
+    return;
+  }
+  const auto* d = ctx_.device(id);
+  if (d == nullptr) {
+    reply_missing_device(ctx_.store, reply, id);
+    return;
+  }
+  if (auto s = sessions_.active_of(d->serial)) {
+    reply->error(idl_errors::kDeviceBusy, {{"id", d->id}, {"session", s->id()}});
+    return;
+  }
+  if (busy(d->serial)) {
+    reply->error(idl_errors::kDeviceBusy, {{"id", d->id}, {"session", nullptr}});
+    return;
+  }
+  const auto& caps = d->device->capabilities();
+  if (!caps.flash_calibration) {
+    reply->error(idl_errors::kUnsupported, {{"id", d->id}, {"reason", "the device has no flash calibration"}});
+    return;
+  }
+  auto value = flash::calibration_from_result(*result, static_cast<std::uint64_t>(now_s()));
+  if (!value) {
+    invalid(reply, "calibration", value.error().message);
+    return;
+  }
+  const auto& defaults = ctx_.defaults;
+  flash::CommitRequest request;
+  request.value = std::move(*value);
+  request.result = *result;
+  request.verify.enabled = verify.value_or(true);
+  request.verify.rate_hz = caps.rate_hz > 0 ? caps.rate_hz : 100.0;
+  request.verify.verify_s = defaults.verify_s;
+  request.verify.block_s = defaults.block_s;
+  request.verify.still_factor = defaults.thresholds.still_factor;
+  request.verify.still_ceiling_mps2 = defaults.thresholds.still_threshold_mps2;
+  request.verify.timeout_s = defaults.verify_timeout_s;
+  const std::string serial = d->serial;
+  const std::uint32_t uid = call.peer.uid;
+  std::weak_ptr<bool> alive = alive_;
+  flash::CommitCallbacks callbacks;
+  callbacks.now_s = now_s;
+  callbacks.audit = [this, alive, serial, uid](const flash::AuditEntry& a) {
+    if (!alive.expired()) sessions_.on_flash_write("", serial, uid, a.old_generation, a.new_generation, a.text);
+  };
+  callbacks.done = [this, alive, serial, id, reply](const flash::CommitOutcome& o) {
+    if (!alive.expired()) finish(serial, id, reply, o);
+  };
+  auto flow = std::make_shared<flash::CommitFlow>(std::make_shared<flash::DeviceCommitTarget>(d->device),
+                                                  ctx_.executor, std::move(request), std::move(callbacks));
+  writes_[serial] = flow;
+  flow->start();
+}
+
+void FlashMethods::finish(const std::string& serial, const std::string& id, const ReplyPtr& reply,
+                          const flash::CommitOutcome& o) {
+  writes_.erase(serial);
+  const json prev = o.previous_generation ? json(*o.previous_generation) : json(nullptr);
+  const json kept = o.active_generation ? json(*o.active_generation) : json(nullptr);
+  if (o.ok()) {
+    if (!o.note.empty()) spdlog::warn("WriteCalibration {}: {}", serial, o.note);
+    reply->reply({{"generation", *o.written_generation}, {"previous_generation", prev}, {"verified", o.verified}});
+    return;
+  }
+  const auto& f = *o.failure;
+  spdlog::warn("WriteCalibration {}: {}", serial, o.error_text());
+  if (f.step == flash::CommitStep::kVerify && f.check) {
+    reply->error(idl_errors::kVerifyFailed, {{"device", id},
+                                             {"norm_error_mps2", f.check->error_mps2},
+                                             {"tolerance_mps2", f.check->tolerance_mps2},
+                                             {"reason", o.reason_text()},
+                                             {"generation_kept", kept}});
+  } else if (f.step == flash::CommitStep::kVerify) {  // no verdict: timeout, unplug
+    reply->error(idl_errors::kTimeout, {{"id", id}, {"step", o.error_text()}});
+  } else {
+    reply->error(idl_errors::kWriteFailed, {{"device", id},
+                                            {"step", std::string(flash::step_name(f.step))},
+                                            {"reason", o.reason_text()},
+                                            {"generation_kept", kept}});
+  }
+}
+
+}  // namespace calib::service

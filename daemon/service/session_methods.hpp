@@ -1,0 +1,43 @@
+// SPDX-License-Identifier: MIT
+// io.calibd session methods: StartSession, Subscribe, ConfirmPose, SkipPose, RedoPose, Abort,
+// GetResult, ListSessions, Export. Live sessions come from the registry; finished ones of
+// earlier runs from the store.
+#pragma once
+
+#include <memory>
+#include <optional>
+
+#include "flash_methods.hpp"
+#include "service_context.hpp"
+#include "session_registry.hpp"
+
+namespace calib::service {
+
+class SessionMethods {
+ public:
+  SessionMethods(ServiceContext& ctx, SessionRegistry& sessions, const FlashMethods& flash)
+      : ctx_(ctx), sessions_(sessions), flash_(flash) {}
+
+  void register_methods(control::VarlinkServer& server);
+
+ private:
+  void start_session(const VarlinkCall& call, ReplyPtr reply);
+  void subscribe(const VarlinkCall& call, ReplyPtr reply);
+  void confirm_pose(const VarlinkCall& call, ReplyPtr reply);
+  void skip_pose(const VarlinkCall& call, ReplyPtr reply);
+  void redo_pose(const VarlinkCall& call, ReplyPtr reply);
+  void abort_session(const VarlinkCall& call, ReplyPtr reply);
+  void get_result(const VarlinkCall& call, ReplyPtr reply);
+  void list_sessions(const VarlinkCall& call, ReplyPtr reply);
+  void export_session(const VarlinkCall& call, ReplyPtr reply);
+  // Reads "session" and "pose_index" of ConfirmPose/SkipPose/RedoPose and finds the live
+  // session; on any failure it has already replied with the error and returns null.
+  std::shared_ptr<session::Session> pose_call_session(const VarlinkCall& call, const ReplyPtr& reply,
+                                                      std::optional<int>& pose, bool pose_required) const;
+
+  ServiceContext& ctx_;
+  SessionRegistry& sessions_;
+  const FlashMethods& flash_;
+};
+
+}  // namespace calib::service

@@ -1,0 +1,65 @@
+// SPDX-License-Identifier: MIT
+// Every session of this daemon run: creation, lookup by id and by device, routing of device
+// arrivals, departures and samples to the session that uses the device, restore of unfinished
+// sessions after a restart, and — as the sessions' observer — persistence of everything they
+// report in the store *before* an event is fanned out to the subscribers, so a subscriber
+// never sees an event a later Subscribe could not replay.
+// Event-loop thread only.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "calib/session/session.hpp"
+#include "service_context.hpp"
+
+namespace calib::service {
+
+class SessionRegistry final : public session::SessionObserver {
+ public:
+  explicit SessionRegistry(ServiceContext& ctx) : ctx_(ctx) {}
+
+  std::shared_ptr<session::Session> create(const std::string& id, session::SessionOptions options,
+                                           std::vector<session::SlotSpec> slots);
+  std::shared_ptr<session::Session> find(const std::string& id) const;
+  // The unfinished session that uses the device, if any.
+  std::shared_ptr<session::Session> active_of(const std::string& serial) const;
+  // Re-creates every unfinished session from the store (paused until its devices attach).
+  Result<int> restore();
+
+  void attached(const pool::PoolDevice& device);
+  void detached(const std::string& serial);
+  void samples(const std::string& serial, std::span<const proto::Sample> samples);
+  void tick();
+
+  // Live events of `session_id` go to `reply` until the session finishes or it closes.
+  void add_subscriber(const std::string& session_id, const ReplyPtr& reply);
+
+  // SessionObserver
+  void on_event(const std::string& session_id, const session::SessionEvent& event) override;
+  void on_pose_window(const std::string& session_id, const std::string& serial, int pose_index,
+                      const solver::PoseWindow& window) override;
+  void on_pose_status(const std::string& session_id, int pose_index, session::PoseStatus status) override;
+  void on_outcome(const std::string& session_id, const session::DeviceOutcome& outcome) override;
+  void on_flash_write(const std::string& session_id, const std::string& serial, std::uint32_t uid,
+                      std::optional<std::uint32_t> old_generation, std::optional<std::uint32_t> new_generation,
+                      const std::string& text) override;
+  void on_state(const std::string& session_id, session::SessionState state, double wall_s) override;
+
+ private:
+  struct Subscriber {
+    std::uint64_t token = 0;
+    ReplyPtr reply;
+  };
+
+  ServiceContext& ctx_;
+  std::map<std::string, std::shared_ptr<session::Session>> sessions_;  // this run's sessions
+  std::map<std::string, std::vector<Subscriber>> subscribers_;
+  std::uint64_t next_token_ = 1;
+  std::shared_ptr<bool> alive_ = std::make_shared<bool>(true);
+};
+
+}  // namespace calib::service

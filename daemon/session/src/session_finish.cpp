@@ -1,0 +1,202 @@
+// SPDX-License-Identifier: MIT
+// The session FSM after the last pose: per device solve on the worker, acceptance, the flash
+// commit flow (flash::CommitFlow) when write was asked, the outcome and the end of the
+// session (see session.hpp).
+#include <algorithm>
+
+#include "calib/flash/calibration_value.hpp"
+#include "calib/flash/device_commit_target.hpp"
+#include "calib/session/session.hpp"
+
+namespace calib::session {
+namespace {
+
+std::string error_text(const Error& e) { return std::string(error_code_name(e.code)) + ": " + e.message; }
+
+}  // namespace
+
+void Session::begin_solve() {
+  set_state(SessionState::kSolving);
+  for (std::size_t i = 0; i < slots_.size(); ++i) {
+    auto& slot = slots_[i];
+    if (slot.phase != Phase::kCollect) continue;
+    slot.phase = Phase::kSolving;
+    std::vector<solver::PoseWindow> windows;
+    for (std::size_t p = 0; p < status_.size(); ++p) {
+      if (status_[p] != PoseStatus::kDone) continue;
+      auto it = slot.windows.find(static_cast<int>(p));
+      if (it != slot.windows.end()) windows.push_back(it->second);
+    }
+    solver::SolveOptions opt = options_.solve;
+    opt.nominal_units_per_g = slot.units_per_g;
+    if (slot.device) {
+      const auto& caps = slot.device->capabilities();
+      opt.range_units = caps.range_g * caps.counts_per_g;
+    }
+    auto solve = deps_.solve;
+    std::weak_ptr<Session> weak = weak_from_this();
+    deps_.executor->submit([weak, i, solve, windows = std::move(windows), opt]() -> runtime::Continuation {
+      auto result = solve(windows, opt);
+      return [weak, i, result = std::move(result)]() mutable {
+        if (auto self = weak.lock()) self->on_solved(i, std::move(result));
+      };
+    });
+  }
+}
+
+void Session::on_solved(std::size_t i, Result<solver::CalibrationResult> result) {
+  if (is_terminal(state_)) return;
+  auto& slot = slots_[i];
+  if (!result) {
+    slot.outcome.error = "solve: " + error_text(result.error());
+    emit_outcome_event(EventType::kSolved, slot);
+    finalize(i);
+    return;
+  }
+  slot.outcome.result = std::move(*result);
+  slot.phase = Phase::kSolved;
+  emit_outcome_event(EventType::kSolved, slot);
+  if (!slot.outcome.result->accepted) {
+    std::string why;
+    for (const auto& r : slot.outcome.result->reasons) why += (why.empty() ? "" : "; ") + r.code + ": " + r.detail;
+    slot.outcome.error = "not accepted: " + (why.empty() ? std::string("solver verdict") : why);
+    finalize(i);
+    return;
+  }
+  if (!options_.write) {
+    finalize(i);
+    return;
+  }
+  begin_write(i);
+}
+
+void Session::begin_write(std::size_t i) {
+  auto& slot = slots_[i];
+  if (!slot.device) {
+    slot.outcome.error = "write: device unplugged before the write; nothing written";
+    finalize(i);
+    return;
+  }
+  auto value = flash::calibration_from_result(*slot.outcome.result, static_cast<std::uint64_t>(deps_.now_s()));
+  if (!value) {
+    slot.outcome.error = "write failed at stage: " + error_text(value.error()) + "; nothing written";
+    finalize(i);
+    return;
+  }
+  slot.phase = Phase::kWriting;
+  if (state_ == SessionState::kSolving) set_state(SessionState::kWriting);
+  flash::CommitRequest request;
+  request.value = std::move(*value);
+  request.result = *slot.outcome.result;
+  request.verify.enabled = options_.verify;
+  request.verify.rate_hz = slot.rate_hz;
+  request.verify.verify_s = options_.verify_s;
+  request.verify.block_s = options_.block_s;
+  request.verify.still_factor = options_.thresholds.still_factor;
+  request.verify.still_ceiling_mps2 = options_.thresholds.still_threshold_mps2;
+  request.verify.timeout_s = options_.verify_timeout_s;
+  std::weak_ptr<Session> weak = weak_from_this();
+  const std::string serial = slot.spec.serial;
+  flash::CommitCallbacks callbacks;
+  callbacks.now_s = deps_.now_s;
+  callbacks.audit = [weak, serial](const flash::AuditEntry& a) {
+    if (auto self = weak.lock()) {
+      self->deps_.observer->on_flash_write(self->id_, serial, self->options_.uid, a.old_generation, a.new_generation,
+                                           a.text);
+    }
+  };
+  callbacks.phase = [weak, i](flash::CommitPhase p, const flash::CommitOutcome& o) {
+    if (auto self = weak.lock()) self->on_commit_phase(i, p, o);
+  };
+  callbacks.done = [weak, i](const flash::CommitOutcome& o) {
+    if (auto self = weak.lock()) self->on_commit_done(i, o);
+  };
+  slot.commit = std::make_shared<flash::CommitFlow>(std::make_shared<flash::DeviceCommitTarget>(slot.device),
+                                                    *deps_.executor, std::move(request), std::move(callbacks));
+  slot.commit->start();
+}
+
+void Session::apply_commit(DeviceOutcome& out, const flash::CommitOutcome& o) {
+  out.written = o.written_generation.has_value();
+  out.generation = o.active_generation;
+  out.previous_generation = o.previous_generation;
+  out.verified = o.verified;
+  if (o.check) {
+    out.verify_error_mps2 = o.check->error_mps2;
+    out.verify_tolerance_mps2 = o.check->tolerance_mps2;
+  }
+}
+
+void Session::on_commit_phase(std::size_t i, flash::CommitPhase phase, const flash::CommitOutcome& o) {
+  if (is_terminal(state_)) return;
+  auto& slot = slots_[i];
+  if (phase == flash::CommitPhase::kRestoring) {
+    slot.phase = Phase::kRestoring;
+    return;
+  }
+  if (phase != flash::CommitPhase::kVerifying) return;
+  slot.phase = Phase::kVerifying;
+  apply_commit(slot.outcome, o);
+  emit_outcome_event(EventType::kWritten, slot);
+  slot.written_reported = true;
+  set_state(SessionState::kVerifying);
+  SessionEvent p = new_event(EventType::kLog);
+  p.device = slot.spec.id;
+  p.message = "verification pose: hold the fixture still";
+  emit(std::move(p));
+}
+
+void Session::on_commit_done(std::size_t i, const flash::CommitOutcome& o) {
+  auto& slot = slots_[i];
+  apply_commit(slot.outcome, o);
+  if (!o.ok()) {
+    const bool at_write = o.failure->step != flash::CommitStep::kOutput && o.failure->step != flash::CommitStep::kVerify;
+    slot.outcome.error = (at_write ? "write failed at " : "") + o.error_text();
+  } else if (!o.note.empty()) {
+    slot.outcome.error = o.note;
+  }
+  if (is_terminal(state_)) {
+    deps_.observer->on_outcome(id_, slot.outcome);  // aborted meanwhile: the store gets the final state
+    return;
+  }
+  emit_outcome_event(slot.written_reported ? EventType::kVerified : EventType::kWritten, slot);
+  finalize(i);
+}
+
+void Session::emit_outcome_event(EventType type, const Slot& slot) {
+  SessionEvent ev = new_event(type);
+  ev.device = slot.spec.id;
+  ev.outcome = slot.outcome;
+  emit(std::move(ev));
+}
+
+void Session::finalize(std::size_t i) {
+  auto& slot = slots_[i];
+  slot.phase = Phase::kFinal;
+  slot.outcome.final = true;
+  deps_.observer->on_outcome(id_, slot.outcome);
+  if (is_terminal(state_)) return;
+  emit_outcome_event(EventType::kDeviceDone, slot);
+  maybe_finish();
+}
+
+void Session::maybe_finish() {
+  if (!std::all_of(slots_.begin(), slots_.end(), [](const Slot& s) { return s.phase == Phase::kFinal; })) {
+    // Report the most advanced step still running.
+    bool verifying = false;
+    bool writing = false;
+    for (const auto& s : slots_) {
+      verifying = verifying || s.phase == Phase::kVerifying || s.phase == Phase::kRestoring;
+      writing = writing || s.phase == Phase::kWriting;
+    }
+    if (verifying && state_ != SessionState::kVerifying) set_state(SessionState::kVerifying);
+    else if (!verifying && writing && state_ != SessionState::kWriting) set_state(SessionState::kWriting);
+    return;
+  }
+  const bool any_ok = std::any_of(slots_.begin(), slots_.end(), [](const Slot& s) { return !s.outcome.error; });
+  finished_s_ = deps_.now_s();
+  set_state(any_ok ? SessionState::kDone : SessionState::kFailed);
+  emit(new_event(EventType::kFinished));
+}
+
+}  // namespace calib::session
