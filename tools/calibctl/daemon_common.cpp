@@ -54,8 +54,8 @@ std::string describe_error(const std::string& fq_error, const nlohmann::json& p)
     return "flash write to " + s("device") + " failed at " + s("step") + ": " + s("reason") + kept();
   }
   if (fq_error == "io.calibd.VerifyFailed") {
-    return "verification of " + s("device") + " failed: |‖a‖ − g| = " + s("norm_error_mps2") +
-           " m/s² exceeds the tolerance " + s("tolerance_mps2") + " m/s²" + kept();
+    return "verification of " + s("device") + " failed: ‖a‖ − g = " + s("norm_error_mps2") +
+           " m/s² exceeds the tolerance ±" + s("tolerance_mps2") + " m/s²" + kept();
   }
   if (fq_error == "io.calibd.WrongState") return "session " + s("session") + " is " + s("state") + ": " + s("reason");
   if (fq_error == "org.varlink.service.MethodNotFound") return "calibd does not implement " + s("method");

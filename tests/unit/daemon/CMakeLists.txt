@@ -9,7 +9,8 @@ calib_add_gtest(daemon_unit_tests LABEL unit
     test_store.cpp
     test_flash.cpp
     test_idl_names.cpp
-  LIBS calib_core)
+    test_export.cpp
+  LIBS calib_core yaml-cpp)
 
 # runtime and control: event loop, calibctl's varlink client and UI pieces.
 calib_add_gtest(control_unit_test LABEL unit
