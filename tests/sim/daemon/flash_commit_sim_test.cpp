@@ -115,7 +115,7 @@ void expect_failed_write_keeps(const TempDir& dir, const std::string& serial, co
   EXPECT_NE(rc, 0) << tag << ": " << out;
   EXPECT_EQ(out.find("?"), std::string::npos) << tag << ": " << out;
   if (step.name == "verify") {
-    EXPECT_NE(out.find("exceeds the tolerance 0."), std::string::npos) << out;
+    EXPECT_NE(out.find("exceeds the tolerance ±0."), std::string::npos) << out;
   } else {
     EXPECT_NE(out.find("failed at " + step.name), std::string::npos) << tag << ": " << out;
   }
