@@ -1,6 +1,9 @@
 // calibd: the calibration daemon. Parses options and the JSON config file, opens the store,
 // wires the event loop, varlink server, worker thread, device pool and io.calibd service,
-// restores unfinished sessions and runs until SIGTERM / SIGINT.
+// restores unfinished sessions and runs until SIGTERM / SIGINT. SIGHUP re-reads the config
+// file: the log level and the session defaults change for sessions started afterwards; the
+// socket, store and device list need a restart. Under systemd (docs/install.md) it serves the
+// socket passed by calibd.socket, reports READY/RELOADING/STOPPING and pings the watchdog.
 //
 // Threads: the event loop (this thread) owns all device and session state; the drivers'
 // reader threads only fill ring buffers; one worker runs the solver and blocking device
@@ -15,15 +18,18 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
-#include "calib/session/device_pool.hpp"
-#include "calib/session/executor.hpp"
+#include "calib/pool/device_pool.hpp"
+#include "calib/runtime/executor.hpp"
+#include "calib/session/options_codec.hpp"
 #include "calib/store/store.hpp"
 #include "calibd_service.hpp"
-#include "event_loop.hpp"
+#include "service_manager.hpp"
+#include "calib/runtime/event_loop.hpp"
 #include "varlink_idl.hpp"
 #include "varlink_server.hpp"
 
@@ -36,6 +42,7 @@ struct Options {
   bool no_discover = false;
   std::string config;
   std::string log_level = "info";
+  std::string cli_log_level;  // --log-level, which wins over the config file, also on reload
   std::string socket_group;
   std::string admin_group;
   std::vector<uid_t> admin_uids;
@@ -80,24 +87,13 @@ bool apply_config(const std::string& path, Options& o) {
     o.admin_group = j.value("admin_group", o.admin_group);
     if (j.contains("admin_uids")) o.admin_uids = j["admin_uids"].get<std::vector<uid_t>>();
     if (j.contains("session")) {
-      const auto& s = j["session"];
-      auto& d = o.defaults;
-      d.collect_s = s.value("collect_s", d.collect_s);
-      d.verify_s = s.value("verify_s", d.verify_s);
-      d.verify_timeout_s = s.value("verify_timeout_s", d.verify_timeout_s);
-      d.block_s = s.value("block_s", d.block_s);
-      d.drift_k = s.value("drift_k", d.drift_k);
-      d.solve.g_mps2 = s.value("g_mps2", d.solve.g_mps2);
-      if (s.contains("g_mps2")) d.solve.g_source = "given";
-      if (s.contains("thresholds")) {
-        const auto& t = s["thresholds"];
-        auto& th = d.thresholds;
-        th.still_factor = t.value("still_factor", th.still_factor);
-        th.still_threshold_mps2 = t.value("still_threshold_mps2", th.still_threshold_mps2);
-        th.still_s = t.value("still_s", th.still_s);
-        th.pose_tolerance_deg = t.value("pose_tolerance_deg", th.pose_tolerance_deg);
-        th.pose_timeout_s = t.value("pose_timeout_s", th.pose_timeout_s);
+      auto d = calib::session::decode_options(j["session"], o.defaults, calib::session::OptionsSource::kConfig);
+      if (!d) {
+        std::fprintf(stderr, "calibd: config %s: session.%s: %s\n", path.c_str(), d.error().parameter.c_str(),
+                     d.error().reason.c_str());
+        return false;
       }
+      o.defaults = std::move(*d);
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "calibd: config %s: %s\n", path.c_str(), e.what());
@@ -112,14 +108,21 @@ int run(Options& o) {
   spdlog::set_level(spdlog::level::from_str(o.log_level));
   spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ %v");
 
-  control::EventLoop loop;
+  runtime::EventLoop loop;
   if (!loop.valid()) {
     std::fprintf(stderr, "calibd: event loop: %s\n", loop.error().message.c_str());
     return 1;
   }
+  // Set by the SIGHUP handler once the service exists.
+  std::function<void()> reload;
   // Before any other thread starts, so every thread has the signals blocked.
-  if (auto ok = loop.watch_signals({SIGTERM, SIGINT}, [&loop](int signo) {
+  if (auto ok = loop.watch_signals({SIGTERM, SIGINT, SIGHUP}, [&loop, &reload](int signo) {
+        if (signo == SIGHUP) {
+          if (reload) reload();
+          return;
+        }
         spdlog::info("signal {}: shutting down", signo);
+        service_manager::notify_stopping();
         loop.stop();
       });
       !ok) {
@@ -137,8 +140,14 @@ int run(Options& o) {
     return 1;
   }
 
+  auto passed = service_manager::take_listen_socket();
+  if (!passed) {
+    std::fprintf(stderr, "calibd: %s\n", passed.error().message.c_str());
+    return 1;
+  }
   control::ServerOptions so;
   so.socket_path = o.socket;
+  if (*passed) so.inherited_listen_fd = **passed;
   so.socket_group = o.socket_group;
   so.admin_group = o.admin_group;
   so.admin_uids = o.admin_uids;
@@ -147,24 +156,23 @@ int run(Options& o) {
   control::VarlinkServer server(loop, so);
   server.add_interface(std::string(control::kCalibdInterfaceName), std::string(control::calibd_interface_idl()));
 
-  auto worker = std::make_unique<session::WorkerThread>(loop);
-  auto service = std::make_unique<control::CalibdService>(loop, server, **store, *worker,
-                                                          control::ServiceOptions{o.defaults});
-  service->register_methods();
+  auto worker = std::make_unique<runtime::WorkerThread>(loop);
+  auto calibd = std::make_unique<service::CalibdService>(loop, server, **store, *worker, o.defaults);
+  calibd->register_methods();
 
-  session::DevicePoolOptions po;
+  pool::DevicePoolOptions po;
   po.specs = o.devices;
   po.discover = !o.no_discover;
-  auto* svc = service.get();
-  session::DevicePool pool(loop, po,
-                           {[svc](const session::PoolDevice& d) { svc->on_attached(d); },
+  auto* svc = calibd.get();
+  pool::DevicePool pool(loop, po,
+                           {[svc](const pool::PoolDevice& d) { svc->on_attached(d); },
                             [svc](const std::string& serial) { svc->on_detached(serial); },
                             [svc](const std::string& serial, std::span<const drivers::Sample> s) {
                               svc->on_samples(serial, s);
                             }});
-  service->set_pool(&pool);
+  calibd->set_pool(&pool);
 
-  if (auto restored = service->restore_sessions(); !restored) {
+  if (auto restored = calibd->restore_sessions(); !restored) {
     spdlog::error("restoring sessions: {}", restored.error().message);
   } else if (*restored > 0) {
     spdlog::info("{} unfinished session(s) restored; they resume when their devices attach", *restored);
@@ -183,12 +191,39 @@ int run(Options& o) {
     std::fprintf(stderr, "calibd: timer: %s\n", tick.error().message.c_str());
     return 1;
   }
-  spdlog::info("calibd listening on {} (db {})", o.socket, o.db);
+  reload = [&o, svc] {
+    service_manager::notify_reloading();
+    if (o.config.empty()) {
+      spdlog::info("SIGHUP: no config file to re-read");
+    } else {
+      Options fresh = o;
+      if (apply_config(o.config, fresh)) {
+        if (!o.cli_log_level.empty()) fresh.log_level = o.cli_log_level;
+        spdlog::set_level(spdlog::level::from_str(fresh.log_level));
+        svc->set_defaults(fresh.defaults);
+        o.defaults = fresh.defaults;
+        spdlog::info("SIGHUP: reloaded {} (log level, session defaults)", o.config);
+      } else {
+        spdlog::error("SIGHUP: {} not reloaded; the previous configuration stays", o.config);
+      }
+    }
+    service_manager::notify_ready("serving");
+  };
+  if (auto interval = service_manager::watchdog_interval()) {
+    auto dog = loop.add_timer(*interval, [] { service_manager::notify_watchdog(); }, true);
+    if (!dog) {
+      std::fprintf(stderr, "calibd: watchdog timer: %s\n", dog.error().message.c_str());
+      return 1;
+    }
+  }
+  const std::string where = *passed ? "the socket passed by the service manager" : o.socket;
+  spdlog::info("calibd listening on {} (db {})", where, o.db);
+  service_manager::notify_ready("serving on " + where);
   auto ran = loop.run();
   pool.stop();
   worker.reset();  // joins; queued jobs are dropped, continuations never run
   server.stop();
-  service.reset();
+  calibd.reset();
   if (!ran) {
     std::fprintf(stderr, "calibd: event loop: %s\n", ran.error().message.c_str());
     return 1;
@@ -224,7 +259,7 @@ int main(int argc, char** argv) {
     if (!db.empty()) o.db = db;
     if (!devices.empty()) o.devices = devices;
     if (no_discover) o.no_discover = true;
-    if (!level.empty()) o.log_level = level;
+    if (!level.empty()) o.log_level = o.cli_log_level = level;
     if (o.socket.empty()) o.socket = default_socket();
     if (o.db.empty()) o.db = default_db();
     return run(o);

@@ -26,9 +26,9 @@ std::vector<drivers::Sample> still_samples(const Eigen::Vector3d& up, int n, std
 }
 
 void BM_StillDetector(benchmark::State& state) {
-  session::StillDetectorConfig cfg;
+  signal::StillDetectorConfig cfg;
   cfg.ceiling_units = 10.0;
-  session::StillDetector det(cfg, 100.0);
+  signal::StillDetector det(cfg, 100.0);
   std::mt19937 rng(1);
   std::uint32_t seq = 0;
   const auto samples = still_samples(Eigen::Vector3d::UnitZ(), 4096, seq, rng);
@@ -41,7 +41,7 @@ BENCHMARK(BM_StillDetector);
 
 struct NullObserver final : session::SessionObserver {
   std::size_t events = 0;
-  void on_event(const std::string&, const nlohmann::json&) override { ++events; }
+  void on_event(const std::string&, const session::SessionEvent&) override { ++events; }
   void on_pose_window(const std::string&, const std::string&, int, const solver::PoseWindow&) override {}
   void on_pose_status(const std::string&, int, session::PoseStatus) override {}
   void on_outcome(const std::string&, const session::DeviceOutcome&) override {}
@@ -50,8 +50,8 @@ struct NullObserver final : session::SessionObserver {
   void on_state(const std::string&, session::SessionState, double) override {}
 };
 
-struct DropExecutor final : session::Executor {
-  void submit(session::WorkerJob) override {}
+struct DropExecutor final : runtime::Executor {
+  void submit(runtime::WorkerJob) override {}
 };
 
 // Minimal device: only identity and capabilities are used by the collection phase.

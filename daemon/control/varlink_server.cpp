@@ -9,6 +9,7 @@
 
 #include <grp.h>
 #include <pwd.h>
+#include <fcntl.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
@@ -107,7 +108,7 @@ bool socket_is_live(const std::string& path) {
 
 }  // namespace
 
-VarlinkServer::VarlinkServer(EventLoop& loop, ServerOptions options)
+VarlinkServer::VarlinkServer(runtime::EventLoop& loop, ServerOptions options)
     : loop_(loop), options_(std::move(options)) {
   interfaces_[kServiceInterface] = kServiceIdl;
 }
@@ -124,6 +125,7 @@ void VarlinkServer::add_method(std::string fq_method, Handler handler, bool admi
 
 Result<void> VarlinkServer::start() {
   if (listen_fd_ >= 0) return fail(ErrorCode::kState, "varlink server already started");
+  if (options_.inherited_listen_fd >= 0) return adopt_listen_socket(options_.inherited_listen_fd);
   const std::string& path = options_.socket_path;
   if (path.empty()) return fail(ErrorCode::kInvalidArgument, "socket path is empty");
   if (path.size() >= sizeof(sockaddr_un{}.sun_path)) {
@@ -188,6 +190,19 @@ Result<void> VarlinkServer::start() {
   listen_fd_ = fd;
   if (auto added = loop_.add_fd(listen_fd_, EPOLLIN, [this](std::uint32_t) { on_accept(); });
       !added) {
+    stop();
+    return std::unexpected(added.error());
+  }
+  return {};
+}
+
+Result<void> VarlinkServer::adopt_listen_socket(int fd) {
+  const int flags = ::fcntl(fd, F_GETFL);
+  if (flags < 0 || ::fcntl(fd, F_SETFL, flags | O_NONBLOCK) != 0 || ::fcntl(fd, F_SETFD, FD_CLOEXEC) != 0) {
+    return fail(ErrorCode::kIo, errno_text("passed socket"));
+  }
+  listen_fd_ = fd;
+  if (auto added = loop_.add_fd(listen_fd_, EPOLLIN, [this](std::uint32_t) { on_accept(); }); !added) {
     stop();
     return std::unexpected(added.error());
   }

@@ -45,7 +45,7 @@
 #include <nlohmann/json.hpp>
 
 #include "calib/result.hpp"
-#include "event_loop.hpp"
+#include "calib/runtime/event_loop.hpp"
 
 namespace calib::control {
 
@@ -77,7 +77,7 @@ class Connection;
 
 class VarlinkReply : public std::enable_shared_from_this<VarlinkReply> {
  public:
-  VarlinkReply(EventLoop& loop, std::weak_ptr<Connection> connection, bool more,
+  VarlinkReply(runtime::EventLoop& loop, std::weak_ptr<Connection> connection, bool more,
                bool oneway, std::uint64_t client_id);
   VarlinkReply(const VarlinkReply&) = delete;
   VarlinkReply& operator=(const VarlinkReply&) = delete;
@@ -105,7 +105,7 @@ class VarlinkReply : public std::enable_shared_from_this<VarlinkReply> {
   void send(nlohmann::json message, bool final_reply);
   void connection_closed();
 
-  EventLoop& loop_;
+  runtime::EventLoop& loop_;
   std::weak_ptr<Connection> connection_;
   bool more_;
   bool oneway_;
@@ -118,6 +118,9 @@ using Handler = std::function<void(const VarlinkCall&, std::shared_ptr<VarlinkRe
 
 struct ServerOptions {
   std::string socket_path;
+  // A listening socket handed over by the service manager (systemd socket activation); when
+  // set, start() serves it instead of creating socket_path, and stop() leaves the file alone.
+  int inherited_listen_fd = -1;
   std::string socket_group;              // group name for dir + socket; empty: unchanged
   std::vector<uid_t> admin_uids;
   std::string admin_group;               // members are admin; empty: none
@@ -141,7 +144,7 @@ struct ServerStats {
 
 class VarlinkServer {
  public:
-  VarlinkServer(EventLoop& loop, ServerOptions options);
+  VarlinkServer(runtime::EventLoop& loop, ServerOptions options);
   ~VarlinkServer();
   VarlinkServer(const VarlinkServer&) = delete;
   VarlinkServer& operator=(const VarlinkServer&) = delete;
@@ -151,7 +154,8 @@ class VarlinkServer {
   void add_method(std::string fq_method, Handler handler, bool admin = false);
 
   // Creates the directory, binds, listens and registers with the loop. A stale socket
-  // file (nobody accepting) is replaced; a live one is kBusy.
+  // file (nobody accepting) is replaced; a live one is kBusy. With inherited_listen_fd the
+  // passed socket is served as it is.
   Result<void> start();
   // Closes every connection and the listening socket and unlinks the socket file.
   void stop();
@@ -167,6 +171,7 @@ class VarlinkServer {
     bool admin = false;
   };
 
+  Result<void> adopt_listen_socket(int fd);
   void on_accept();
   void pause_accepting();  // EMFILE: stop polling the listen fd for a moment
   void dispatch(VarlinkCall call, std::shared_ptr<VarlinkReply> reply);
@@ -174,10 +179,10 @@ class VarlinkServer {
   void connection_closed(std::uint64_t client_id);
   bool peer_is_admin(const PeerCredentials& peer) const;
 
-  EventLoop& loop_;
+  runtime::EventLoop& loop_;
   ServerOptions options_;
   int listen_fd_ = -1;
-  TimerId accept_pause_timer_ = 0;
+  runtime::TimerId accept_pause_timer_ = 0;
   bool created_socket_ = false;
   std::map<std::string, std::string> interfaces_;  // name → IDL text
   std::map<std::string, Method> methods_;

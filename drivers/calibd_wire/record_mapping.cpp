@@ -24,9 +24,9 @@ constexpr std::array<std::pair<std::string_view, std::uint16_t>, 5> kModels = {
 
 std::optional<ModelName> parse_model(std::string_view name) {
   ModelName m;
-  if (name.ends_with('t')) {
+  if (name.ends_with("+t")) {
     m.flags |= CAL_FLAG_TEMPERATURE;
-    name.remove_suffix(1);
+    name.remove_suffix(2);
   }
   for (const auto& [text, id] : kModels) {
     if (text != name) continue;
@@ -42,7 +42,7 @@ std::string model_name(std::uint16_t id, std::uint16_t flags) {
   for (const auto& [text, model] : kModels) {
     if (model == id) out = std::string(text);
   }
-  if ((flags & CAL_FLAG_TEMPERATURE) != 0) out += "t";
+  if ((flags & CAL_FLAG_TEMPERATURE) != 0) out += "+t";
   return out;
 }
 

@@ -6,10 +6,10 @@
 //   - doubles become float32: values are rounded, values outside ±3e38 or non-finite are
 //     refused (record_from_calibration fails naming the field);
 //   - terms the model does not carry: the record's flags come from the model name (a "q"
-//     model carries quadratic terms, a trailing "t" the temperature terms); a non-zero term the
+//     model carries quadratic terms, a "+t" suffix the temperature terms); a non-zero term the
 //     model has no flag for is not stored and is named in StoragePlan::host_side;
 //   - an unknown model name cannot be stored at all.
-// Model names: m6, m9, m12, m9q, m12q, each optionally followed by "t" (temperature terms).
+// Model names: m6, m9, m12, m9q, m12q, each optionally followed by "+t" (temperature terms), as the solver names them.
 #pragma once
 
 #include <cstdint>

@@ -12,6 +12,7 @@
 #include "calib/drivers/device.hpp"
 #include "calibd_wire/record_mapping.hpp"
 #include "calib/session/session.hpp"
+#include "event_json.hpp"
 
 namespace calib::test {
 
@@ -47,11 +48,21 @@ class FakeDevice final : public drivers::Device {
     ++write_attempts_;
     if (nak_writes_) return fail(ErrorCode::kNak, "commit: NAK write_refused");
     auto record = drivers::wire::record_from_calibration(value, generation);
-    if (!record) return std::unexpected(record.error());
+    if (!record) return fail(record.error().code, "record: " + record.error().message);
+    previous_ = info_;
     info_.has_record = true;
     info_.generation = record->generation;
     info_.record = *record;
     info_.active_slot = static_cast<std::uint8_t>(record->generation % 2);
+    return drivers::wire::state_from_cal_info(info_);
+  }
+
+  // Like the two-slot store: the record before the last write becomes active again.
+  Result<drivers::CalibrationState> revert_calibration(std::uint32_t generation) override {
+    if (!info_.has_record || info_.generation != generation) return fail(ErrorCode::kNak, "NAK generation_mismatch");
+    info_ = previous_;
+    previous_ = proto::CalInfo{};
+    if (!info_.has_record) mode_ = drivers::OutputMode::kRaw;
     return drivers::wire::state_from_cal_info(info_);
   }
 
@@ -75,7 +86,7 @@ class FakeDevice final : public drivers::Device {
         for (int k = 0; k < 3; ++k) {
           s.accel[static_cast<std::size_t>(k)] = static_cast<std::int32_t>(std::lround(a[k] * calibrated_gain_ * 1e6));
         }
-        s.flags = proto::kSampleCalibrated;
+        s.flags = drivers::kSampleCalibrated;
       } else {
         for (int k = 0; k < 3; ++k) s.accel[static_cast<std::size_t>(k)] = static_cast<std::int32_t>(std::lround(u[k]));
       }
@@ -121,15 +132,16 @@ class FakeDevice final : public drivers::Device {
   std::uint64_t t_us_ = 1000000;
   drivers::OutputMode mode_ = drivers::OutputMode::kRaw;
   proto::CalInfo info_{};
+  proto::CalInfo previous_{};
   bool nak_writes_ = false;
   double calibrated_gain_ = 1.0;
   int write_attempts_ = 0;
 };
 
 // Jobs run when run_all() is called (like a worker whose continuations are posted back).
-class QueueExecutor final : public session::Executor {
+class QueueExecutor final : public runtime::Executor {
  public:
-  void submit(session::WorkerJob job) override { jobs_.push_back(std::move(job)); }
+  void submit(runtime::WorkerJob job) override { jobs_.push_back(std::move(job)); }
   int run_all() {
     int n = 0;
     while (!jobs_.empty()) {
@@ -143,7 +155,7 @@ class QueueExecutor final : public session::Executor {
   std::size_t pending() const { return jobs_.size(); }
 
  private:
-  std::deque<session::WorkerJob> jobs_;
+  std::deque<runtime::WorkerJob> jobs_;
 };
 
 struct Recorder final : session::SessionObserver {
@@ -158,7 +170,10 @@ struct Recorder final : session::SessionObserver {
   std::vector<Write> writes;
   std::vector<session::SessionState> states;
 
-  void on_event(const std::string&, const nlohmann::json& e) override { events.push_back(e); }
+  // Kept as io.calibd JSON, so the tests see what a subscriber sees.
+  void on_event(const std::string& id, const session::SessionEvent& e) override {
+    events.push_back(service::event_json(id, e));
+  }
   void on_pose_window(const std::string&, const std::string& serial, int pose, const solver::PoseWindow& w) override {
     windows[serial][pose] = w;
   }

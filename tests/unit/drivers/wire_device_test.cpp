@@ -332,7 +332,7 @@ TEST(RecordMapping, RoundTripsAndSaysWhatItCannotStore) {
   EXPECT_EQ(wire::calibration_from_record(*rec), c);
 
   Calibration qt = c;
-  qt.model = "m12qt";
+  qt.model = "m12q+t";
   qt.quadratic = {1e-7, 0.0, 0.0};
   qt.bias_tc = {0.5, 0.0, 0.0};
   qt.ref_temp_c = 25.0;
@@ -340,7 +340,7 @@ TEST(RecordMapping, RoundTripsAndSaysWhatItCannotStore) {
   ASSERT_TRUE(rq);
   EXPECT_EQ(rq->model_id, CAL_MODEL_M12Q);
   EXPECT_EQ(rq->flags, CAL_FLAG_QUADRATIC | CAL_FLAG_TEMPERATURE);
-  EXPECT_EQ(wire::calibration_from_record(*rq).model, "m12qt");
+  EXPECT_EQ(wire::calibration_from_record(*rq).model, "m12q+t");
   EXPECT_TRUE(wire::plan_record_storage(qt).complete);
 
   Calibration dropped = qt;

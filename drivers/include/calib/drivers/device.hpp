@@ -85,6 +85,14 @@ class Device {
     }
     return plan;
   }
+  // Drops the active record, which must be generation `generation`, so that the device
+  // applies what it applied before that record was written: the previous record, or none
+  // (calibd-wire CAL_REVERT). Power-loss safe: afterwards either the dropped record or the
+  // previous state is active. Families without it keep this default.
+  virtual Result<CalibrationState> revert_calibration(std::uint32_t generation) {
+    (void)generation;
+    return fail(ErrorCode::kUnsupported, "revert: the device cannot drop its active record");
+  }
 };
 
 }  // namespace calib::drivers

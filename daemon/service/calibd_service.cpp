@@ -1,0 +1,41 @@
+// SPDX-License-Identifier: MIT
+// Assembly and device routing of the io.calibd service (see calibd_service.hpp).
+#include "calibd_service.hpp"
+
+namespace calib::service {
+
+CalibdService::CalibdService(runtime::EventLoop& loop, control::VarlinkServer& server, store::Store& store,
+                             runtime::Executor& executor, session::SessionOptions defaults)
+    : ctx_{loop, server, store, executor, std::move(defaults), nullptr},
+      sessions_(ctx_),
+      flash_(ctx_, sessions_),
+      devices_(ctx_, sessions_, flash_),
+      session_methods_(ctx_, sessions_, flash_) {}
+
+void CalibdService::register_methods() {
+  devices_.register_methods(ctx_.server);
+  session_methods_.register_methods(ctx_.server);
+  flash_.register_methods(ctx_.server);
+}
+
+void CalibdService::on_attached(const pool::PoolDevice& device) {
+  devices_.attached(device);
+  sessions_.attached(device);
+}
+
+void CalibdService::on_detached(const std::string& serial) {
+  sessions_.detached(serial);
+  flash_.detached(serial);
+}
+
+void CalibdService::on_samples(const std::string& serial, std::span<const drivers::Sample> samples) {
+  if (flash_.samples(serial, samples)) return;
+  sessions_.samples(serial, samples);
+}
+
+void CalibdService::tick() {
+  sessions_.tick();
+  flash_.tick();
+}
+
+}  // namespace calib::service
