@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 // The text-stream family descriptor: options, probe and open (see calib/drivers/family.hpp).
 // Probe: listening only (nothing is written): the port is a text stream when at least two
-// complete lines after the first newline (the first may be torn) parse as sample lines.
+// complete lines after the first newline (the first may be torn) are sample lines of a
+// layout recognise_text_line() knows (3/4 columns, six-axis, i2cdevlib a/g, labelled).
 // Listed last: any more specific family that matches the same bytes wins.
 #include <array>
 #include <string_view>
@@ -28,7 +29,7 @@ bool match(std::span<const std::uint8_t> received) {
   text.remove_prefix(first + 1);
   int parsed = 0;
   for (std::size_t nl = text.find('\n'); nl != std::string_view::npos; nl = text.find('\n')) {
-    if (parse_text_line(text.substr(0, nl))) ++parsed;
+    if (recognise_text_line(text.substr(0, nl))) ++parsed;
     text.remove_prefix(nl + 1);
   }
   return parsed >= 2;
@@ -54,7 +55,7 @@ Result<std::unique_ptr<Device>> open(std::unique_ptr<Transport> transport, const
 extern const FamilyDescriptor kFamily;
 const FamilyDescriptor kFamily{
     .name = "text-stream",
-    .summary = "read-only line-based text samples (ax,ay,az or t,ax,ay,az)",
+    .summary = "read-only line-based text samples (ax,ay,az, t,ax,ay,az, six-axis, i2cdevlib a/g, labelled)",
     .options = kOptions,
     .probe = {.listen_match = &match, .listen_ms = 600},
     .open = &open,

@@ -1,16 +1,24 @@
 // The text-stream device class. Problem: a read-only text source has no framing but
-// newlines, no sequence numbers and no identity. The reader thread assembles lines (a line
-// longer than kMaxLine is discarded up to its newline and counted), parses and converts
+// newlines, no sequence numbers and no identity, and hobby sketches print their own layouts
+// (six columns, i2cdevlib "a/g:", labelled "ax:… ay:…"; recognise_text_line()). The reader
+// thread assembles lines (a line longer than kMaxLine is discarded up to its newline and
+// counted), recognises and converts
 // each, numbers accepted samples itself (so sequence gaps are always 0: loss upstream of
 // the host is invisible in this family, which docs/drivers.md states) and pushes them into
-// the ring while streaming. Survives: torn first line, CRLF, junk lines (counted as
+// the ring while streaming. The first recognised layout is named in Identity::model
+// ("text-stream (ax,ay,az,gx,gy,gz)"); when lines are recognised but none converts in the
+// configured units (raw counts sent without units=counts), opening fails with the layout and
+// text_units_hint() on the median of the first lines, so discovery reports why. Survives: torn first line, CRLF, junk lines (counted as
 // rejected), EOF or hang-up (reported gone, with the reason), a full ring (counted overrun).
 // The reader thread, ring port, statistics and the unsupported calibration operations come
 // from StreamingDevice.
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <condition_variable>
 #include <mutex>
+#include <optional>
+#include <vector>
 
 #include "calib/drivers/streaming_device.hpp"
 #include "calib/drivers/text_stream.hpp"
@@ -19,6 +27,7 @@ namespace calib::drivers {
 namespace {
 
 constexpr std::size_t kMaxLine = 256;
+constexpr std::size_t kHintLines = 9;  // lines whose median feeds text_units_hint()
 
 class TextStreamDevice final : public StreamingDevice {
  public:
@@ -38,11 +47,18 @@ class TextStreamDevice final : public StreamingDevice {
     std::unique_lock lock(probe_mutex_);
     const bool ok = probe_cv_.wait_for(lock, std::chrono::milliseconds(options_.probe_timeout_ms),
                                        [this] { return lines_ok_ > 0 || gone(); });
+    if (layout_) identity_.model = options_.model + " (" + std::string(text_layout_name(*layout_)) + ")";
     if (lines_ok_ > 0) return {};
     if (ok && gone()) return fail(ErrorCode::kDeviceGone, name() + ": gone before the first sample line (" +
                                                              gone_reason() + ")");
-    return fail(ErrorCode::kTimeout, name() + ": no parsable sample line within " +
-                                         std::to_string(options_.probe_timeout_ms) + " ms");
+    std::string why = name() + ": no parsable sample line within " + std::to_string(options_.probe_timeout_ms) + " ms";
+    if (layout_) {
+      why += " (" + std::to_string(seen_.size()) + " " + std::string(text_layout_name(*layout_)) +
+             " line(s) recognised, none convertible in the configured units";
+      if (auto hint = text_units_hint(median_seen(), options_.format)) why += ": " + *hint;
+      why += ")";
+    }
+    return fail(ErrorCode::kTimeout, why);
   }
 
  private:
@@ -76,22 +92,42 @@ class TextStreamDevice final : public StreamingDevice {
   }
 
   void on_line(std::string_view text) {
-    auto parsed = parse_text_line(text);
-    if (!parsed) {
-      if (parsed.error().code != ErrorCode::kNotFound) add_rejected(1);
+    auto recognised = recognise_text_line(text);
+    if (!recognised) {
+      if (recognised.error().code != ErrorCode::kNotFound) add_rejected(1);
       return;
     }
-    auto accel = text_accel_to_fixed(*parsed, options_.format);
+    const TextLine& parsed = recognised->line;
+    if (lines_ok_ == 0) remember(*recognised);
+    auto accel = text_accel_to_fixed(parsed, options_.format);
     if (!accel) {
       add_rejected(1);
       return;
     }
-    push(*parsed, *accel);
+    push(parsed, *accel);
     if (lines_ok_ == 0) {  // after push: a line seen during the probe never reaches a ring
       std::lock_guard lock(probe_mutex_);
       lines_ok_ = 1;
       probe_cv_.notify_all();
     }
+  }
+
+  // Until the first convertible line: the layout and the first kHintLines accel values.
+  void remember(const RecognisedLine& r) {
+    std::lock_guard lock(probe_mutex_);
+    if (!layout_) layout_ = r.layout;
+    if (seen_.size() < kHintLines) seen_.push_back(r.line.accel);
+  }
+
+  std::array<double, 3> median_seen() const {  // caller holds probe_mutex_
+    std::array<double, 3> m{};
+    for (std::size_t axis = 0; axis < 3; ++axis) {
+      std::vector<double> v;
+      for (const auto& a : seen_) v.push_back(a[axis]);
+      std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+      m[axis] = v[v.size() / 2];
+    }
+    return m;
   }
 
   void push(const TextLine& parsed, const std::array<std::int32_t, 3>& accel) {
@@ -113,6 +149,8 @@ class TextStreamDevice final : public StreamingDevice {
   std::mutex probe_mutex_;
   std::condition_variable probe_cv_;
   int lines_ok_ = 0;  // guarded by probe_mutex_ for the waiter; written once by the reader
+  std::optional<TextLayout> layout_;          // guarded by probe_mutex_
+  std::vector<std::array<double, 3>> seen_;   // guarded by probe_mutex_
 
   // Reader thread only.
   std::string line_;

@@ -107,7 +107,7 @@ TEST(TextStreamDevice, StreamsParsedSamplesAndCountsJunk) {
   EXPECT_FALSE(d.capabilities().flash_calibration);
   SampleRing ring(64);
   ASSERT_TRUE(d.start_stream(ring));
-  rig.send("1.0,0.5,-0.25,0.0\r\nnot,a,sample\n# comment\n2.0;0;0;1\n");
+  rig.send("1.0,0.5,-0.25,0.0\r\n1,2x,3\n# comment\nax,ay,az\n2.0;0;0;1\n");
   std::vector<Sample> got;
   for (int i = 0; i < 200 && got.size() < 2; ++i) {
     Sample s;
@@ -120,7 +120,7 @@ TEST(TextStreamDevice, StreamsParsedSamplesAndCountsJunk) {
   EXPECT_EQ(got[0].accel[0], 500'000);
   EXPECT_EQ(got[0].accel[1], -250'000);
   EXPECT_EQ(got[1].accel[2], 1'000'000);
-  EXPECT_EQ(d.stats().frames_rejected, 2U);  // "garbage-half-line" and "not,a,sample"
+  EXPECT_EQ(d.stats().frames_rejected, 2U);  // "garbage-half-line" and "1,2x,3" (the header line is skipped)
   EXPECT_EQ(d.stats().sequence_gaps, 0U);
   ASSERT_TRUE(d.stop_stream());
 }

@@ -2,7 +2,9 @@
 # Unit tests of the pure family protocol codecs (label unit).
 calib_add_gtest(family_protocol_tests LABEL unit
   SOURCES mavlink_test.cpp x_imu3_test.cpp witmotion_test.cpp text_layouts_test.cpp garbage_test.cpp
-  LIBS calib_family_protocols calib_drivers)
+          text_stream_pty_test.cpp
+  LIBS calib_drivers)
+target_include_directories(family_protocol_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
 
 # The family simulators of mock_device through real ptys, checked with the driver-side
 # codecs above (label sim).
@@ -11,3 +13,4 @@ calib_add_gtest(family_sim_tests LABEL sim TIMEOUT 120
   LIBS calib_family_protocols calib_mock_sim_harness Eigen3::Eigen)
 target_include_directories(family_sim_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/sim/mock)
 add_dependencies(family_sim_tests mock_device)
+
