@@ -10,6 +10,9 @@
 
 #define CALIB_DRIVER_FAMILIES(FAMILY) \
   FAMILY(calibd_wire)                 \
+  FAMILY(mavlink)                     \
+  FAMILY(x_imu3)                      \
+  FAMILY(witmotion)                   \
   FAMILY(text_stream)
 
 namespace calib::drivers {

@@ -76,9 +76,10 @@ TEST(DeviceSpec, FormatRoundTrips) {
 }
 
 TEST(Registry, ExplicitTableAndOptionErrors) {
-  ASSERT_EQ(device_families().size(), 2U);
-  EXPECT_NE(find_family("calibd-wire"), nullptr);
-  EXPECT_NE(find_family("text-stream"), nullptr);
+  ASSERT_EQ(device_families().size(), 5U);
+  for (const char* name : {"calibd-wire", "mavlink", "x-imu3", "witmotion", "text-stream"}) {
+    EXPECT_NE(find_family(name), nullptr) << name;
+  }
   EXPECT_EQ(find_family("nope"), nullptr);
   auto unknown = open_device(*parse_device_spec("/dev/null?family=nope"));
   ASSERT_FALSE(unknown);

@@ -86,9 +86,11 @@ TEST(ProbeChain, WirePeerIsIdentifiedByItsQuery) {
   const Identification id = identify_port(*t, device_families(), {pty.slave_path});
   ASSERT_NE(id.family, nullptr) << id.summary();
   EXPECT_EQ(id.family->name, "calibd-wire");
-  ASSERT_EQ(id.attempts.size(), 2U);
-  EXPECT_EQ(id.attempts[0].family, "text-stream");  // listened first
-  EXPECT_EQ(id.attempts[0].outcome, "no match");
+  // Every listener first (no match), then the first query is calibd-wire's.
+  ASSERT_GE(id.attempts.size(), 2U);
+  for (std::size_t i = 0; i + 1 < id.attempts.size(); ++i) EXPECT_EQ(id.attempts[i].outcome, "no match");
+  EXPECT_EQ(id.attempts[id.attempts.size() - 2].family, "text-stream");  // the last listener
+  EXPECT_EQ(id.attempts.back().family, "calibd-wire");
 }
 
 TEST(ProbeChain, SilentAndGarbagePortsAreUnidentifiedInBoundedTime) {

@@ -1,0 +1,173 @@
+// SPDX-License-Identifier: MIT
+// The WitMotion device class (WT901/JY901/HWT905 class, 0x55 packets). Problem: the stream has
+// no sequence numbers, no serial number and no acknowledgements; a register read is answered
+// by a 0x5F packet that does not say which register was asked for, interleaved with the data
+// packets. The reader thread feeds the PacketParser (slides one byte on a bad header or sum,
+// counted as discarded/rejected), pushes each 0x51 accel packet as a sample numbered by the
+// host (gaps are invisible in this family, as in text-stream) and hands 0x5F replies to the
+// one outstanding register read (reads are serialised; a late reply to a timed-out read is
+// dropped because every read first clears the slot). Identification at open: the version
+// register (0x2E) must answer within reply_ms; then RRATE (0x03), ACCRANGE (0x21) and the
+// accel offset registers (0x05–0x07) are read. Samples are de-calibrated when the offset
+// register's unit is known (option offset_lsb_counts): raw = output + offset·unit, since the
+// device outputs measured − offset.
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <mutex>
+#include <optional>
+
+#include "calib/drivers/streaming_device.hpp"
+#include "witmotion/packets.hpp"
+#include "witmotion/witmotion_device.hpp"
+
+namespace calib::drivers::witmotion {
+namespace {
+
+class WitMotionDevice final : public StreamingDevice {
+ public:
+  WitMotionDevice(std::unique_ptr<Transport> transport, WitMotionOptions options)
+      : StreamingDevice(std::move(transport), "witmotion"), options_(std::move(options)) {}
+  ~WitMotionDevice() override { stop_reader(); }
+
+  Result<void> start() {
+    if (auto r = start_reader(); !r) return r;
+    auto version = read_registers(kRegVersion);
+    if (!version) return fail(version.error().code, name() + ": identify: " + version.error().message);
+    auto rate = read_registers(kRegRrate);
+    if (!rate) return fail(rate.error().code, name() + ": read RRATE: " + rate.error().message);
+    auto range = read_registers(kRegAccRange);
+    if (!range) return fail(range.error().code, name() + ": read ACCRANGE: " + range.error().message);
+    auto offsets = read_offsets();
+    if (!offsets) return std::unexpected(offsets.error());
+    const double range_g = accel_range_g((*range)[0]).value_or(16.0);
+    char fw[16];
+    std::snprintf(fw, sizeof fw, "0x%04X", (*version)[0]);
+    identity_ = Identity{"witmotion", "WitMotion", "WT901 class", options_.serial, fw};
+    caps_.temperature = true;
+    caps_.range_g = static_cast<std::uint16_t>(range_g);
+    caps_.counts_per_g = 32768.0 / range_g;
+    if (auto hz = rate_hz(static_cast<std::uint8_t>((*rate)[0]))) {
+      caps_.rate_hz = static_cast<std::uint32_t>(*hz);
+      caps_.rates_hz = {caps_.rate_hz};
+    }
+    std::lock_guard lock(mutex_);
+    offsets_ = *offsets;
+    return {};
+  }
+
+  Result<CalibrationState> read_calibration() override {
+    auto offsets = read_offsets();
+    if (!offsets) return std::unexpected(offsets.error());
+    {
+      std::lock_guard lock(mutex_);
+      offsets_ = *offsets;
+    }
+    return calibration_from_offsets(*offsets, options_.offset_lsb_counts, caps_.counts_per_g);
+  }
+
+  StoragePlan plan_storage(const Calibration& wanted) const override { return plan_offsets_only(wanted); }
+
+ private:
+  Result<std::array<std::int16_t, 3>> read_offsets() {
+    auto r = read_registers(kRegAxOffset);
+    if (!r) return fail(r.error().code, name() + ": read offsets: " + r.error().message);
+    return std::array<std::int16_t, 3>{static_cast<std::int16_t>((*r)[0]), static_cast<std::int16_t>((*r)[1]),
+                                       static_cast<std::int16_t>((*r)[2])};
+  }
+
+  // One register read (four registers from `reg`), re-sent once per third of reply_ms.
+  Result<std::array<std::uint16_t, 4>> read_registers(std::uint8_t reg) {
+    std::lock_guard serial(request_mutex_);
+    std::unique_lock lock(mutex_);
+    reply_.reset();
+    const auto cmd = read_register(reg);
+    const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(options_.reply_ms);
+    for (int attempt = 0; attempt < 3 && !reply_; ++attempt) {
+      lock.unlock();
+      auto w = transport().write(cmd, options_.reply_ms);
+      lock.lock();
+      if (!w) return std::unexpected(w.error());
+      const auto slice = std::min(end, std::chrono::steady_clock::now() + std::chrono::milliseconds(options_.reply_ms / 3));
+      reply_cv_.wait_until(lock, slice, [this] { return reply_.has_value() || gone(); });
+      if (gone()) return std::unexpected(gone_error());
+    }
+    if (!reply_) {
+      return fail(ErrorCode::kTimeout, "no 0x5F reply to the read of register 0x" + hex(reg) + " within " +
+                                           std::to_string(options_.reply_ms) + " ms");
+    }
+    return *reply_;
+  }
+
+  static std::string hex(std::uint8_t v) {
+    char b[4];
+    std::snprintf(b, sizeof b, "%02X", v);
+    return b;
+  }
+
+  void on_gone(const Error&) override {
+    std::lock_guard lock(mutex_);
+    reply_cv_.notify_all();
+  }
+
+  void on_bytes(std::span<const std::uint8_t> bytes) override {
+    parser_.feed(bytes, [this](const Packet& p) { on_packet(p); });
+    set_framing_counts(parser_.stats().checksum_errors, parser_.stats().bytes_discarded);
+  }
+
+  void on_packet(const Packet& p) {
+    if (p.type == kRegisterRead) {
+      auto regs = decode_register_read(p);
+      if (!regs) return;
+      std::lock_guard lock(mutex_);
+      reply_ = *regs;
+      reply_cv_.notify_all();
+      return;
+    }
+    if (p.type != kAccel || !streaming()) return;
+    auto counts = accel_counts(p);
+    if (!counts) return;
+    std::array<std::int16_t, 3> offsets{};
+    {
+      std::lock_guard lock(mutex_);
+      offsets = offsets_;
+    }
+    Sample s;
+    s.seq = next_seq_++;
+    s.t_us = static_cast<std::uint64_t>(
+        std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now().time_since_epoch())
+            .count());
+    for (std::size_t i = 0; i < 3; ++i) {
+      s.accel[i] = static_cast<std::int32_t>(std::lround((*counts)[i] + offsets[i] * options_.offset_lsb_counts));
+    }
+    s.temp_centi_c = p.words[3];
+    s.flags = kSampleHasTemp;
+    push_sample(s);
+  }
+
+  WitMotionOptions options_;
+  std::mutex request_mutex_;  // one register read at a time
+  std::mutex mutex_;          // guards reply_, offsets_
+  std::condition_variable reply_cv_;
+  std::optional<std::array<std::uint16_t, 4>> reply_;
+  std::array<std::int16_t, 3> offsets_{};
+
+  // Reader thread only.
+  PacketParser parser_;
+  std::uint32_t next_seq_ = 0;
+};
+
+}  // namespace
+
+Result<std::unique_ptr<Device>> open_witmotion_device(std::unique_ptr<Transport> transport, WitMotionOptions options) {
+  if (!transport) return fail(ErrorCode::kInvalidArgument, "witmotion: no transport");
+  if (options.serial.empty()) {
+    return fail(ErrorCode::kInvalidArgument,
+                "witmotion: the device reports no serial number: configure one (serial=...)");
+  }
+  auto dev = std::make_unique<WitMotionDevice>(std::move(transport), std::move(options));
+  if (auto r = dev->start(); !r) return std::unexpected(r.error());
+  return std::unique_ptr<Device>(std::move(dev));
+}
+
+}  // namespace calib::drivers::witmotion
