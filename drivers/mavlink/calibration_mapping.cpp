@@ -2,6 +2,9 @@
 // MAVLink boards: the accel offset (m/s²) and per-axis scale parameters as the family-neutral
 // Calibration, and what of a wanted calibration a board can hold (the m6 part: diagonal K
 // and b; the misalignment and higher terms stay host-side).
+#include <cmath>
+#include <string>
+
 #include "mavlink/mavlink_device.hpp"
 
 namespace calib::drivers::mavlink {
@@ -20,6 +23,19 @@ Calibration calibration_from_board(const BoardAccelCal& cal, double counts_per_g
   }
   c.g_mps2 = kStandardGravityMps2;
   return c;
+}
+
+Result<BoardAccelCal> board_params_for(const Calibration& value, double counts_per_g) {
+  const double unit = kStandardGravityMps2 / counts_per_g;
+  BoardAccelCal cal;
+  for (std::size_t i = 0; i < 3; ++i) {
+    cal.scale[i] = value.matrix[4 * i] / unit;
+    cal.offset_mps2[i] = value.bias[i] * unit;
+    if (!std::isfinite(cal.scale[i]) || !(cal.scale[i] > 0.0) || !std::isfinite(cal.offset_mps2[i])) {
+      return fail(ErrorCode::kInvalidArgument, "axis " + std::to_string(i) + ": scale or offset not representable");
+    }
+  }
+  return cal;
 }
 
 StoragePlan plan_board(const Calibration& wanted) {

@@ -10,7 +10,11 @@
 // inverting the board's correction on the host (uncorrect_accel with the parameters read at
 // open). The sequence number is the board's timestamp in message intervals, so messages
 // lost on the link show as gaps. Streaming is switched with SET_MESSAGE_INTERVAL (ACK
-// checked) and off again (interval −1) when the stream stops. Parameters are not changed.
+// checked) and off again (interval −1) when the stream stops. Parameters change only in
+// write_calibration: the m6 part of the value (board_params_for) as six PARAM_SETs, each
+// confirmed by its PARAM_VALUE echo (3 attempts; a refused write echoes the old value and
+// fails the step), then on PX4 MAV_CMD_PREFLIGHT_STORAGE (ArduPilot persists every
+// PARAM_SET), then a read back.
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -72,6 +76,7 @@ class MavlinkDevice final : public StreamingDevice {
     identity_ = Identity{"mavlink", autopilot_ == Autopilot::kArduPilot ? "ArduPilot" : "PX4",
                          "flight controller IMU " + std::to_string(options_.imu), serial, ""};
     caps_.gyro = true;
+    caps_.flash_calibration = true;  // offsets and scales (plan_storage says what stays host-side)
     caps_.counts_per_g = options_.counts_per_g;
     caps_.rate_hz = options_.rate_hz;
     caps_.rates_hz = {options_.rate_hz};
@@ -96,7 +101,54 @@ class MavlinkDevice final : public StreamingDevice {
 
   StoragePlan plan_storage(const Calibration& wanted) const override { return plan_board(wanted); }
 
+  Result<CalibrationState> write_calibration(const Calibration& value, std::uint32_t generation) override {
+    (void)generation;  // the board keeps none; the daemon's store keeps the history
+    auto board = board_params_for(value, options_.counts_per_g);
+    if (!board) return fail(board.error().code, "record: " + board.error().message);
+    for (std::size_t i = 0; i < 3; ++i) {
+      if (auto r = set_param(names_.offset[i], static_cast<float>(board->offset_mps2[i])); !r) return std::unexpected(r.error());
+      if (auto r = set_param(names_.scale[i], static_cast<float>(board->scale[i])); !r) return std::unexpected(r.error());
+    }
+    if (autopilot_ == Autopilot::kPx4) {
+      CommandLong c;
+      c.target_system = sysid_;
+      c.target_component = compid_;
+      c.command = kCmdPreflightStorage;
+      c.param[0] = 1.0f;  // write parameters to storage
+      auto ack = request(kCommandLong, encode(c), [](const Frame& f) {
+        if (f.msgid != kCommandAck) return false;
+        auto a = decode_command_ack(f);
+        return a && a->command == kCmdPreflightStorage;
+      });
+      if (!ack) return fail(ack.error().code, "commit: PREFLIGHT_STORAGE: " + ack.error().message);
+      if (const auto a = decode_command_ack(*ack); a->result != kResultAccepted) {
+        return fail(ErrorCode::kNak, "commit: PREFLIGHT_STORAGE result " + std::to_string(a->result));
+      }
+    }
+    auto back = read_calibration();
+    if (!back) return fail(back.error().code, "readback: " + back.error().message);
+    return back;
+  }
+
  private:
+  // PARAM_SET `id` = value; the PARAM_VALUE echo must carry the value (float32 exact).
+  Result<void> set_param(const std::string& id, float value) {
+    auto payload = encode(ParamSet{sysid_, compid_, id, value, kParamTypeReal32});
+    if (!payload) return fail(payload.error().code, "stage: " + id + ": " + payload.error().message);
+    auto f = request(kParamSet, *payload, [id](const Frame& f) {
+      if (f.msgid != kParamValue) return false;
+      auto v = decode_param_value(f);
+      return v && v->param_id == id;
+    });
+    if (!f) return fail(f.error().code, "stage: " + id + ": " + f.error().message);
+    const float echo = decode_param_value(*f)->value;
+    if (echo != value) {
+      return fail(ErrorCode::kNak, "stage: " + id + ": the board kept " + std::to_string(echo) +
+                                       " instead of " + std::to_string(value) + " (write refused)");
+    }
+    return {};
+  }
+
   Result<void> on_stream_start() override { return request_interval(1e6f / static_cast<float>(options_.rate_hz)); }
   Result<void> on_stream_stop() override { return request_interval(-1.0f); }
 

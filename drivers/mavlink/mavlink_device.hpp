@@ -28,6 +28,9 @@ Result<std::unique_ptr<Device>> open_mavlink_device(std::unique_ptr<Transport> t
 // The board corrects a = (raw − offset) ∘ scale (m/s²); with raw = u·unit (unit = g/counts_per_g):
 // K = diag(scale·unit), b = offset/unit (counts).
 Calibration calibration_from_board(const BoardAccelCal& cal, double counts_per_g);
+// The inverse for writing: scale_i = K_ii/unit, offset_i = b_i·unit (kInvalidArgument for a
+// non-finite or non-positive scale). Off-diagonal and higher terms are ignored (plan_board).
+Result<BoardAccelCal> board_params_for(const Calibration& value, double counts_per_g);
 // Offsets and per-axis scales fit the board; misalignment, quadratic and temperature terms do not.
 StoragePlan plan_board(const Calibration& wanted);
 

@@ -72,3 +72,61 @@ INSTANTIATE_TEST_SUITE_P(Boards, MavlinkDevice,
 
 }  // namespace
 }  // namespace calib::drivers
+
+namespace calib::drivers {
+namespace {
+
+// write_calibration: the m6 part goes to the board as PARAM_SETs confirmed by their echo
+// (PX4 then PREFLIGHT_STORAGE), the read back equals it, and the simulator stored it; a
+// board that refuses calibration writes fails at "stage:" and keeps its old parameters.
+class MavlinkWrite : public ::testing::TestWithParam<Board> {};
+
+TEST_P(MavlinkWrite, ParamSetEchoedStoredAndRefusalKeepsOldValues) {
+  const Board b = GetParam();
+  for (const bool refuse : {false, true}) {
+    std::vector<std::string> extra{"--imus", "2"};
+    if (refuse) extra.push_back("--nak-writes");
+    test::FamilyProcess sim(b.family, extra);
+    ASSERT_TRUE(sim.proc->wait_ready(5s));
+    auto dev = test::open_unnamed(sim.path("pty"), "imu=" + std::to_string(b.imu));
+    ASSERT_TRUE(dev) << dev.error().message;
+    auto before = (*dev)->read_calibration();
+    ASSERT_TRUE(before);
+    Calibration want = before->value;
+    want.model = "m9";
+    want.matrix[1] = 1e-9;  // misalignment: stays host-side
+    for (std::size_t i = 0; i < 3; ++i) {
+      want.matrix[4 * i] *= 1.0 + 0.001 * static_cast<double>(i + 1);
+      want.bias[i] += 1000.0 * static_cast<double>(i + 1);
+    }
+    const StoragePlan plan = (*dev)->plan_storage(want);
+    EXPECT_NE(plan.host_side.find("misalignment"), std::string::npos);
+    auto st = (*dev)->write_calibration(plan.on_device, 1);
+    if (refuse) {
+      ASSERT_FALSE(st);
+      EXPECT_EQ(st.error().message.rfind("stage: ", 0), 0U) << st.error().message;
+      auto after = (*dev)->read_calibration();
+      ASSERT_TRUE(after);
+      EXPECT_EQ(after->value, before->value);
+      continue;
+    }
+    ASSERT_TRUE(st) << st.error().message;
+    for (std::size_t i = 0; i < 3; ++i) {
+      EXPECT_NEAR(st->value.matrix[4 * i], plan.on_device.matrix[4 * i], 1e-7 * plan.on_device.matrix[4 * i]) << i;
+      EXPECT_NEAR(st->value.bias[i], plan.on_device.bias[i], 1e-6 * std::abs(plan.on_device.bias[i]) + 0.01) << i;
+    }
+    EXPECT_EQ(st->value.matrix[1], 0.0);
+    // Stored on the board (ArduPilot at each PARAM_SET, PX4 by PREFLIGHT_STORAGE).
+    const auto flash = mock::test::read_json(sim.path("flash.json"));
+    const double cpg = (*dev)->capabilities().counts_per_g;
+    EXPECT_NEAR(flash["params"][b.params[0]].get<double>(), plan.on_device.bias[0] * 9.80665 / cpg, 1e-5);
+    EXPECT_NEAR(flash["params"][b.params[1]].get<double>(), plan.on_device.matrix[0] * cpg / 9.80665, 1e-6);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Boards, MavlinkWrite,
+                         ::testing::Values(Board{"mavlink-ardupilot", 0, "ArduPilot", {"INS_ACCOFFS_X", "INS_ACCSCAL_X"}},
+                                           Board{"mavlink-px4", 1, "PX4", {"CAL_ACC1_XOFF", "CAL_ACC1_XSCALE"}}));
+
+}  // namespace
+}  // namespace calib::drivers
