@@ -9,13 +9,19 @@
 // dropped because every read first clears the slot). Identification at open: the version
 // register (0x2E) must answer within reply_ms; then RRATE (0x03), ACCRANGE (0x21) and the
 // accel offset registers (0x05–0x07) are read. Samples are de-calibrated when the offset
-// register's unit is known (option offset_lsb_counts): raw = output + offset·unit, since the
-// device outputs measured − offset.
+// register's unit is known (option offset_lsb_counts, or measured by a write-back):
+// raw = output + offset·unit, since the device outputs measured − offset.
+// write_calibration (not while streaming): the unit, unless given, is measured on the device
+// (AXOFFSET at +N and −N for kUnitSamples packets each, then restored; the writes follow an
+// unlock, as the device ignores them otherwise and sends no ACK), the bias becomes the three
+// offset registers, written with unlock + save, and the registers are read back.
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
 #include <mutex>
 #include <optional>
+#include <thread>
+#include <vector>
 
 #include "calib/drivers/streaming_device.hpp"
 #include "witmotion/packets.hpp"
@@ -27,7 +33,9 @@ namespace {
 class WitMotionDevice final : public StreamingDevice {
  public:
   WitMotionDevice(std::unique_ptr<Transport> transport, WitMotionOptions options)
-      : StreamingDevice(std::move(transport), "witmotion"), options_(std::move(options)) {}
+      : StreamingDevice(std::move(transport), "witmotion"),
+        options_(std::move(options)),
+        lsb_counts_(options_.offset_lsb_counts) {}
   ~WitMotionDevice() override { stop_reader(); }
 
   Result<void> start() {
@@ -45,6 +53,7 @@ class WitMotionDevice final : public StreamingDevice {
     std::snprintf(fw, sizeof fw, "0x%04X", (*version)[0]);
     identity_ = Identity{"witmotion", "WitMotion", "WT901 class", options_.serial, fw};
     caps_.temperature = true;
+    caps_.flash_calibration = true;  // the offsets (plan_storage says what stays host-side)
     caps_.range_g = static_cast<std::uint16_t>(range_g);
     caps_.counts_per_g = 32768.0 / range_g;
     if (auto hz = rate_hz(static_cast<std::uint8_t>((*rate)[0]))) {
@@ -63,12 +72,92 @@ class WitMotionDevice final : public StreamingDevice {
       std::lock_guard lock(mutex_);
       offsets_ = *offsets;
     }
-    return calibration_from_offsets(*offsets, options_.offset_lsb_counts, caps_.counts_per_g);
+    return calibration_from_offsets(*offsets, lsb_counts(), caps_.counts_per_g);
   }
 
   StoragePlan plan_storage(const Calibration& wanted) const override { return plan_offsets_only(wanted); }
 
+  Result<CalibrationState> write_calibration(const Calibration& value, std::uint32_t generation) override {
+    (void)generation;  // the device keeps none
+    if (streaming()) return fail(ErrorCode::kBusy, "stage: stop the stream first (the unit measurement moves the output)");
+    double unit = lsb_counts();
+    if (!(unit > 0.0)) {
+      auto measured = measure_unit();
+      if (!measured) return fail(measured.error().code, "stage: measure the offset unit: " + measured.error().message);
+      unit = *measured;
+      std::lock_guard lock(mutex_);
+      lsb_counts_ = unit;
+    }
+    std::array<std::int16_t, 3> regs{};
+    for (std::size_t i = 0; i < 3; ++i) {
+      auto r = offset_register_for(value.bias[i], unit);
+      if (!r) return fail(r.error().code, "record: axis " + std::to_string(i) + ": " + r.error().message);
+      regs[i] = *r;
+    }
+    if (auto w = transport().write(offset_write_sequence(regs), options_.reply_ms); !w) {
+      return fail(w.error().code, "stage: " + w.error().message);
+    }
+    auto back = read_offsets();
+    if (!back) return fail(back.error().code, "readback: " + back.error().message);
+    if (*back != regs) return fail(ErrorCode::kVerifyFailed, "readback: the offset registers did not take the values");
+    {
+      std::lock_guard lock(mutex_);
+      offsets_ = *back;
+    }
+    return calibration_from_offsets(*back, unit, caps_.counts_per_g);
+  }
+
  private:
+  static constexpr std::int16_t kUnitStep = 400;     // register LSB moved each way
+  static constexpr std::uint64_t kUnitSamples = 8;   // packets averaged per step
+  static constexpr int kSettleMs = 150;              // packets in flight after a write are skipped
+
+  double lsb_counts() {
+    std::lock_guard lock(mutex_);
+    return lsb_counts_;
+  }
+
+  // Mean X output with AXOFFSET at base ± kUnitStep, then base again.
+  Result<double> measure_unit() {
+    auto base = read_offsets();
+    if (!base) return std::unexpected(base.error());
+    std::array<double, 2> x{};
+    for (std::size_t k = 0; k < 2; ++k) {
+      const auto v = static_cast<std::int16_t>((*base)[0] + (k == 0 ? kUnitStep : -kUnitStep));
+      auto m = mean_x_after(v);
+      if (!m) {
+        (void)write_ax((*base)[0]);
+        return std::unexpected(m.error());
+      }
+      x[k] = *m;
+    }
+    if (auto w = write_ax((*base)[0]); !w) return std::unexpected(w.error());
+    return offset_counts_per_lsb(2 * kUnitStep, x[0] - x[1]);
+  }
+
+  Result<void> write_ax(std::int16_t v) {
+    std::vector<std::uint8_t> seq;
+    const auto u = unlock();
+    const auto w = write_register(kRegAxOffset, static_cast<std::uint16_t>(v));
+    seq.insert(seq.end(), u.begin(), u.end());
+    seq.insert(seq.end(), w.begin(), w.end());
+    return transport().write(seq, options_.reply_ms);
+  }
+
+  Result<double> mean_x_after(std::int16_t ax_register) {
+    if (auto w = write_ax(ax_register); !w) return std::unexpected(w.error());
+    std::this_thread::sleep_for(std::chrono::milliseconds(kSettleMs));
+    std::unique_lock lock(mutex_);
+    sum_x_ = 0.0;
+    n_x_ = 0;
+    const int wait_ms = 3000 + static_cast<int>(kUnitSamples) * 1000 / std::max<int>(1, static_cast<int>(caps_.rate_hz));
+    if (!reply_cv_.wait_for(lock, std::chrono::milliseconds(wait_ms), [this] { return n_x_ >= kUnitSamples || gone(); }) ||
+        gone()) {
+      return fail(ErrorCode::kTimeout, "no accel packets while measuring");
+    }
+    return sum_x_ / static_cast<double>(n_x_);
+  }
+
   Result<std::array<std::int16_t, 3>> read_offsets() {
     auto r = read_registers(kRegAxOffset);
     if (!r) return fail(r.error().code, name() + ": read offsets: " + r.error().message);
@@ -124,21 +213,26 @@ class WitMotionDevice final : public StreamingDevice {
       reply_cv_.notify_all();
       return;
     }
-    if (p.type != kAccel || !streaming()) return;
+    if (p.type != kAccel) return;
     auto counts = accel_counts(p);
     if (!counts) return;
     std::array<std::int16_t, 3> offsets{};
+    double unit = 0.0;
     {
       std::lock_guard lock(mutex_);
       offsets = offsets_;
+      unit = lsb_counts_;
+      sum_x_ += (*counts)[0];
+      if (++n_x_ == kUnitSamples) reply_cv_.notify_all();
     }
+    if (!streaming()) return;
     Sample s;
     s.seq = next_seq_++;
     s.t_us = static_cast<std::uint64_t>(
         std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now().time_since_epoch())
             .count());
     for (std::size_t i = 0; i < 3; ++i) {
-      s.accel[i] = static_cast<std::int32_t>(std::lround((*counts)[i] + offsets[i] * options_.offset_lsb_counts));
+      s.accel[i] = static_cast<std::int32_t>(std::lround((*counts)[i] + offsets[i] * unit));
     }
     s.temp_centi_c = p.words[3];
     s.flags = kSampleHasTemp;
@@ -147,10 +241,13 @@ class WitMotionDevice final : public StreamingDevice {
 
   WitMotionOptions options_;
   std::mutex request_mutex_;  // one register read at a time
-  std::mutex mutex_;          // guards reply_, offsets_
+  std::mutex mutex_;          // guards reply_, offsets_, lsb_counts_, sum_x_, n_x_
   std::condition_variable reply_cv_;
   std::optional<std::array<std::uint16_t, 4>> reply_;
   std::array<std::int16_t, 3> offsets_{};
+  double lsb_counts_ = 0.0;  // counts per offset LSB: the option, or measured
+  double sum_x_ = 0.0;       // X output since the last reset (unit measurement)
+  std::uint64_t n_x_ = 0;
 
   // Reader thread only.
   PacketParser parser_;

@@ -60,3 +60,49 @@ TEST(WitMotionDevice, ProbedStreamsRawCountsAndReadsOffsets) {
 
 }  // namespace
 }  // namespace calib::drivers
+
+namespace calib::drivers {
+namespace {
+
+// write_calibration with the register unit unknown: measured on the device, the truth's bias
+// written as offset registers (unlock + save), read back, persisted in the simulator's flash,
+// and the output afterwards bias-free.
+TEST(WitMotionDevice, WriteMeasuresTheUnitAndStoresTheOffsets) {
+  test::FamilyProcess sim("witmotion", {"--witmotion-offset-lsb-counts", "2.048", "--noise-ug-rthz", "50"});
+  ASSERT_TRUE(sim.proc->wait_ready(5s));
+  const auto truth = mock::test::read_json(sim.path("truth.json"));
+  auto dev = test::open_unnamed(sim.path("pty"), "serial=WT-BENCH-2");
+  ASSERT_TRUE(dev) << dev.error().message;
+  Calibration want;
+  for (std::size_t i = 0; i < 3; ++i) want.bias[i] = truth["bias"][i].get<double>();
+  const auto st = (*dev)->write_calibration((*dev)->plan_storage(want).on_device, 1);
+  ASSERT_TRUE(st) << st.error().message;
+  const auto flash = mock::test::read_json(sim.path("flash.json"));
+  const char* keys[3] = {"05", "06", "07"};
+  for (std::size_t i = 0; i < 3; ++i) {
+    const double exact = truth["bias"][i].get<double>() / 2.048;
+    const auto reg = static_cast<std::int16_t>(flash["registers"][keys[i]].get<std::uint16_t>());
+    EXPECT_NEAR(reg, exact, 0.02 * std::abs(exact) + 1.0) << i;  // within the measured unit's error
+    EXPECT_NEAR(st->value.bias[i], want.bias[i], 0.02 * std::abs(want.bias[i]) + 3.0) << i;
+  }
+  const auto got = test::collect(**dev, 10, 3s);
+  ASSERT_GE(got.size(), 10U);
+  const double unit = st->value.bias[0] / static_cast<std::int16_t>(flash["registers"]["05"].get<std::uint16_t>());
+  // The device's own output (sample − register·unit) is the truth's raw value minus its bias.
+  const Eigen::Vector3d raw = test::expected_counts(truth, Eigen::Vector3d(0, 0, 1));
+  double worst = 0.0;
+  for (std::size_t a = 0; a < 3; ++a) {
+    const auto reg = static_cast<std::int16_t>(flash["registers"][keys[a]].get<std::uint16_t>());
+    double m = 0.0;
+    for (const auto& s : got) m += (s.accel[a] - reg * unit) / static_cast<double>(got.size());
+    worst = std::max(worst, std::abs(m - (raw[static_cast<Eigen::Index>(a)] - want.bias[a])));
+  }
+  EXPECT_LT(worst, 6.0);
+  std::printf("[ figures  ] witmotion output after write-back: worst axis %.2f counts from bias-free\n", worst);
+  std::printf("[ figures  ] witmotion write-back: unit measured %.4f counts/LSB (truth 2.048), registers %s %s %s\n",
+              unit, flash["registers"]["05"].dump().c_str(), flash["registers"]["06"].dump().c_str(),
+              flash["registers"]["07"].dump().c_str());
+}
+
+}  // namespace
+}  // namespace calib::drivers
