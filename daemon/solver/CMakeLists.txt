@@ -9,6 +9,9 @@ add_library(calib_solver STATIC
   src/fit_ceres.cpp
   src/validate.cpp
   src/uncertainty.cpp
+  src/error_floor.cpp
+  src/predicted_error.cpp
+  src/model_advice.cpp
   src/acceptance.cpp
   src/dispatch.cpp
   src/lopo.cpp
@@ -21,7 +24,7 @@ target_link_libraries(calib_solver PUBLIC calib_proto Eigen3::Eigen nlohmann_jso
 calib_target_defaults(calib_solver)
 
 # calib_solver_io: file input for the offline tools (kept out of the pure solver).
-add_library(calib_solver_io STATIC io/src/csv_recording.cpp)
+add_library(calib_solver_io STATIC io/src/csv_recording.cpp io/src/csv_header.cpp)
 target_include_directories(calib_solver_io PUBLIC io/include)
 target_link_libraries(calib_solver_io PUBLIC calib_solver PRIVATE fmt::fmt)
 calib_target_defaults(calib_solver_io)

@@ -2,8 +2,11 @@
 // detection and calibration compared with the reference numbers, with tolerances.
 //  * Xsens MTi (imu_tk's data): 38 still poses matching imu_tk's intervals; m9 autocal/mle reach
 //    RMS(|a|−g) ≤ imu_tk's 0.00112 m/s² and agree with imu_tk's parameters.
-//  * MPU-6050 (10 poses): m6 and m9 solve near the authors' fit; m9 honestly reports wider
-//    uncertainty and low redundancy.
+//  * MPU-6050 (10 poses): m6 and m9 solve near the authors'
+//    fit; m6 is accepted; m9 honestly reports that the xy non-orthogonality is not determined by
+//    these poses (no pose between +x and +y) and is rejected for its predicted error.
+//  Both recordings carry a per-pose error floor above their white noise: accepted with the
+//  warning residual_above_noise and σ_p in the result.
 #include <gtest/gtest.h>
 
 #include <array>
@@ -83,23 +86,32 @@ TEST(ReplayXsens, AutocalAndMleBeatImuTk) {
       EXPECT_NEAR(1.0 / r->scale_factors(j), inv_k[static_cast<std::size_t>(j)], 0.001 * inv_k[static_cast<std::size_t>(j)]);
       EXPECT_NEAR(r->bias(j), b[static_cast<std::size_t>(j)], 1.5);
     }
-    // Real data: residuals exceed the white-noise prediction, so the covariance is inflated.
-    EXPECT_GT(r->chi2_scale, 1.0);
+    // Real data: residuals exceed the white-noise prediction; the REML floor (≈ 0.1 mg) explains
+    // them, so no χ² inflation is left and the 1σ equals the bound with the floor.
+    EXPECT_TRUE(r->error_floor_significant);
+    EXPECT_GT(r->error_floor_mg, 0.05);
+    EXPECT_LT(r->error_floor_mg, 0.3);
+    EXPECT_LT(r->predicted_error_mg, 1.0);
     EXPECT_GE(r->bias_std(0), r->bias_crlb(0));
+    bool warned = false;
+    for (const auto& w : r->warnings) warned = warned || w.code == "residual_above_noise";
+    EXPECT_TRUE(warned);
     EXPECT_TRUE(std::isfinite(r->lopo_rms_mps2));
     EXPECT_GT(r->lopo_rms_mps2, r->rms_norm_error_after);
   }
 }
 
-TEST(ReplayXsens, M6IsRejectedForItsResidual) {
+TEST(ReplayXsens, M6WarnsAndNamesM9) {
+  // m6 has no misalignment terms: its residual (≈ 2.5 mg) is model error, which the floor takes
+  // up; the richer-model comparison by leave-one-pose-out error names m9.
   const auto poses = detect("xsens-mti/xsens_mti.csv");
   auto o = xsens_options(Method::kAutocal);
   o.model = Model::kM6;
   auto r = solve(poses, o);
   ASSERT_TRUE(r.has_value());
-  EXPECT_FALSE(r->accepted);
-  EXPECT_EQ(r->reasons.front().code, "residual_rms_high");
   EXPECT_GT(r->rms_norm_error_after, 0.02);  // the datasheet's scale+offset only: 0.041
+  EXPECT_GT(r->error_floor_mg, 1.0);
+  EXPECT_EQ(r->suggested_model, "m9");
 }
 
 TEST(ReplayMpu6050, M6AndM9SolveAndM9IsHonestlyWider) {
@@ -122,12 +134,18 @@ TEST(ReplayMpu6050, M6AndM9SolveAndM9IsHonestlyWider) {
       EXPECT_NEAR(r->bias(j), b[static_cast<std::size_t>(j)], 30.0);
     }
   EXPECT_LT(r6->rms_norm_error_after, 0.01);
+  EXPECT_TRUE(r6->accepted) << (r6->reasons.empty() ? "" : r6->reasons.front().detail);
+  EXPECT_LT(r6->predicted_error_mg, 2.0);
+  EXPECT_EQ(r6->suggested_model, "m9");  // m9 predicts left-out poses better
   EXPECT_GT(r9->bias_std.sum(), r6->bias_std.sum());
   EXPECT_GT(r9->bias_crlb.sum(), r6->bias_crlb.sum());
   EXPECT_EQ(r9->redundancy, 1);
-  bool low = false;
-  for (const auto& w : r9->warnings) low = low || w.code == "low_redundancy";
-  EXPECT_TRUE(low);
+  // No pose between +x and +y: the xy non-orthogonality has a 1σ of degrees, and the worst
+  // direction's predicted error exceeds the 5 mg tolerance.
+  EXPECT_GT(r9->misalignment_deg_std(0), 1.0);
+  EXPECT_FALSE(r9->accepted);
+  ASSERT_FALSE(r9->reasons.empty());
+  EXPECT_EQ(r9->reasons.front().code, "predicted_error_high");
 }
 
 // The command line of the acceptance criterion, end to end through calibctl.
@@ -163,9 +181,11 @@ TEST(ReplayCli, CalibctlSolveXsensJson) {
 }
 
 TEST(ReplayCli, CalibctlSolveTextDefaultGravityIsLabelled) {
-  const auto run = run_calibctl("solve --units counts " + kFixtures + "mpu6050-uncuyo/mpu6050_uncuyo.csv");
+  const auto run = run_calibctl("solve --model m6 " + kFixtures + "mpu6050-uncuyo/mpu6050_uncuyo.csv");
   EXPECT_NE(run.out.find("(default: standard gravity"), std::string::npos) << run.out;
   EXPECT_NE(run.out.find("10 still poses"), std::string::npos);
+  EXPECT_NE(run.out.find("units counts (inferred"), std::string::npos);
+  EXPECT_NE(run.out.find("error floor sigma_p"), std::string::npos);
   EXPECT_NE(run.out.find("verdict: ACCEPTED"), std::string::npos);
   EXPECT_EQ(run.status, 0);
 }
@@ -183,16 +203,20 @@ TEST(ReplayCli, CalibctlCompareCoversEveryValidPair) {
     EXPECT_TRUE(row.contains("lopo_rms_mps2"));
     EXPECT_TRUE(row.contains("solve_time_s"));
     EXPECT_TRUE(row.contains("equipment"));
+    EXPECT_TRUE(row.contains("warnings"));
+    EXPECT_TRUE(row.contains("error_floor_mg"));
+    EXPECT_TRUE(row.contains("misalignment_deg_std"));
     const bool known = row["method"] == "known" || row["method"] == "six-position";
     if (known) {
       // Hand-held poses are up to 20° from the canonical axes they are assigned to: the
-      // known-orientation methods fit them badly and are rejected for it.
+      // known-orientation methods see a floor of tens of mg and are rejected for the error
+      // that predicts.
       EXPECT_FALSE(row["accepted"].get<bool>()) << row.dump();
-      EXPECT_EQ(row["reasons"][0]["code"], "residual_rms_high");
+      bool predicted = false;
+      for (const auto& x : row["reasons"]) predicted = predicted || x["code"] == "predicted_error_high";
+      EXPECT_TRUE(predicted) << row.dump();
     } else if (row["model"] == "m9" || row["model"] == "m9q") {
       EXPECT_TRUE(row["accepted"].get<bool>()) << row.dump();
-    } else {
-      EXPECT_FALSE(row["accepted"].get<bool>()) << row.dump();  // m6: no misalignment terms
     }
   }
   EXPECT_EQ(pairs, 15);

@@ -48,7 +48,7 @@ int run_solve(const SolveArgs& a) {
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   if (a.common.format == "json") {
     nlohmann::json j = solver::result_to_json(*r);
-    j["units"] = a.common.units;
+    j["units"] = in->units;
     j["input"] = a.common.file;
     j["detection"] = detection_json(*in);
     j["detection"]["total_s"] = wall_s;
@@ -58,7 +58,7 @@ int run_solve(const SolveArgs& a) {
     }
     std::printf("%s\n", j.dump(2).c_str());
   } else {
-    std::printf("%s", format_result_text(*r, *in, a.common.units).c_str());
+    std::printf("%s", format_result_text(*r, *in).c_str());
     std::printf("time: read %.3f s, detect %.3f s, solve %.4f s, total %.3f s\n", in->read_s, in->detect_s,
                 r->solve_time_s, wall_s);
   }
@@ -86,11 +86,12 @@ int run_compare(const OfflineArgs& a) {
     return 1;
   }
   nlohmann::json rows = nlohmann::json::array();
-  std::string text = fmt::format("{} still poses, g = {:.6f} m/s² ({})\n", in->poses.size(), in->options.g_mps2,
-                                 in->options.g_source);
-  text += fmt::format("{:<5} {:<13} {:<9} {:>11} {:>11} {:>11} {:>11} {:>9}  {:<38} {}\n", "model", "method",
-                      "verdict", "rms m/s2", "lopo m/s2", "scale 1s", "bias 1s", "time ms", "orientation knowledge",
-                      "equipment");
+  std::string text = format_input_text(*in);
+  text += fmt::format("{} still poses, g = {:.6f} m/s² ({}), tolerance {:.3g} mg\n", in->poses.size(),
+                      in->options.g_mps2, in->options.g_source, in->options.tolerance_mg);
+  text += fmt::format("{:<5} {:<13} {:<9} {:>10} {:>10} {:>8} {:>8} {:>9} {:>10} {:>7}  {:<38} {}\n", "model", "method",
+                      "verdict", "rms m/s2", "lopo m/s2", "floor mg", "pred mg", "scale 1s", "bias 1s", "time ms",
+                      "orientation knowledge", "equipment");
   for (solver::Model model : {solver::Model::kM6, solver::Model::kM9, solver::Model::kM12, solver::Model::kM9q,
                               solver::Model::kM12q}) {
     for (const MethodInfo& mi : kMethodInfo) {
@@ -118,17 +119,34 @@ int run_compare(const OfflineArgs& a) {
       row["scale_rel_std"] = scale_rel;
       row["bias_std_mean"] = bias_sd;
       row["solve_time_s"] = r->solve_time_s;
-      row["reasons"] = solver::result_to_json(*r)["reasons"];
+      const nlohmann::json rj = solver::result_to_json(*r);
+      row["reasons"] = rj["reasons"];
+      row["warnings"] = rj["warnings"];
+      row["error_floor_mg"] = rj["error_floor_mg"];
+      row["predicted_error_mg"] = rj["predicted_error_mg"];
+      row["scale_factors"] = rj["scale_factors"];
+      row["scale_factors_std"] = rj["scale_factors_std"];
+      row["misalignment_deg"] = rj["misalignment_deg"];
+      row["misalignment_deg_std"] = rj["misalignment_deg_std"];
       rows.push_back(row);
-      text += fmt::format("{:<5} {:<13} {:<9} {:>11.3e} {:>11.3e} {:>11.2e} {:>11.3g} {:>9.2f}  {:<38} {}\n",
+      text += fmt::format("{:<5} {:<13} {:<9} {:>10.3e} {:>10.3e} {:>8.3g} {:>8.3g} {:>9.2e} {:>10.3g} {:>7.2f}  {:<38} {}\n",
                           solver::model_name(model), solver::method_name(mi.method),
-                          r->accepted ? "accepted" : "rejected", r->rms_norm_error_after, r->lopo_rms_mps2, scale_rel,
-                          bias_sd, 1e3 * r->solve_time_s, mi.orientation, mi.equipment);
+                          r->accepted ? "accepted" : "rejected", r->rms_norm_error_after, r->lopo_rms_mps2,
+                          r->error_floor_mg, r->predicted_error_mg, scale_rel, bias_sd, 1e3 * r->solve_time_s,
+                          mi.orientation, mi.equipment);
+      text += "      scale factors";
+      for (int j = 0; j < 3; ++j) text += fmt::format(" {:.6g}±{:.2g}", r->scale_factors(j), r->scale_factors_std(j));
+      text += "  non-orthogonality xy xz yz deg";
+      for (int j = 0; j < 3; ++j)
+        text += fmt::format(" {:.3f}±{:.3f}", r->misalignment_deg(j), r->misalignment_deg_std(j));
+      text += "\n";
+      for (const auto& x : r->reasons) text += fmt::format("      reason {}: {}\n", x.code, x.detail);
+      for (const auto& x : r->warnings) text += fmt::format("      warning {}: {}\n", x.code, x.detail);
     }
   }
   if (a.format == "json") {
     nlohmann::json j = {{"input", a.file},
-                        {"units", a.units},
+                        {"units", in->units},
                         {"g_mps2", in->options.g_mps2},
                         {"g_source", in->options.g_source},
                         {"detection", detection_json(*in)},

@@ -9,12 +9,13 @@
 #include "calib/result.hpp"
 #include "calib/solver/solve.hpp"
 #include "calib/solver/static_detector.hpp"
+#include "calib/solver_io/csv_recording.hpp"
 
 namespace calib::calibctl {
 
 struct OfflineArgs {
   std::string file;
-  std::string units = "counts";
+  std::string units = "auto";  // auto: from the header, else inferred from the still poses
   std::string format = "text";
   double g_mps2 = 0.0;  // 0 = not given
   double latitude_deg = std::numeric_limits<double>::quiet_NaN();
@@ -24,6 +25,8 @@ struct OfflineArgs {
   double nominal_units_per_g = 0.0;
   double nominal_offset = 0.0;
   double range_units = 0.0;
+  double tolerance_mg = solver::kDefaultToleranceMg;
+  double rate_hz = 0.0;  // > 0: sample times from the row number (no time column)
   solver::StaticDetectorOptions detector;
 };
 
@@ -34,6 +37,10 @@ struct PreparedInput {
   std::vector<solver::PoseWindow> poses;
   solver::DetectionReport detection;
   solver::SolveOptions options;  // model/method left at defaults
+  solver_io::CsvInfo csv;
+  std::string units;             // counts, mps2 or g (resolved)
+  std::string units_source;      // option, header or inferred
+  std::string units_note;        // one sentence saying how the units were chosen
   double read_s = 0.0;
   double detect_s = 0.0;
 };
@@ -42,7 +49,8 @@ Result<PreparedInput> prepare_input(const OfflineArgs& a);
 nlohmann::json detection_json(const PreparedInput& in);
 
 // Text form of one result (parameters ± 1σ, CRLB, poses, verdict).
-std::string format_result_text(const solver::CalibrationResult& r, const PreparedInput& in,
-                               const std::string& units);
+std::string format_result_text(const solver::CalibrationResult& r, const PreparedInput& in);
+// How the input was read (separator, header, time and acceleration units), one line each.
+std::string format_input_text(const PreparedInput& in);
 
 }  // namespace calib::calibctl

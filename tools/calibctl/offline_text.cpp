@@ -1,14 +1,15 @@
-// Text form of a calibration result for `calibctl solve --format text`: parameters ± 1σ with
-// the Cramér–Rao 1σ bound beside them, per-pose residuals, figures of merit and the verdict.
+// Text form of a calibration result for `calibctl solve --format text`: how the input was read,
+// parameters ± 1σ with the Cramér–Rao 1σ bound beside them, derived figures ± 1σ, per-pose
+// residuals and studentised z, error floor, predicted error, verdict, reasons and warnings.
 #include <fmt/format.h>
 
 #include "offline_common.hpp"
 
 namespace calib::calibctl {
 
-std::string format_result_text(const solver::CalibrationResult& r, const PreparedInput& in,
-                               const std::string& units) {
-  std::string s;
+std::string format_result_text(const solver::CalibrationResult& r, const PreparedInput& in) {
+  const std::string& units = in.units;
+  std::string s = format_input_text(in);
   s += fmt::format("model {}{}  method {}  g = {:.6f} m/s² ({}{})\n", solver::model_name(r.model),
                    r.has_temperature ? "+t" : "", solver::method_name(r.method), r.g_mps2, r.g_source,
                    r.g_source == "default" ? ": standard gravity, give --g or --latitude" : "");
@@ -37,18 +38,26 @@ std::string format_result_text(const solver::CalibrationResult& r, const Prepare
                        r.scale_tc_crlb(j));
     s += fmt::format("T0 = {:.2f} °C\n", r.ref_temp_c);
   }
-  s += fmt::format("scale factors (m/s² per unit): {:.8g} {:.8g} {:.8g}\n", r.scale_factors(0), r.scale_factors(1),
-                   r.scale_factors(2));
-  s += fmt::format("non-orthogonality xy xz yz (deg): {:.4f} {:.4f} {:.4f}\n", r.misalignment_deg(0),
-                   r.misalignment_deg(1), r.misalignment_deg(2));
-  s += fmt::format("{:>4} {:>9} {:>9} {:>6} {:>12}\n", "pose", "t0 s", "t1 s", "n", "|a|-g m/s²");
+  s += "scale factors (m/s² per unit):";
+  for (int j = 0; j < 3; ++j) s += fmt::format("  {:.8g} ± {:.2g}", r.scale_factors(j), r.scale_factors_std(j));
+  s += "\nnon-orthogonality xy xz yz (deg):";
+  for (int j = 0; j < 3; ++j) s += fmt::format("  {:.4f} ± {:.4f}", r.misalignment_deg(j), r.misalignment_deg_std(j));
+  s += "\n";
+  s += fmt::format("{:>4} {:>9} {:>9} {:>6} {:>12} {:>7}\n", "pose", "t0 s", "t1 s", "n", "|a|-g m/s²", "z");
   for (std::size_t i = 0; i < r.poses.size(); ++i)
-    s += fmt::format("{:>4} {:>9.2f} {:>9.2f} {:>6} {:>12.5f}{}\n", i, in.poses[i].t_start_s, in.poses[i].t_end_s,
-                     r.poses[i].n, r.poses[i].residual_mps2, r.poses[i].outlier ? "  outlier" : "");
+    s += fmt::format("{:>4} {:>9.2f} {:>9.2f} {:>6} {:>12.5f} {:>7.2f}{}\n", i, in.poses[i].t_start_s,
+                     in.poses[i].t_end_s, r.poses[i].n, r.poses[i].residual_mps2, r.poses[i].z,
+                     r.poses[i].outlier                      ? "  outlier (robust loss)"
+                     : r.poses[i].z > r.outlier_z_bound      ? "  OUTLIER"
+                                                             : "");
   s += fmt::format("RMS(|a|-g): before {:.5g}  after {:.5g}  leave-one-pose-out {:.5g}  predicted {:.3g} m/s²\n",
                    r.rms_norm_error_before, r.rms_norm_error_after, r.lopo_rms_mps2, r.predicted_rms_mps2);
   s += fmt::format("condition {:.3g}  chi2 scale {:.3g}  redundancy {}  iterations {}\n", r.condition_number,
                    r.chi2_scale, r.redundancy, r.iterations);
+  s += fmt::format("error floor sigma_p {:.3g} mg per pose{}  predicted output error {:.3g} mg (1 sigma, worst "
+                   "direction)  tolerance {:.3g} mg\n",
+                   r.error_floor_mg, r.error_floor_significant ? " (above the white noise)" : "",
+                   r.predicted_error_mg, r.tolerance_mg);
   s += fmt::format("verdict: {}\n", r.accepted ? "ACCEPTED" : "REJECTED");
   for (const auto& x : r.reasons) s += fmt::format("  reason {}: {}\n", x.code, x.detail);
   for (const auto& x : r.warnings) s += fmt::format("  warning {}: {}\n", x.code, x.detail);

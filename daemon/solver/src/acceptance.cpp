@@ -1,12 +1,17 @@
-// Acceptance verdict: a calibration is accepted only when every check passes; each failed
-// check adds a machine-readable reason {code, detail}:
-//   non_finite, covariance_unavailable, no_redundancy, residual_rms_high
-//   (RMS(‖a‖−g) > residual_k · predicted-from-noise + residual_allowance_mps2),
+// Acceptance verdict: reject only a result that is unusable. Each failed check adds a
+// machine-readable reason {code, detail}:
+//   non_finite, not_converged (the iterative fit hit its iteration limit),
+//   covariance_unavailable (singular information: unidentifiable), no_redundancy,
+//   ill_conditioned (normalised condition > max_condition), pose_coverage_insufficient (no pose
+//   within 60° of one of ±x, ±y, ±z), pose_saturated (a pose mean within 2 % of full scale),
 //   scale_implausible (|K_jj/(g/nominal) − 1| > scale_tolerance, nominal known),
 //   offset_implausible (|b − nominal_offset| > max_offset_fraction · range, range known),
-//   pose_saturated (a pose mean within 2 % of full scale), pose_coverage_insufficient (no pose
-//   within 60° of one of ±x, ±y, ±z), ill_conditioned (normalised condition > max_condition).
-// Warnings (do not reject): low_redundancy (ν < 3), outlier_poses.
+//   pose_outlier (externally studentised residual beyond the 1e-6 χ² bound with the robust floor:
+//   a pose that moved, was tapped or carries a wrong orientation label),
+//   predicted_error_high (worst-direction 1σ output error, incl. σ_p, above tolerance_mg).
+// Residuals above the white noise do not reject: they are the warning residual_above_noise, with
+// the floor σ_p the fit estimated and used. Other warnings: low_redundancy (ν < 3), outlier_poses
+// (robust loss), poses_not_canonical (solve.cpp), richer_model (model_advice.cpp).
 #include <cmath>
 #include <fmt/format.h>
 
@@ -21,6 +26,8 @@ void attach_verdict(std::span<const PoseWindow> poses, const SolveOptions& opt,
   if (!r.matrix.allFinite() || !r.bias.allFinite() || !r.quadratic.allFinite() || !r.bias_tc.allFinite() ||
       !r.scale_tc.allFinite() || !std::isfinite(r.rms_norm_error_after))
     reject("non_finite", "the solution has non-finite values");
+  if (!r.converged)
+    reject("not_converged", fmt::format("the fit stopped after {} iterations without converging", r.iterations));
   if (!r.matrix_std.allFinite() || !r.bias_std.allFinite())
     reject("covariance_unavailable", "the Fisher information is singular: parameters are not identifiable from these poses");
   if (r.redundancy <= 0)
@@ -32,11 +39,34 @@ void attach_verdict(std::span<const PoseWindow> poses, const SolveOptions& opt,
                                                         "uncertainty is wide and the residual check weak",
                                                         r.redundancy)});
   r.residual_threshold_mps2 = opt.residual_k * r.predicted_rms_mps2 + opt.residual_allowance_mps2;
-  if (std::isfinite(r.rms_norm_error_after) && r.rms_norm_error_after > r.residual_threshold_mps2)
-    reject("residual_rms_high",
-           fmt::format("RMS(|a|-g) {:.3g} m/s² > threshold {:.3g} (= {} x predicted {:.3g} + allowance {:.3g})",
-                       r.rms_norm_error_after, r.residual_threshold_mps2, opt.residual_k, r.predicted_rms_mps2,
-                       opt.residual_allowance_mps2));
+  if (r.error_floor_significant)
+    r.warnings.push_back(
+        {"residual_above_noise",
+         fmt::format("RMS(|a|-g) {:.3g} mg is above the {:.3g} mg the white noise explains: each pose carries an "
+                     "error floor of sigma_p = {:.3g} mg (drift, nonlinearity, fixture or hand). The poses are "
+                     "weighted by 1/(sigma^2/n + sigma_p^2) and every 1 sigma includes it",
+                     r.rms_norm_error_after / kMgMps2, r.predicted_rms_mps2 / kMgMps2, r.error_floor_mg)});
+  if (!std::isfinite(r.predicted_error_mg) || r.predicted_error_mg > opt.tolerance_mg)
+    reject("predicted_error_high",
+           fmt::format("predicted calibrated-output error {:.3g} mg (1 sigma, worst direction, incl. the floor "
+                       "sigma_p = {:.3g} mg) exceeds the tolerance {:.3g} mg: add poses, lengthen them, or use a "
+                       "model that fits (see warnings)",
+                       r.predicted_error_mg, r.error_floor_mg, opt.tolerance_mg));
+  std::string bad;
+  int n_bad = 0;
+  for (std::size_t i = 0; i < r.poses.size(); ++i) {
+    const auto& pr = r.poses[i];
+    if (pr.outlier || !(pr.z > r.outlier_z_bound)) continue;
+    if (n_bad++ < 5)
+      bad += fmt::format("{}pose {} ({:.2f}-{:.2f} s, |a|-g {:.3g} mg, {:.1f} sigma)", bad.empty() ? "" : ", ", i,
+                         i < poses.size() ? poses[i].t_start_s : 0.0, i < poses.size() ? poses[i].t_end_s : 0.0,
+                         pr.residual_mps2 / kMgMps2, pr.z);
+  }
+  if (n_bad > 0)
+    reject("pose_outlier",
+           fmt::format("{} pose(s) beyond the robust bound of {:.1f} sigma: {}{}: the sensor moved or was tapped "
+                       "during the pose, or its orientation label is wrong; redo the pose or use --robust",
+                       n_bad, r.outlier_z_bound, bad, n_bad > 5 ? ", ..." : ""));
   if (opt.nominal_units_per_g > 0.0) {
     const double nominal = r.g_mps2 / opt.nominal_units_per_g;  // m/s² per input unit
     for (int j = 0; j < 3; ++j) {
@@ -59,7 +89,7 @@ void attach_verdict(std::span<const PoseWindow> poses, const SolveOptions& opt,
         if (std::abs(poses[i].mean(j) - opt.nominal_offset_units) >= 0.98 * opt.range_units)
           reject("pose_saturated", fmt::format("pose {} axis {} is at full scale", i, "xyz"[j]));
   }
-  std::string missing;
+  std::string missing;  // pose_coverage_insufficient
   for (int j = 0; j < 3; ++j)
     for (double sign : {1.0, -1.0}) {
       bool seen = false;

@@ -1,6 +1,6 @@
 // Fisher information of the pose-mean model (see crlb.hpp):
 //   known directions:  F = Σ J_iᵀ C_i⁻¹ J_i,   unknown: F = Σ ∇r_i ∇r_iᵀ / (d_iᵀ C_i d_i)
-// with J_i = ∂a_i/∂θ (forward-mode Jets), C_i = A_i Σ_i A_iᵀ / n_i, A_i = ∂a/∂u.
+// with J_i = ∂a_i/∂θ (forward-mode Jets), C_i = A_i Σ_i A_iᵀ / n_i + σ_p² I, A_i = ∂a/∂u.
 #include "calib/solver/crlb.hpp"
 
 #include <ceres/jet.h>
@@ -11,8 +11,8 @@
 namespace calib::solver {
 namespace {
 using Jet = ceres::Jet<double, kMaxParameters>;
+}  // namespace
 
-// ∂a/∂θ (3 × size) at pose mean u.
 Eigen::MatrixXd jacobian_theta(const ModelLayout& l, const Eigen::VectorXd& theta,
                                const Eigen::Vector3d& u, double dtemp) {
   std::vector<Jet> t(static_cast<std::size_t>(l.size));
@@ -22,7 +22,6 @@ Eigen::MatrixXd jacobian_theta(const ModelLayout& l, const Eigen::VectorXd& thet
   for (int r = 0; r < 3; ++r) j.row(r) = a(r).v.head(l.size).transpose();
   return j;
 }
-}  // namespace
 
 Eigen::MatrixXd fisher_information(const FisherInput& in) {
   const ModelLayout& l = *in.layout;
@@ -33,7 +32,8 @@ Eigen::MatrixXd fisher_information(const FisherInput& in) {
     const double dt = in.dtemp.empty() ? 0.0 : in.dtemp[i];
     const Eigen::MatrixXd j = jacobian_theta(l, in.theta, p.mean, dt);
     const Eigen::Matrix3d a_du = model_du(l, in.theta, p.mean, dt);
-    const Eigen::Matrix3d c = a_du * in.sample_cov[i] * a_du.transpose() / static_cast<double>(p.n);
+    const Eigen::Matrix3d c = a_du * in.sample_cov[i] * a_du.transpose() / static_cast<double>(p.n) +
+                              in.floor_var * Eigen::Matrix3d::Identity();
     if (in.known_directions) {
       f += j.transpose() * c.ldlt().solve(j);
     } else {

@@ -22,6 +22,11 @@ struct FitProblem {
   double g_mps2 = 9.80665;
   bool robust = false;
   int max_iterations = 100;           // Ceres LM iterations per fit
+  // Per-pose error floor σ_p² in (m/s²)², per axis of the calibrated output a (error_floor.hpp):
+  // every pose mean carries, besides its white noise Σ_i/n_i, an isotropic systematic error of
+  // this variance. 0 = white noise only (the count-weighted estimator).
+  double floor_var = 0.0;
+  Eigen::VectorXd floor_theta;        // θ at which the floor is mapped into input units (mle, known)
 
   int used_count() const;
 };
@@ -31,6 +36,7 @@ struct FitOutput {
   std::vector<Eigen::Vector3d> directions;  // unit gravity direction per pose (all poses)
   std::vector<bool> outlier;                // flagged by the robust loss
   int iterations = 0;
+  bool converged = true;                    // false: Ceres stopped at its iteration limit
 };
 
 // Closed-form algebraic ellipsoid fit of the used pose means: m9 (general quadric, K
@@ -52,9 +58,12 @@ Result<FitOutput> refine_known(const FitProblem& p, const Eigen::VectorXd& theta
 
 // Directions g_i/‖g_i‖ of the calibrated pose means under θ.
 std::vector<Eigen::Vector3d> directions_from(const FitProblem& p, const Eigen::VectorXd& theta);
-// σ of ‖a_i‖ − g from the pose-mean noise: √(dᵀ A Σ Aᵀ d / n).
-std::vector<double> radial_sigma(const FitProblem& p, const Eigen::VectorXd& theta);
+// σ of ‖a_i‖ − g from the pose-mean noise: √(dᵀ A Σ Aᵀ d / n), plus the floor σ_p² when `with_floor`.
+std::vector<double> radial_sigma(const FitProblem& p, const Eigen::VectorXd& theta, bool with_floor = false);
 // Whitening L_i with L_iᵀ L_i = n_i Σ_i⁻¹.
 Eigen::Matrix3d whitening(const Eigen::Matrix3d& cov, int n);
+// Whitening of pose i's mean including the floor: (Σ_i/n_i + σ_p² M Mᵀ)⁻¹ = Lᵀ L,
+// M = (∂a/∂u)⁻¹ at p.floor_theta (input units per m/s²).
+Eigen::Matrix3d pose_whitening(const FitProblem& p, std::size_t i);
 
 }  // namespace calib::solver::detail

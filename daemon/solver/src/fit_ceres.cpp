@@ -1,9 +1,9 @@
 // Iterative fits with Ceres Levenberg–Marquardt.
-//  * autocal: min_θ Σ_i ρ(w_i² (‖a_i(θ)‖ − g)²), w_i = 1/σ_r,i (radial noise of pose i at the
-//    start point), ρ = identity or Cauchy; with the robust loss, poses whose normalised
+//  * autocal: min_θ Σ_i ρ(w_i² (‖a_i(θ)‖ − g)²), w_i = 1/√(σ_r,i² + σ_p²) (radial noise of pose i
+//    at the start point plus the per-pose floor), ρ = identity or Cauchy; with the robust loss, poses whose normalised
 //    residual exceeds 5 robust σ are flagged as outliers.
 //  * mle: unknowns θ and a unit vector d_i per pose (SphereManifold<3>); residual
-//    L_i (ũ_i + q∘ũ_i² − K(T_i)⁻¹ g d_i), L_iᵀ L_i = n_i Σ_i⁻¹ (the (1 + 2qũ) factor of the
+//    L_i (ũ_i + q∘ũ_i² − K(T_i)⁻¹ g d_i), L_iᵀ L_i = (Σ_i/n_i + σ_p² M Mᵀ)⁻¹ (the (1 + 2qũ) factor of the
 //    noise propagation is neglected: q ũ ≪ 1).
 //  * known refinement: the mle residual with d_i held constant.
 // Inputs are validated by solve() before any Ceres problem is built.
@@ -81,7 +81,7 @@ Result<FitOutput> fit_autocal(const FitProblem& p, const Eigen::VectorXd& theta0
   FitOutput out;
   out.theta = theta0;
   out.outlier.assign(p.poses.size(), false);
-  const std::vector<double> sigma = radial_sigma(p, theta0);
+  const std::vector<double> sigma = radial_sigma(p, theta0, true);
   auto run = [&](double cauchy_scale) -> Result<int> {
     ceres::Problem problem;
     for (std::size_t i = 0; i < p.poses.size(); ++i) {
@@ -96,6 +96,7 @@ Result<FitOutput> fit_autocal(const FitProblem& p, const Eigen::VectorXd& theta0
     ceres::Solver::Summary summary;
     ceres::Solve(solver_options(p.max_iterations), &problem, &summary);
     if (auto ok = check_summary(summary, out.theta); !ok) return std::unexpected(ok.error());
+    out.converged = summary.termination_type == ceres::CONVERGENCE;
     return static_cast<int>(summary.iterations.size());
   };
   auto it = run(0.0);
@@ -135,7 +136,7 @@ Result<FitOutput> fit_with_directions(const FitProblem& p, const Eigen::VectorXd
   for (std::size_t i = 0; i < p.poses.size(); ++i) {
     if (!(p.use.empty() || p.use[i])) continue;
     auto* cost = new ceres::DynamicAutoDiffCostFunction<DirectionResidual, kStride>(new DirectionResidual{
-        &p.layout, p.poses[i].mean, p.dtemp[i], p.g_mps2, whitening(p.cov[i], p.poses[i].n)});
+        &p.layout, p.poses[i].mean, p.dtemp[i], p.g_mps2, pose_whitening(p, i)});
     cost->AddParameterBlock(p.layout.size);
     cost->AddParameterBlock(3);
     cost->SetNumResiduals(3);
@@ -149,6 +150,7 @@ Result<FitOutput> fit_with_directions(const FitProblem& p, const Eigen::VectorXd
   ceres::Solve(solver_options(p.max_iterations), &problem, &summary);
   if (auto ok = check_summary(summary, out.theta); !ok) return std::unexpected(ok.error());
   out.iterations = static_cast<int>(summary.iterations.size());
+  out.converged = summary.termination_type == ceres::CONVERGENCE;
   for (auto& d : out.directions) d.normalize();
   return out;
 }

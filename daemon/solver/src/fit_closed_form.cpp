@@ -3,7 +3,7 @@
 //    a quadric. Fit xᵀAx + 2Bᵀx = 1 linearly on normalised means x, recover b = −A⁻¹B and
 //    KᵀK, then K lower-triangular by a reversed Cholesky factorisation (the m9 gauge).
 //  * Known orientations: ū_i = b + M g d_i with M = K⁻¹ is linear in (M, b); weighted by
-//    n_i Σ_i⁻¹ this generalised least squares is the maximum-likelihood estimate.
+//    (Σ_i/n_i + σ_p² M Mᵀ)⁻¹ this generalised least squares is the maximum-likelihood estimate.
 //  * Six-position (IEEE 1293): from the poses at ±g on each axis, b = mean of the pair means
 //    and M's columns (ū₊ − ū₋)/2g; m6 keeps the diagonal only.
 #include <Eigen/Cholesky>
@@ -105,7 +105,7 @@ Result<FitOutput> fit_known(const FitProblem& p, const std::vector<Eigen::Vector
       block(r, e) = p.g_mps2 * dirs[i](c);
     }
     block.rightCols<3>().setIdentity();
-    const Eigen::Matrix3d w = whitening(p.cov[i], p.poses[i].n);
+    const Eigen::Matrix3d w = pose_whitening(p, i);
     a.middleRows(3 * row, 3) = w * block;
     y.segment<3>(3 * row) = w * p.poses[i].mean;
     ++row;

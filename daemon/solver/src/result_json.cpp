@@ -111,6 +111,8 @@ json result_to_json(const CalibrationResult& r) {
   j["crlb"] = crlb;
   j["scale_factors"] = vec(r.scale_factors);
   j["misalignment_deg"] = vec(r.misalignment_deg);
+  j["scale_factors_std"] = vec(r.scale_factors_std);
+  j["misalignment_deg_std"] = vec(r.misalignment_deg_std);
   j["parameter_names"] = r.parameter_names;
   json cov = json::array();
   for (Eigen::Index i = 0; i < r.covariance.rows(); ++i) {
@@ -122,7 +124,7 @@ json result_to_json(const CalibrationResult& r) {
   json poses = json::array();
   for (const auto& p : r.poses)
     poses.push_back({{"mean", vec(p.mean)}, {"n", p.n}, {"residual", num(p.residual_mps2)},
-                     {"outlier", p.outlier}});
+                     {"outlier", p.outlier}, {"z", num(p.z)}});
   j["poses"] = poses;
   j["rms_norm_error_before"] = num(r.rms_norm_error_before);
   j["rms_norm_error_after"] = num(r.rms_norm_error_after);
@@ -135,6 +137,13 @@ json result_to_json(const CalibrationResult& r) {
   j["condition_number"] = num(r.condition_number);
   j["solve_time_s"] = num(r.solve_time_s);
   j["iterations"] = r.iterations;
+  j["error_floor_mg"] = num(r.error_floor_mg);
+  j["error_floor_significant"] = r.error_floor_significant;
+  j["predicted_error_mg"] = num(r.predicted_error_mg);
+  j["tolerance_mg"] = num(r.tolerance_mg);
+  j["outlier_z_bound"] = num(r.outlier_z_bound);
+  j["converged"] = r.converged;
+  if (!r.suggested_model.empty()) j["suggested_model"] = r.suggested_model;
   j["accepted"] = r.accepted;
   j["reasons"] = reasons(r.reasons);
   j["warnings"] = reasons(r.warnings);
@@ -187,7 +196,9 @@ Result<CalibrationResult> result_from_json(const json& j) {
     };
     for (auto res : {opt_mat(j, "matrix_std", r.matrix_std), opt_vec(j, "bias_std", r.bias_std),
                      opt_vec(j, "scale_factors", r.scale_factors),
-                     opt_vec(j, "misalignment_deg", r.misalignment_deg)})
+                     opt_vec(j, "misalignment_deg", r.misalignment_deg),
+                     opt_vec(j, "scale_factors_std", r.scale_factors_std),
+                     opt_vec(j, "misalignment_deg_std", r.misalignment_deg_std)})
       if (!res) return std::unexpected(res.error());
     r.has_quadratic = j.contains("quadratic");
     if (r.has_quadratic) {
@@ -244,6 +255,7 @@ Result<CalibrationResult> result_from_json(const json& j) {
         pr.residual_mps2 = p.contains("residual") && p["residual"].is_number() ? p["residual"].get<double>()
                                                                                 : std::numeric_limits<double>::quiet_NaN();
         pr.outlier = p.value("outlier", false);
+        pr.z = p.contains("z") && p["z"].is_number() ? p["z"].get<double>() : std::numeric_limits<double>::quiet_NaN();
         r.poses.push_back(pr);
       }
     }
@@ -255,7 +267,11 @@ Result<CalibrationResult> result_from_json(const json& j) {
                             std::pair{"residual_threshold_mps2", &r.residual_threshold_mps2},
                             std::pair{"chi2_scale", &r.chi2_scale},
                             std::pair{"condition_number", &r.condition_number},
-                            std::pair{"solve_time_s", &r.solve_time_s}}) {
+                            std::pair{"solve_time_s", &r.solve_time_s},
+                            std::pair{"error_floor_mg", &r.error_floor_mg},
+                            std::pair{"predicted_error_mg", &r.predicted_error_mg},
+                            std::pair{"tolerance_mg", &r.tolerance_mg},
+                            std::pair{"outlier_z_bound", &r.outlier_z_bound}}) {
       auto v = read_num(j, key, false, nan);
       if (!v) return std::unexpected(v.error());
       *dst = *v;
@@ -263,6 +279,9 @@ Result<CalibrationResult> result_from_json(const json& j) {
     r.redundancy = j.value("redundancy", 0);
     r.iterations = j.value("iterations", 0);
     r.orientations_known = j.value("orientations_known", false);
+    r.error_floor_significant = j.value("error_floor_significant", false);
+    r.converged = j.value("converged", true);
+    r.suggested_model = j.value("suggested_model", std::string());
     if (!j.contains("accepted") || !j["accepted"].is_boolean())
       return fail(ErrorCode::kInvalidArgument, "missing boolean field 'accepted'");
     r.accepted = j["accepted"].get<bool>();

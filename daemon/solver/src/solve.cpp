@@ -1,5 +1,7 @@
 // solve(): runs one method for one model of a = K(T)·(ũ + q∘ũ²), ũ = u − b(T) on pose means,
 // then attaches residuals, uncertainty, leave-one-pose-out error and the verdict.
+// With estimate_floor the fit alternates with the REML estimate of the per-pose error floor σ_p
+// (error_floor.hpp) until σ_p settles; a floor of 0 leaves the white-noise fit untouched.
 //
 // Known orientations (known, six-position) come from PoseWindow::gravity_dir or, when absent,
 // from the nearest of ±x, ±y, ±z of the pose direction under an ellipsoid pre-fit; poses farther
@@ -13,6 +15,7 @@
 #include <limits>
 #include <numbers>
 
+#include "error_floor.hpp"
 #include "steps.hpp"
 
 namespace calib::solver {
@@ -70,15 +73,40 @@ KnownDirections known_directions(const FitProblem& p, const SolveOptions& opt) {
   return k;
 }
 
-void fill_readable(const Eigen::Matrix3d& k, CalibrationResult& r) {
+// Readable form of K: scale factors 1/‖row j of K⁻¹‖ and non-orthogonality (xy, xz, yz).
+Eigen::Matrix<double, 6, 1> readable(const Eigen::Matrix3d& k) {
   // Rows of M = K⁻¹ are the sensitive axes (input units per m/s²) in the calibrated frame.
   const Eigen::Matrix3d m = k.inverse();
-  for (int j = 0; j < 3; ++j) r.scale_factors(j) = 1.0 / m.row(j).norm();
+  Eigen::Matrix<double, 6, 1> v;
+  for (int j = 0; j < 3; ++j) v(j) = 1.0 / m.row(j).norm();
   auto nonorth = [&](int a, int b) {
     const double c = m.row(a).normalized().dot(m.row(b).normalized());
     return 90.0 - std::acos(std::clamp(c, -1.0, 1.0)) * 180.0 / std::numbers::pi;
   };
-  r.misalignment_deg = Eigen::Vector3d(nonorth(0, 1), nonorth(0, 2), nonorth(1, 2));
+  v.tail<3>() << nonorth(0, 1), nonorth(0, 2), nonorth(1, 2);
+  return v;
+}
+
+// Values and 1σ (first-order propagation of the K block of the covariance, central differences).
+void fill_readable(const ModelLayout& l, CalibrationResult& r) {
+  const Eigen::Matrix<double, 6, 1> v = readable(r.matrix);
+  r.scale_factors = v.head<3>();
+  r.misalignment_deg = v.tail<3>();
+  const auto entries = l.k_entries();
+  Eigen::MatrixXd jac(6, l.k_count);
+  for (int e = 0; e < l.k_count; ++e) {
+    const auto [row, col] = entries[static_cast<std::size_t>(e)];
+    const double h = 1e-6 * std::max(std::abs(r.matrix(row, col)), r.matrix.diagonal().cwiseAbs().maxCoeff());
+    Eigen::Matrix3d kp = r.matrix, km = r.matrix;
+    kp(row, col) += h;
+    km(row, col) -= h;
+    jac.col(e) = (readable(kp) - readable(km)) / (2.0 * h);
+  }
+  if (r.covariance.rows() < l.k_count) return;
+  const Eigen::MatrixXd c = jac * r.covariance.topLeftCorner(l.k_count, l.k_count) * jac.transpose();
+  const Eigen::VectorXd sd = c.diagonal().cwiseMax(0.0).cwiseSqrt();
+  r.scale_factors_std = sd.head<3>();
+  r.misalignment_deg_std = sd.tail<3>();
 }
 
 double rms_before(std::span<const PoseWindow> poses, const SolveOptions& opt) {
@@ -142,6 +170,25 @@ Result<CalibrationResult> solve(std::span<const PoseWindow> poses, const SolveOp
   }
   auto fit = run_method(p, opt, dirs, nullptr);
   if (!fit) return std::unexpected(fit.error());
+  const bool known = needs_directions(opt.method);
+  auto fit_use = [&](const FitOutput& f) {
+    std::vector<bool> u(poses.size(), true);
+    for (std::size_t i = 0; i < poses.size(); ++i) u[i] = (p.use.empty() || p.use[i]) && !f.outlier[i];
+    return u;
+  };
+  if (opt.estimate_floor) {
+    // Alternate REML floor and weighted fit until the floor settles (σ_p = 0: today's fit).
+    for (int it = 0; it < 5; ++it) {
+      const double t = reml_floor_var(residual_system(p, *fit, known, fit_use(*fit)));
+      if (std::abs(t - p.floor_var) <= 1e-3 * std::max(t, p.floor_var)) break;
+      p.floor_var = t;
+      p.floor_theta = fit->theta;
+      const Eigen::VectorXd start = fit->theta;
+      auto refit = run_method(p, opt, dirs, &start);
+      if (!refit) return std::unexpected(refit.error());
+      fit = std::move(refit);
+    }
+  }
 
   CalibrationResult r;
   r.model = opt.model;
@@ -162,7 +209,6 @@ Result<CalibrationResult> solve(std::span<const PoseWindow> poses, const SolveOp
   }
   r.parameter_names = l.names();
   r.iterations = fit->iterations;
-  fill_readable(r.matrix, r);
 
   double ss = 0.0;
   int used = 0;
@@ -181,10 +227,21 @@ Result<CalibrationResult> solve(std::span<const PoseWindow> poses, const SolveOp
   r.rms_norm_error_after = std::sqrt(ss / std::max(used, 1));
   r.rms_norm_error_before = rms_before(poses, opt);
   attach_uncertainty(p, *fit, r.orientations_known, r);
+  fill_readable(l, r);
+  {
+    // Outlier statistics with the robust floor (one bad pose cannot hide by inflating σ_p).
+    const ResidualSystem sys = residual_system(p, *fit, known, fit_use(*fit));
+    const std::vector<double> q = studentised_statistics(sys, robust_floor_var(sys));
+    for (std::size_t k = 0; k < sys.pose.size(); ++k) r.poses[sys.pose[k]].z = std::sqrt(q[k]);
+    r.outlier_z_bound = std::sqrt(outlier_bound(sys.block));
+  }
+  r.converged = fit->converged;
+  r.tolerance_mg = opt.tolerance_mg;
 
   r.lopo_rms_mps2 = opt.compute_lopo ? leave_one_pose_out(p, opt, dirs, *fit)
                                      : std::numeric_limits<double>::quiet_NaN();
   attach_verdict(poses, opt, fit->directions, p.use, r);
+  if (opt.advise_models && r.error_floor_significant && opt.compute_lopo) attach_model_advice(poses, opt, r);
   if (not_canonical > 0)
     r.warnings.push_back({"poses_not_canonical",
                           fmt::format("{} pose(s) farther than {:.0f}° from every canonical axis were left out of "

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <fmt/format.h>
 #include <limits>
+#include <numbers>
 
 namespace calib::solver {
 namespace {
@@ -29,8 +30,8 @@ Result<void> check_recording(const Recording& rec) {
   for (std::size_t i = 0; i < rec.accel.size(); ++i) {
     if (!rec.accel[i].allFinite() || !std::isfinite(rec.t_s[i]))
       return fail(ErrorCode::kInvalidArgument, fmt::format("sample {} is not finite", i));
-    if (i > 0 && !(rec.t_s[i] > rec.t_s[i - 1]))
-      return fail(ErrorCode::kInvalidArgument, fmt::format("time does not increase at sample {}", i));
+    if (i > 0 && rec.t_s[i] < rec.t_s[i - 1])
+      return fail(ErrorCode::kInvalidArgument, fmt::format("time goes backwards at sample {}", i));
   }
   return {};
 }
@@ -62,31 +63,120 @@ bool interval_saturated(const Recording& rec, std::size_t a, std::size_t b, cons
   return false;
 }
 
+// Rows equal to the previous row on all three axes, collapsed to the first of each run.
+Recording collapse_repeats(const Recording& rec) {
+  Recording out;
+  for (std::size_t i = 0; i < rec.accel.size(); ++i) {
+    if (i > 0 && rec.accel[i] == rec.accel[i - 1]) continue;
+    out.t_s.push_back(rec.t_s[i]);
+    out.accel.push_back(rec.accel[i]);
+    if (!rec.temp_c.empty()) out.temp_c.push_back(rec.temp_c[i]);
+  }
+  return out;
+}
+
+PoseWindow window_stats(const Recording& rec, std::size_t a, std::size_t b, const Eigen::Vector3d& ref) {
+  PoseWindow w;
+  w.n = static_cast<int>(b + 1 - a);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (std::size_t i = a; i <= b; ++i) sum += rec.accel[i] - ref;
+  const Eigen::Vector3d mc = sum / w.n;
+  Eigen::Matrix3d c = Eigen::Matrix3d::Zero();
+  for (std::size_t i = a; i <= b; ++i) {
+    const Eigen::Vector3d x = rec.accel[i] - ref - mc;
+    c += x * x.transpose();
+  }
+  w.mean = mc + ref;
+  w.cov = w.n > 1 ? Eigen::Matrix3d(c / (w.n - 1)) : Eigen::Matrix3d::Zero();
+  w.t_start_s = rec.t_s[a];
+  w.t_end_s = rec.t_s[b];
+  w.temp_c = std::numeric_limits<double>::quiet_NaN();
+  if (!rec.temp_c.empty()) {
+    double t = 0.0;
+    for (std::size_t i = a; i <= b; ++i) t += rec.temp_c[i];
+    w.temp_c = t / w.n;
+  }
+  return w;
+}
+
+Eigen::Vector3d span_mean(const Recording& rec, std::size_t a, std::size_t b) {
+  Eigen::Vector3d s = Eigen::Vector3d::Zero();
+  for (std::size_t i = a; i < b; ++i) s += rec.accel[i] - rec.accel[a];
+  return rec.accel[a] + s / static_cast<double>(b - a);
+}
+
+// [a, b] split in halves until the mean of its first and last fifth agree within the tilt
+// limit (tilt_units) or significance (6σ of the difference), or halves would be shorter than min_s.
+void split_tilted(const Recording& rec, std::size_t a, std::size_t b, double tilt_units, double noise_var,
+                  double min_s, int depth, std::vector<std::pair<std::size_t, std::size_t>>& out) {
+  if (rec.t_s[b] - rec.t_s[a] < min_s) return;
+  const std::size_t edge = std::max<std::size_t>(3, (b + 1 - a) / 5);
+  if (depth >= 4 || 2 * edge > b + 1 - a) {
+    out.emplace_back(a, b);
+    return;
+  }
+  const double d = (span_mean(rec, b + 1 - edge, b + 1) - span_mean(rec, a, a + edge)).norm();
+  if (d <= tilt_units || d <= 6.0 * std::sqrt(2.0 * noise_var / static_cast<double>(edge))) {
+    out.emplace_back(a, b);
+    return;
+  }
+  const std::size_t mid = a + (b - a) / 2;
+  if (rec.t_s[mid] - rec.t_s[a] < min_s || rec.t_s[b] - rec.t_s[mid + 1] < min_s) {
+    out.emplace_back(a, b);  // halves would be too short: the shortest piece that still counts
+    return;
+  }
+  split_tilted(rec, a, mid, tilt_units, noise_var, min_s, depth + 1, out);
+  split_tilted(rec, mid + 1, b, tilt_units, noise_var, min_s, depth + 1, out);
+}
+
 }  // namespace
 
-Result<DetectionReport> detect_static(const Recording& rec, const StaticDetectorOptions& opt) {
-  if (auto ok = check_recording(rec); !ok) return std::unexpected(ok.error());
+Result<DetectionReport> detect_static(const Recording& input, const StaticDetectorOptions& opt) {
+  if (auto ok = check_recording(input); !ok) return std::unexpected(ok.error());
   if (!(opt.window_s > 0.0) || !(opt.threshold_multiplier > 0.0) || !(opt.min_still_s >= 0.0) ||
       !(opt.trim_s >= 0.0) || !(opt.gap_factor > 1.0))
     return fail(ErrorCode::kInvalidArgument, "static detector options out of range");
   DetectionReport rep;
+  rep.rows = input.accel.size();
+  std::size_t repeats = 0;
+  for (std::size_t i = 1; i < input.accel.size(); ++i) repeats += input.accel[i] == input.accel[i - 1] ? 1 : 0;
+  Recording collapsed;
+  const bool collapse = opt.collapse_repeats && 2 * repeats > input.accel.size();
+  if (collapse) collapsed = collapse_repeats(input);
+  const Recording& rec = collapse ? collapsed : input;
   const std::size_t n = rec.accel.size();
+  rep.distinct = n;
+  rep.repeat_factor = static_cast<double>(rep.rows) / static_cast<double>(std::max<std::size_t>(n, 1));
   if (n < 3) return fail(ErrorCode::kInsufficientData, "the recording is too short");
   std::vector<double> dts;
   dts.reserve(n - 1);
   for (std::size_t i = 1; i < n; ++i) dts.push_back(rec.t_s[i] - rec.t_s[i - 1]);
   rep.median_dt_s = quantile(dts, 0.5);
+  {
+    // Typical spacing: mean with every spacing clipped at 10 × max(median, mean), so that gaps do
+    // not count and bursty stamps (a tiny median, the mean carrying the true rate) do.
+    double mean = 0.0;
+    for (double d : dts) mean += d;
+    mean /= static_cast<double>(dts.size());
+    const double clip = 10.0 * std::max(rep.median_dt_s, mean);
+    double s = 0.0;
+    for (double d : dts) s += std::min(d, clip);
+    rep.mean_dt_s = s / static_cast<double>(dts.size());
+  }
+  if (!(rep.mean_dt_s > 0.0)) return fail(ErrorCode::kInvalidArgument, "every sample has the same time stamp");
+  rep.update_rate_hz = 1.0 / rep.mean_dt_s;
+  const double gap_s = opt.gap_factor * rep.mean_dt_s;
   std::vector<Segment> segments;
   std::size_t seg_begin = 0;
   for (std::size_t i = 1; i < n; ++i) {
-    if (dts[i - 1] > opt.gap_factor * rep.median_dt_s) {
+    if (dts[i - 1] > gap_s) {
       segments.push_back({seg_begin, i});
       seg_begin = i;
       ++rep.gaps;
     }
   }
   segments.push_back({seg_begin, n});
-  const auto h = static_cast<std::size_t>(std::max(2.0, std::round(0.5 * opt.window_s / rep.median_dt_s)));
+  const auto h = static_cast<std::size_t>(std::max(2.0, std::round(0.5 * opt.window_s / rep.mean_dt_s)));
 
   // Prefix sums of centred values, squares and squared differences.
   const Eigen::Vector3d ref = rec.accel[0];
@@ -120,6 +210,10 @@ Result<DetectionReport> detect_static(const Recording& rec, const StaticDetector
     lo = lo.cwiseMin(u);
     hi = hi.cwiseMax(u);
   }
+  // Tilt limit in input units: max_tilt_deg of the gravity vector, whose size is half the widest
+  // span an axis covers in a calibration recording.
+  const double g_units = 0.5 * (hi - lo).maxCoeff();
+  const double tilt_units = g_units * opt.max_tilt_deg * std::numbers::pi / 180.0;
   std::size_t k = 0;
   while (k < n) {
     if (!(var[k] <= rep.threshold)) {
@@ -127,7 +221,7 @@ Result<DetectionReport> detect_static(const Recording& rec, const StaticDetector
       continue;
     }
     std::size_t e = k;
-    while (e + 1 < n && var[e + 1] <= rep.threshold && dts[e] <= opt.gap_factor * rep.median_dt_s) ++e;
+    while (e + 1 < n && var[e + 1] <= rep.threshold && dts[e] <= gap_s) ++e;
     // Centres [k, e] have quiet windows, so the quiet span is [k − h, e + h]; trim it by trim_s.
     const std::size_t first = k - h, last = e + h;
     std::size_t a = first, b = last;
@@ -139,27 +233,10 @@ Result<DetectionReport> detect_static(const Recording& rec, const StaticDetector
       ++rep.saturated_intervals;
       continue;
     }
-    PoseWindow w;
-    w.n = static_cast<int>(b + 1 - a);
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    for (std::size_t i = a; i <= b; ++i) sum += rec.accel[i] - ref;
-    const Eigen::Vector3d mc = sum / w.n;
-    Eigen::Matrix3d c = Eigen::Matrix3d::Zero();
-    for (std::size_t i = a; i <= b; ++i) {
-      const Eigen::Vector3d x = rec.accel[i] - ref - mc;
-      c += x * x.transpose();
-    }
-    w.mean = mc + ref;
-    w.cov = w.n > 1 ? Eigen::Matrix3d(c / (w.n - 1)) : Eigen::Matrix3d::Zero();
-    w.t_start_s = rec.t_s[a];
-    w.t_end_s = rec.t_s[b];
-    w.temp_c = std::numeric_limits<double>::quiet_NaN();
-    if (!rec.temp_c.empty()) {
-      double t = 0.0;
-      for (std::size_t i = a; i <= b; ++i) t += rec.temp_c[i];
-      w.temp_c = t / w.n;
-    }
-    rep.poses.push_back(w);
+    std::vector<std::pair<std::size_t, std::size_t>> pieces;
+    split_tilted(rec, a, b, tilt_units, rep.noise_variance, opt.min_still_s, 0, pieces);
+    if (pieces.size() != 1 || pieces.front() != std::pair{a, b}) ++rep.tilted_intervals;
+    for (auto [pa, pb] : pieces) rep.poses.push_back(window_stats(rec, pa, pb, ref));
   }
   return rep;
 }

@@ -50,3 +50,79 @@ TEST(CsvRecording, ReadsAFile) {
 
 }  // namespace
 }  // namespace calib::solver_io
+
+namespace calib::solver_io {
+namespace {
+
+TEST(CsvFormats, SeparatorsBomAndHeaderSpellings) {
+  const char* files[] = {
+      "\xEF\xBB\xBFtime;x;y;z\r\n0;1;2;3\r\n0.01;4;5;6\r\n\r\n",
+      "timestamp\taccelX\taccelY\taccelZ\n0\t1\t2\t3\n0.01\t4\t5\t6\n",
+      "\"T\",\"AccX\",\"AccY\",\"AccZ\"\n0,1,2,3\n0.01,4,5,6\n   \n",
+      "t  acc_x  acc_y  acc_z\n0 1 2 3\n0.01   4 5 6\n",
+      "Fs,100\nLogging Type,0\nax,ay,az,gx,gy,gz\n1,2,3,0,0,0\n4,5,6,0,0,0\n",
+  };
+  for (const char* text : files) {
+    auto r = parse_csv(text);
+    ASSERT_TRUE(r.has_value()) << text << ": " << r.error().message;
+    ASSERT_EQ(r->rec.accel.size(), 2u) << text;
+    EXPECT_EQ(r->rec.accel[1], Eigen::Vector3d(4, 5, 6)) << text;
+    EXPECT_NEAR(r->rec.t_s[1], 0.01, 1e-12) << text;
+  }
+  EXPECT_EQ(parse_csv(files[0])->info.separator, ';');
+  EXPECT_EQ(parse_csv(files[1])->info.separator, '\t');
+  EXPECT_EQ(parse_csv(files[3])->info.separator, ' ');
+  EXPECT_EQ(parse_csv(files[4])->info.time_unit_source, "rate");  // Fs metadata line
+  EXPECT_EQ(parse_csv(files[4])->info.metadata_lines, 2);
+}
+
+TEST(CsvFormats, UnitsFromTheHeaderAndInferredTime) {
+  auto g = parse_csv("t (ms),ax (g),ay (g),az (g)\n0,0,0,1\n10,0,0,1\n20,0,0,1\n");
+  ASSERT_TRUE(g.has_value()) << g.error().message;
+  EXPECT_EQ(g->info.accel_unit, "g");
+  EXPECT_EQ(g->info.time_unit, "ms");
+  EXPECT_EQ(g->info.time_unit_source, "header");
+  EXPECT_NEAR(g->rec.t_s[2], 0.02, 1e-12);
+  auto m = parse_csv("time_s,acc_x_mps2,acc_y_mps2,acc_z_mps2\n0,0,0,9.8\n0.01,0,0,9.8\n");
+  ASSERT_TRUE(m.has_value()) << m.error().message;
+  EXPECT_EQ(m->info.accel_unit, "mps2");
+  auto mg = parse_csv("t,x [mg],y [mg],z [mg]\n0,0,0,1000\n0.01,0,0,1000\n");
+  ASSERT_TRUE(mg.has_value());
+  EXPECT_TRUE(mg->info.accel_from_mg);
+  EXPECT_DOUBLE_EQ(mg->rec.accel[0](2), 1.0);
+  // A time column in milliseconds without a unit: 10 ms spacing is inferred, not 10 s.
+  auto ms = parse_csv("t,ax,ay,az\n0,1,2,3\n10,1,2,3\n20,1,2,3\n30,1,2,3\n");
+  ASSERT_TRUE(ms.has_value());
+  EXPECT_EQ(ms->info.time_unit, "ms");
+  EXPECT_EQ(ms->info.time_unit_source, "inferred");
+  EXPECT_NEAR(ms->rec.t_s[3], 0.03, 1e-12);
+  auto us = parse_csv("t,ax,ay,az\n1000000,1,2,3\n1002500,1,2,3\n1005000,1,2,3\n");
+  EXPECT_EQ(us->info.time_unit, "us");
+}
+
+TEST(CsvFormats, NoHeaderNoTime) {
+  auto four = parse_csv("0 1 2 3\n0.01 4 5 6\n");
+  ASSERT_TRUE(four.has_value());
+  EXPECT_FALSE(four->info.has_header);
+  EXPECT_EQ(four->rec.accel[1], Eigen::Vector3d(4, 5, 6));
+  EXPECT_FALSE(parse_csv("1,2,3\n4,5,6\n").has_value());  // no time, no rate
+  CsvOptions o;
+  o.rate_hz = 50;
+  auto three = parse_csv("1,2,3\n4,5,6\n", o);
+  ASSERT_TRUE(three.has_value());
+  EXPECT_FALSE(three->info.has_time);
+  EXPECT_DOUBLE_EQ(three->rec.t_s[1], 0.02);
+  EXPECT_FALSE(parse_csv("1,2,3,4,5\n").has_value());  // 5 columns need a header
+}
+
+TEST(CsvFormats, ErrorsNameLineColumnAndName) {
+  auto bad = parse_csv("t;ax;ay;az\n0;1;2;3\n0.01;1;oops;3\n");
+  ASSERT_FALSE(bad.has_value());
+  EXPECT_NE(bad.error().message.find("line 3, column 3 ('ay'): 'oops'"), std::string::npos) << bad.error().message;
+  auto partial = parse_csv("t,ax,ay\n0,1,2\n");
+  ASSERT_FALSE(partial.has_value());
+  EXPECT_NE(partial.error().message.find("not all of ax, ay, az"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace calib::solver_io

@@ -213,12 +213,16 @@ TEST(Methods, RobustLossFlagsAnOutlierPose) {
   EXPECT_EQ(flagged, 1);
   expect_recovers(*r, s.truth);
   ASSERT_FALSE(r->warnings.empty());
-  // Without the robust loss the bad pose drags the fit and the verdict is a rejection.
+  // Without the robust loss the bad pose is named by the externally studentised residual (the
+  // robust floor keeps it from hiding behind an inflated σ_p) and the verdict is a rejection.
   opt.robust = false;
   auto plain = solve(s.poses, opt);
   ASSERT_TRUE(plain.has_value());
   EXPECT_FALSE(plain->accepted);
-  EXPECT_EQ(plain->reasons.front().code, "residual_rms_high");
+  ASSERT_FALSE(plain->reasons.empty());
+  EXPECT_EQ(plain->reasons.front().code, "pose_outlier");
+  EXPECT_NE(plain->reasons.front().detail.find("pose 5 "), std::string::npos) << plain->reasons.front().detail;
+  EXPECT_GT(plain->poses[5].z, plain->outlier_z_bound);
 }
 
 TEST(Methods, ScaleImplausibleAgainstNominal) {

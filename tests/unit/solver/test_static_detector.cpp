@@ -60,10 +60,15 @@ TEST(StaticDetector, NoIntervalSpansASampleGap) {
   EXPECT_GT(rep->poses[1].t_start_s, 5.0);
 }
 
-TEST(StaticDetector, RejectsNonIncreasingTime) {
+TEST(StaticDetector, RejectsTimeGoingBackwardsButKeepsEqualStamps) {
   auto rec = solver_test::make_recording(truth(), solver_sim::pose_plan(6), kG, 5.0, 100, 3.0, 1.0, 8);
-  rec.t_s[50] = rec.t_s[49];
-  EXPECT_EQ(detect_static(rec, {}).error().code, ErrorCode::kInvalidArgument);
+  rec.t_s[50] = rec.t_s[49];  // host stamps: two rows received together
+  EXPECT_TRUE(detect_static(rec, {}).has_value());
+  rec.t_s[50] = rec.t_s[49] - 0.001;
+  auto bad = detect_static(rec, {});
+  ASSERT_FALSE(bad.has_value());
+  EXPECT_EQ(bad.error().code, ErrorCode::kInvalidArgument);
+  EXPECT_NE(bad.error().message.find("sample 50"), std::string::npos);
 }
 
 TEST(StaticDetector, AveragesTemperature) {
@@ -86,6 +91,97 @@ TEST(StaticDetector, EndToEndCalibratesASimulatedRecording) {
   ASSERT_TRUE(r.has_value()) << r.error().message;
   EXPECT_TRUE(r->accepted);
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(r->bias(i), t.b(i), 5 * r->bias_std(i));
+}
+
+}  // namespace
+}  // namespace calib::solver
+
+namespace calib::solver {
+namespace {
+
+// Every still pose found once, with a mean within 6σ of the truth.
+void expect_poses(const DetectionReport& rep, const std::vector<Eigen::Vector3d>& dirs, double noise) {
+  ASSERT_EQ(rep.poses.size(), dirs.size());
+  const solver_sim::Truth t = truth();
+  const Eigen::Matrix3d m = t.k.inverse();
+  for (std::size_t i = 0; i < dirs.size(); ++i) {
+    const Eigen::Vector3d expected = m * (kG * dirs[i]) + t.b;
+    EXPECT_LT((rep.poses[i].mean - expected).norm(), 6.0 * noise / std::sqrt(rep.poses[i].n)) << i;
+  }
+}
+
+TEST(StaticDetectorLoggers, RowsRepeatedFourTimes) {
+  // A logger writing at 400 rows/s from a sensor updating at 100 Hz: every update appears 4×.
+  const auto dirs = solver_sim::pose_plan(12);
+  const auto src = solver_test::make_recording(truth(), dirs, kG, 20.0, 100, 4.0, 1.5, 21);
+  Recording rec;
+  for (std::size_t i = 0; i < src.accel.size(); ++i)
+    for (int k = 0; k < 4; ++k) {
+      rec.t_s.push_back(src.t_s[i] + 0.0025 * k);
+      rec.accel.push_back(src.accel[i]);
+    }
+  auto rep = detect_static(rec, {});
+  ASSERT_TRUE(rep.has_value()) << rep.error().message;
+  EXPECT_NEAR(rep->repeat_factor, 4.0, 0.01);
+  EXPECT_NEAR(rep->update_rate_hz, 100.0, 1.0);
+  EXPECT_NEAR(rep->noise_variance, 3 * 20.0 * 20.0, 0.3 * 3 * 20.0 * 20.0);  // from distinct updates
+  expect_poses(*rep, dirs, 20.0);
+  for (const auto& p : rep->poses) EXPECT_LE(p.n, 400);  // distinct samples, not rows
+  StaticDetectorOptions keep;
+  keep.collapse_repeats = false;
+  auto raw = detect_static(rec, keep);
+  ASSERT_TRUE(raw.has_value());
+  EXPECT_LT(raw->noise_variance, 0.5 * rep->noise_variance);  // what collapsing repairs
+}
+
+TEST(StaticDetectorLoggers, BurstyHostTimestamps) {
+  // Host receive stamps: samples arrive in bursts of 1–4 stamped 0.2 ms apart, spacing 0.2 to
+  // ~40 ms (median ≈ 0.2 ms), mean 10 ms.
+  const auto dirs = solver_sim::pose_plan(12);
+  auto rec = solver_test::make_recording(truth(), dirs, kG, 20.0, 100, 4.0, 1.5, 22);
+  std::mt19937_64 rng(5);
+  std::uniform_int_distribution<int> burst(1, 4);
+  for (std::size_t i = 0; i < rec.t_s.size();) {
+    const std::size_t e = std::min(rec.t_s.size(), i + static_cast<std::size_t>(burst(rng)));
+    for (std::size_t k = i; k < e; ++k) rec.t_s[k] = rec.t_s[e - 1] + 0.0002 * static_cast<double>(k - i);
+    i = e;
+  }
+  auto rep = detect_static(rec, {});
+  ASSERT_TRUE(rep.has_value()) << rep.error().message;
+  EXPECT_EQ(rep->gaps, 0);
+  EXPECT_NEAR(rep->mean_dt_s, 0.01, 0.002);
+  expect_poses(*rep, dirs, 20.0);
+}
+
+TEST(StaticDetectorLoggers, TapsAtPoseStartAndEnd) {
+  // The operator's hand taps the sensor 0.3 s after it comes to rest and 0.3 s before it moves.
+  const auto dirs = solver_sim::pose_plan(12);
+  auto rec = solver_test::make_recording(truth(), dirs, kG, 20.0, 100, 5.0, 1.5, 23);
+  const std::size_t pose_len = 500, move_len = 150;
+  for (std::size_t p = 0; p < dirs.size(); ++p) {
+    const std::size_t start = p * (pose_len + move_len);
+    for (std::size_t at : {start + 30, start + pose_len - 30})
+      for (std::size_t k = 0; k < 3 && at + k < rec.accel.size(); ++k) rec.accel[at + k] += Eigen::Vector3d(4000, -3000, 6000);
+  }
+  auto rep = detect_static(rec, {});
+  ASSERT_TRUE(rep.has_value()) << rep.error().message;
+  expect_poses(*rep, dirs, 20.0);
+}
+
+TEST(StaticDetectorLoggers, SlowTiltIsSplit) {
+  // One pose tilts by 5° over its 6 s: the interval is split so that no piece averages the arc.
+  const auto dirs = solver_sim::pose_plan(6);
+  auto rec = solver_test::make_recording(truth(), dirs, kG, 20.0, 100, 6.0, 1.5, 24);
+  const Eigen::Matrix3d m = truth().k.inverse();
+  for (std::size_t k = 0; k < 600; ++k) {
+    const double angle = 5.0 * M_PI / 180.0 * static_cast<double>(k) / 600.0;
+    const Eigen::Vector3d tilted = Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitY()) * dirs[0];
+    rec.accel[k] += m * (kG * (tilted - dirs[0]));
+  }
+  auto rep = detect_static(rec, {});
+  ASSERT_TRUE(rep.has_value());
+  EXPECT_EQ(rep->tilted_intervals, 1);
+  EXPECT_GT(rep->poses.size(), dirs.size());
 }
 
 }  // namespace

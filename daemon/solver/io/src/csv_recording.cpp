@@ -1,121 +1,253 @@
-// CSV recording reader (see csv_recording.hpp for the format and the failures it survives).
+// CSV recording reader (see csv_recording.hpp for the formats and the failures it survives).
+// One pass over the text read in one go: lines found with memchr, fields split in place,
+// numbers parsed with std::from_chars (no locale, no allocation per field).
 #include "calib/solver_io/csv_recording.hpp"
 
 #include <algorithm>
 #include <array>
 #include <cerrno>
 #include <charconv>
+#include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fmt/format.h>
-#include <cstdio>
 #include <limits>
 #include <memory>
-#include <vector>
+
+#include "csv_header.hpp"
 
 namespace calib::solver_io {
 namespace {
 
-std::string_view trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
-  return s;
-}
-
-std::vector<std::string_view> split(std::string_view line) {
-  std::vector<std::string_view> out;
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t comma = line.find(',', start);
-    out.push_back(trim(line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start)));
-    if (comma == std::string_view::npos) break;
-    start = comma + 1;
-  }
-  return out;
-}
+using namespace detail;
 
 bool parse_double(std::string_view s, double& v) {
   if (s.empty()) return false;
+  if (s.front() == '+') s.remove_prefix(1);
+  const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (ec == std::errc() && ptr == s.data() + s.size()) return true;
   if (s == "nan" || s == "NaN" || s == "NAN") {
     v = std::numeric_limits<double>::quiet_NaN();
     return true;
   }
-  if (s.front() == '+') s.remove_prefix(1);
-  const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-  return ec == std::errc() && ptr == s.data() + s.size();
+  return false;
+}
+
+class Lines {
+ public:
+  explicit Lines(std::string_view text) : text_(text) {
+    if (text_.starts_with("\xEF\xBB\xBF")) text_.remove_prefix(3);  // UTF-8 BOM
+  }
+  // Next non-blank line (without its line end); false at the end.
+  bool next(std::string_view& line) {
+    while (pos_ < text_.size()) {
+      const char* b = text_.data() + pos_;
+      const void* nl = std::memchr(b, '\n', text_.size() - pos_);
+      const std::size_t len = nl ? static_cast<std::size_t>(static_cast<const char*>(nl) - b) : text_.size() - pos_;
+      line = std::string_view(b, len);
+      pos_ += len + 1;
+      ++number_;
+      // A lone CR (old Mac line ends) inside: only the part before it is this line.
+      if (const std::size_t cr = line.find('\r'); cr != std::string_view::npos && cr + 1 < line.size()) {
+        pos_ -= len + 1 - cr - 1;
+        line = line.substr(0, cr);
+      }
+      while (!line.empty() && (line.back() == '\r' || line.back() == ' ' || line.back() == '\t')) line.remove_suffix(1);
+      if (!line.empty()) return true;
+    }
+    return false;
+  }
+  int number() const { return number_; }
+  std::size_t remaining_newlines() const {
+    return static_cast<std::size_t>(std::count(text_.begin() + static_cast<long>(std::min(pos_, text_.size())),
+                                               text_.end(), '\n'));
+  }
+
+ private:
+  std::string_view text_;
+  std::size_t pos_ = 0;
+  int number_ = 0;
+};
+
+bool all_numeric(const std::vector<std::string_view>& f) {
+  double v = 0.0;
+  for (auto s : f)
+    if (!parse_double(s, v)) return false;
+  return !f.empty();
+}
+
+// Columns of a header-less file from its field count (csv_recording.hpp).
+Result<HeaderMap> headerless(std::size_t fields, int line) {
+  HeaderMap h;
+  if (fields == 3 || fields == 6) {
+    h.col = {-1, 0, 1, 2, -1};
+  } else if (fields == 4 || fields == 7) {
+    h.col = {0, 1, 2, 3, -1};
+  } else {
+    return fail(ErrorCode::kInvalidArgument,
+                fmt::format("line {}: no header and {} columns: add a header naming t, ax, ay, az (3 or 6 "
+                            "columns are read as ax ay az [gx gy gz], 4 or 7 as t ax ay az [gx gy gz])",
+                            line, fields));
+  }
+  return h;
+}
+
+double unit_seconds(const std::string& u) {
+  if (u == "ms") return 1e-3;
+  if (u == "us") return 1e-6;
+  if (u == "ns") return 1e-9;
+  return 1.0;
+}
+
+// The time unit that puts the median spacing at a rate between 2 Hz and 20 kHz.
+std::string infer_time_unit(const std::vector<double>& t) {
+  if (t.size() < 3) return "s";
+  std::vector<double> dt;
+  dt.reserve(t.size() - 1);
+  for (std::size_t i = 1; i < t.size(); ++i) dt.push_back(t[i] - t[i - 1]);
+  std::nth_element(dt.begin(), dt.begin() + static_cast<long>(dt.size() / 2), dt.end());
+  const double m = dt[dt.size() / 2];
+  if (!(m > 0.0)) return "s";
+  for (const char* u : {"s", "ms", "us", "ns"}) {
+    const double s = m * unit_seconds(u);
+    if (s >= 5e-5 && s <= 0.5) return u;
+  }
+  return "s";
 }
 
 }  // namespace
 
-Result<solver::Recording> parse_csv_recording(std::string_view text) {
-  std::size_t pos = 0;
-  std::size_t line_no = 0;
-  auto next_line = [&](std::string_view& line) {
-    while (pos < text.size()) {
-      const std::size_t nl = text.find('\n', pos);
-      line = text.substr(pos, nl == std::string_view::npos ? std::string_view::npos : nl - pos);
-      pos = nl == std::string_view::npos ? text.size() : nl + 1;
-      ++line_no;
-      if (!trim(line).empty()) return true;
+Result<CsvRead> parse_csv(std::string_view text, const CsvOptions& opt) {
+  CsvRead out;
+  CsvInfo& info = out.info;
+  Lines lines(text);
+  std::string_view line;
+  std::vector<std::string_view> f;
+  HeaderMap h;
+  // Header, metadata lines before it, or the first data line of a header-less file.
+  bool first_data_pending = false;
+  constexpr int kMaxMetadataLines = 64;
+  while (true) {
+    if (!lines.next(line))
+      return fail(ErrorCode::kInsufficientData,
+                  info.metadata_lines > 0 ? "the file has no acceleration header or data" : "the file is empty");
+    info.separator = detect_separator(line);
+    split_fields(line, info.separator, f);
+    if (all_numeric(f)) {
+      auto hl = headerless(f.size(), lines.number());
+      if (!hl) return std::unexpected(hl.error());
+      h = *hl;
+      info.has_header = false;
+      for (std::size_t i = 0; i < f.size(); ++i) info.columns.push_back(fmt::format("column{}", i + 1));
+      first_data_pending = true;
+      break;
     }
-    return false;
-  };
-  std::string_view header;
-  if (!next_line(header)) return fail(ErrorCode::kInsufficientData, "the file is empty");
-  const auto names = split(header);
-  constexpr int kT = 0, kAx = 1, kAy = 2, kAz = 3, kTemp = 4;
-  std::array<int, 5> col{-1, -1, -1, -1, -1};
-  for (std::size_t i = 0; i < names.size(); ++i) {
-    const std::string_view n = names[i];
-    const int c = static_cast<int>(i);
-    if (n == "t_seconds" || n == "t") col[kT] = c;
-    else if (n == "ax") col[kAx] = c;
-    else if (n == "ay") col[kAy] = c;
-    else if (n == "az") col[kAz] = c;
-    else if (n == "temp_c") col[kTemp] = c;
-  }
-  for (int k : {kT, kAx, kAy, kAz})
-    if (col[static_cast<std::size_t>(k)] < 0)
+    h = map_header(f);
+    if (h.has_accel()) {
+      info.header_line = lines.number();
+      for (auto s : f) info.columns.emplace_back(s);
+      break;
+    }
+    if (h.col[kTime] >= 0 || h.col[kAx] >= 0 || h.col[kAy] >= 0 || h.col[kAz] >= 0)
       return fail(ErrorCode::kInvalidArgument,
-                  "the header must name t_seconds (or t), ax, ay and az; got: " + std::string(trim(header)));
-  solver::Recording rec;
-  const auto rows = static_cast<std::size_t>(std::count(text.begin() + static_cast<long>(pos), text.end(), '\n') + 1);
+                  fmt::format("line {}: the header '{}' names some but not all of ax, ay, az", lines.number(), line));
+    // A metadata line ("Fs,100"): remember a sample rate, skip the rest.
+    if (f.size() >= 2) {
+      std::string key(f[0]);
+      for (char& c : key) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+      double v = 0.0;
+      if ((key == "fs" || key == "rate" || key == "sample_rate" || key == "samplerate" || key == "rate_hz" ||
+           key == "sampling rate") &&
+          parse_double(f[1], v) && v > 0.0)
+        info.rate_hz = v;
+    }
+    if (++info.metadata_lines > kMaxMetadataLines || f.size() > 3)
+      return fail(ErrorCode::kInvalidArgument,
+                  fmt::format("line {}: no acceleration columns in the header '{}': name them ax, ay, az (or x/y/z, "
+                              "accX, acc_x, ...) and the time t (or time, timestamp)",
+                              lines.number(), line));
+  }
+  info.has_time = h.col[kTime] >= 0 && !(opt.rate_hz > 0.0);
+  if (opt.rate_hz > 0.0) info.rate_hz = opt.rate_hz;
+  if (!info.has_time && !(info.rate_hz > 0.0))
+    return fail(ErrorCode::kInvalidArgument,
+                "the file has no time column: give the sample rate (calibctl --rate HZ)");
+  info.accel_unit = h.accel_unit == "mg" ? "g" : h.accel_unit;
+  info.accel_from_mg = h.accel_unit == "mg";
+  const std::size_t needed =
+      static_cast<std::size_t>(*std::max_element(h.col.begin(), h.col.end())) + 1;
+  solver::Recording& rec = out.rec;
+  const std::size_t rows = lines.remaining_newlines() + 1;
   rec.t_s.reserve(rows);
   rec.accel.reserve(rows);
-  if (col[kTemp] >= 0) rec.temp_c.reserve(rows);
-  std::string_view line;
-  while (next_line(line)) {
-    const auto f = split(line);
-    if (f.size() < names.size())
-      return fail(ErrorCode::kInvalidArgument, fmt::format("line {}: {} fields, header has {}", line_no, f.size(), names.size()));
-    std::array<double, 5> v{};
-    for (int k = 0; k < 5; ++k) {
-      const int c = col[static_cast<std::size_t>(k)];
+  if (h.col[kTemp] >= 0) rec.temp_c.reserve(rows);
+  const double accel_scale = info.accel_from_mg ? 1e-3 : 1.0;
+  std::array<double, kColumns> v{};
+  while (first_data_pending || lines.next(line)) {
+    if (!first_data_pending) split_fields(line, info.separator, f);
+    first_data_pending = false;
+    if (f.size() < needed)
+      return fail(ErrorCode::kInvalidArgument,
+                  fmt::format("line {}: {} fields, the columns used need {} ('{}')", lines.number(), f.size(), needed,
+                              info.columns[needed - 1]));
+    for (std::size_t k = 0; k < kColumns; ++k) {
+      const int c = h.col[k];
       if (c < 0) continue;
-      if (!parse_double(f[static_cast<std::size_t>(c)], v[static_cast<std::size_t>(k)]))
+      if (!parse_double(f[static_cast<std::size_t>(c)], v[k]))
         return fail(ErrorCode::kInvalidArgument,
-                    fmt::format("line {}: '{}' is not a number", line_no, f[static_cast<std::size_t>(c)]));
+                    fmt::format("line {}, column {} ('{}'): '{}' is not a number", lines.number(), c + 1,
+                                info.columns[static_cast<std::size_t>(c)], f[static_cast<std::size_t>(c)]));
     }
-    rec.t_s.push_back(v[kT]);
-    rec.accel.emplace_back(v[kAx], v[kAy], v[kAz]);
-    if (col[kTemp] >= 0) rec.temp_c.push_back(v[kTemp]);
+    rec.t_s.push_back(info.has_time ? v[kTime] : static_cast<double>(rec.t_s.size()) / info.rate_hz);
+    rec.accel.emplace_back(accel_scale * v[kAx], accel_scale * v[kAy], accel_scale * v[kAz]);
+    if (h.col[kTemp] >= 0) rec.temp_c.push_back(v[kTemp]);
   }
   if (rec.accel.empty()) return fail(ErrorCode::kInsufficientData, "the file has a header but no samples");
-  return rec;
+  if (!info.has_time) {
+    info.time_unit = "s";
+    info.time_unit_source = "rate";
+  } else if (!h.time_unit.empty()) {
+    info.time_unit = h.time_unit;
+    info.time_unit_source = "header";
+  } else {
+    info.time_unit = infer_time_unit(rec.t_s);
+    info.time_unit_source = "inferred";
+  }
+  if (info.has_time && info.time_unit != "s") {
+    const double k = unit_seconds(info.time_unit);
+    for (double& t : rec.t_s) t *= k;
+  }
+  return out;
 }
 
-Result<solver::Recording> read_csv_recording(const std::string& path) {
+Result<CsvRead> read_csv(const std::string& path, const CsvOptions& opt) {
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), std::fclose);
   if (!f) return fail(ErrorCode::kNotFound, fmt::format("cannot open '{}': {}", path, std::strerror(errno)));
   std::string text;
   if (std::fseek(f.get(), 0, SEEK_END) == 0) {
     const long size = std::ftell(f.get());
-    if (size > 0) text.reserve(static_cast<std::size_t>(size));
     std::rewind(f.get());
+    if (size > 0) {
+      text.resize(static_cast<std::size_t>(size));
+      text.resize(std::fread(text.data(), 1, text.size(), f.get()));
+    }
   }
-  char buf[1 << 16];
+  char buf[1 << 16];  // pipes and files whose size is unknown
   while (std::size_t n = std::fread(buf, 1, sizeof buf, f.get())) text.append(buf, n);
   if (std::ferror(f.get())) return fail(ErrorCode::kIo, fmt::format("reading '{}' failed", path));
-  return parse_csv_recording(text);
+  return parse_csv(text, opt);
+}
+
+Result<solver::Recording> parse_csv_recording(std::string_view text) {
+  auto r = parse_csv(text);
+  if (!r) return std::unexpected(r.error());
+  return std::move(r->rec);
+}
+
+Result<solver::Recording> read_csv_recording(const std::string& path) {
+  auto r = read_csv(path);
+  if (!r) return std::unexpected(r.error());
+  return std::move(r->rec);
 }
 
 }  // namespace calib::solver_io

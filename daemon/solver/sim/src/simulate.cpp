@@ -72,23 +72,34 @@ Truth random_truth(std::mt19937_64& rng, const TruthSpread& s, double g_mps2) {
 std::vector<solver::PoseWindow> simulate(const Truth& t, const std::vector<Eigen::Vector3d>& dirs,
                                          double g_mps2, double noise_units, int samples,
                                          std::mt19937_64& rng, bool attach_directions) {
+  return simulate(t, dirs, g_mps2, noise_units, std::vector<int>(dirs.size(), samples), 0.0, rng, attach_directions);
+}
+
+std::vector<solver::PoseWindow> simulate(const Truth& t, const std::vector<Eigen::Vector3d>& dirs,
+                                         double g_mps2, double noise_units, const std::vector<int>& samples,
+                                         double floor_mps2, std::mt19937_64& rng, bool attach_directions) {
   std::normal_distribution<double> noise(0.0, noise_units);
+  std::normal_distribution<double> unit(0.0, 1.0);
   const Eigen::Matrix3d m = t.k.inverse();
   std::vector<solver::PoseWindow> out;
-  for (const auto& d : dirs) {
-    const Eigen::Vector3d clean = m * (g_mps2 * d) + t.b;
+  for (std::size_t i = 0; i < dirs.size(); ++i) {
+    const Eigen::Vector3d& d = dirs[i];
+    Eigen::Vector3d a = g_mps2 * d;
+    if (floor_mps2 > 0.0) a += floor_mps2 * Eigen::Vector3d(unit(rng), unit(rng), unit(rng));
+    const Eigen::Vector3d clean = m * a + t.b;
+    const int n = samples[i];
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     Eigen::Matrix3d sq = Eigen::Matrix3d::Zero();
-    for (int k = 0; k < samples; ++k) {
+    for (int k = 0; k < n; ++k) {
       const Eigen::Vector3d x(noise(rng), noise(rng), noise(rng));
       sum += x;
       sq += x * x.transpose();
     }
-    const Eigen::Vector3d mean = sum / samples;
+    const Eigen::Vector3d mean = sum / n;
     solver::PoseWindow w;
     w.mean = clean + mean;
-    w.cov = (sq - samples * mean * mean.transpose()) / (samples - 1);
-    w.n = samples;
+    w.cov = (sq - n * mean * mean.transpose()) / (n - 1);
+    w.n = n;
     w.temp_c = std::nan("");
     if (attach_directions) w.gravity_dir = d;
     out.push_back(w);

@@ -7,8 +7,17 @@
 // the recording, and multiplied by `threshold_multiplier`. Runs of still samples longer than
 // `min_still_s` become intervals, trimmed by `trim_s` at both ends.
 // Failures survived: empty or non-finite input (error), sample gaps (no interval spans a gap
-// larger than gap_factor × median spacing), saturated/pegged axes (interval dropped and
-// counted), a recording that never stands still (no intervals → the caller gets an error).
+// larger than gap_factor × the typical spacing), saturated/pegged axes (interval dropped and
+// counted), a recording that never stands still (no intervals → the caller gets an error),
+// a logger faster than its sensor (rows repeating the previous one: when more than half the
+// rows repeat, the repeats are collapsed so that every sample is a distinct sensor update, and
+// the update rate and repeat factor are reported), bursty host time stamps (equal or jittered
+// stamps: windows count samples, the typical spacing is the mean of the spacings clipped at 10 ×
+// the median, so bursts neither open false gaps nor shrink the window), slow tilts inside a still
+// run (an interval whose direction at its start and end differs by more than max_tilt_deg is
+// split until each piece holds still), taps at the start or end of a pose (excluded by the
+// centred window, which only calls a sample still when the whole window around it is quiet,
+// and by trim_s).
 #pragma once
 
 #include <Eigen/Core>
@@ -33,6 +42,8 @@ struct StaticDetectorOptions {
   double trim_s = 0.3;
   double gap_factor = 5.0;           // a spacing above gap_factor × median is a gap
   double range_units = 0.0;          // |u| ≥ range_units·(1 − 1e-3) counts as saturated; 0 = unknown
+  double max_tilt_deg = 2.0;         // direction change across one interval before it is split
+  bool collapse_repeats = true;      // treat repeated rows as one sensor update (see above)
 };
 
 struct DetectionReport {
@@ -42,6 +53,13 @@ struct DetectionReport {
   double median_dt_s = 0.0;
   int gaps = 0;                  // sample gaps found
   int saturated_intervals = 0;   // dropped because an axis was saturated or pegged
+  // Additions: timing and the logger's repeat pattern.
+  double mean_dt_s = 0.0;        // typical spacing of distinct samples (clipped mean)
+  std::size_t rows = 0;          // samples in the recording
+  std::size_t distinct = 0;      // samples used (repeats collapsed)
+  double repeat_factor = 1.0;    // rows per distinct update (1: no repeats collapsed)
+  double update_rate_hz = 0.0;   // 1 / mean_dt_s
+  int tilted_intervals = 0;      // intervals split because the direction drifted
 };
 
 Result<DetectionReport> detect_static(const Recording& rec, const StaticDetectorOptions& opt);

@@ -33,6 +33,14 @@ struct PoseWindow {
   std::optional<Eigen::Vector3d> gravity_dir;
 };
 
+// Default verdict tolerance: predicted worst-direction 1σ error of the calibrated output, mg.
+// Consumer MEMS parts (BMI160, MPU-6050, FXOS8700 class) keep 0.5–2 mg of per-pose systematic
+// error after calibration; 5 mg accepts those and rejects a calibration off by more than ~0.5 %
+// in scale or ~0.3° in alignment somewhere on the sphere.
+inline constexpr double kDefaultToleranceMg = 5.0;
+// 1 mg in m/s² (standard gravity).
+inline constexpr double kMgMps2 = 9.80665e-3;
+
 struct SolveOptions {
   Model model = Model::kM9;
   Method method = Method::kAutocal;
@@ -58,6 +66,15 @@ struct SolveOptions {
   // Size of one quantisation step in input units (counts: 1). Used as the floor 1/12 step² of
   // a pose covariance that is singular (e.g. a quiet axis); 0 = unknown, a tiny relative floor.
   double quantum_units = 0.0;
+  // Per-pose error floor σ_p (docs/solver.md, "Error floor"): estimated by REML jointly with the
+  // parameters, poses weighted by 1/(σ²/n + σ_p²). false = white noise only (count weights).
+  bool estimate_floor = true;
+  // Verdict: reject when the predicted worst-direction 1σ error of the calibrated output
+  // (parameter covariance incl. σ_p, plus σ_p) exceeds this, mg. Session parameter `tolerance_mg`.
+  double tolerance_mg = kDefaultToleranceMg;
+  // When the residuals exceed the white noise, refit the richer models (m9 → m9q, m6 → m9, m12 →
+  // m12q, +t with temperatures) and name the one with the lowest leave-one-pose-out error.
+  bool advise_models = true;
 };
 
 // A machine-readable reason attached to a verdict, e.g. {"residual_rms_high", "..."}.
@@ -71,6 +88,9 @@ struct PoseResidual {
   int n = 0;
   double residual_mps2 = 0.0;  // ‖a‖ − g for this pose after calibration
   bool outlier = false;        // flagged by the robust loss
+  // Externally studentised residual (√ of χ²_k statistic with the robust floor, error_floor.hpp);
+  // NaN for poses the fit did not use.
+  double z = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct CalibrationResult {
@@ -102,6 +122,8 @@ struct CalibrationResult {
   // Readable form (every model): rows of K⁻¹ are the sensor's sensitive axes.
   Eigen::Vector3d scale_factors = Eigen::Vector3d::Zero();       // m/s² per input unit: 1/‖row‖
   Eigen::Vector3d misalignment_deg = Eigen::Vector3d::Zero();    // non-orthogonality xy, xz, yz
+  Eigen::Vector3d scale_factors_std = Eigen::Vector3d::Zero();   // 1σ of scale_factors
+  Eigen::Vector3d misalignment_deg_std = Eigen::Vector3d::Zero();// 1σ of misalignment_deg
 
   std::vector<PoseResidual> poses;
   double rms_norm_error_before = 0.0;  // m/s², nominal scale
@@ -122,6 +144,13 @@ struct CalibrationResult {
   int redundancy = 0;                    // equations − parameters
   bool orientations_known = false;       // directions used as known (known, six-position)
   std::vector<Reason> warnings;          // do not reject, but worth reading
+  double error_floor_mg = 0.0;           // σ_p, per axis of a, mg (REML; 0 when white noise explains all)
+  bool error_floor_significant = false;  // the residuals fail the white-noise χ² test at 1 %
+  double predicted_error_mg = 0.0;       // worst-direction 1σ of the calibrated output at 1 g, mg
+  double tolerance_mg = kDefaultToleranceMg;  // the verdict's limit for predicted_error_mg
+  std::string suggested_model;           // richer model that lowers the LOPO error (empty: none)
+  double outlier_z_bound = 0.0;          // z above which a pose is an outlier (pose_outlier)
+  bool converged = true;                 // the iterative fit converged (not_converged otherwise)
 };
 
 std::string_view model_name(Model m) noexcept;    // "m6", "m9", "m12", "m9q", "m12q"

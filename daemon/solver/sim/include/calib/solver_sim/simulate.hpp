@@ -2,7 +2,8 @@
 //
 // Truth model: u = M a + b + n, M = K⁻¹ = (units_per_g / g)·S·(I + E), S = diag(1 + δ) scale
 // errors, E the misalignment (strictly lower-triangular for m9; any off-diagonal for m12),
-// a = g d for a pose with unit "up" direction d, n white Gaussian noise per sample.
+// a = g d (+ e, the per-pose floor) for a pose with unit "up" direction d, n white Gaussian noise
+// per sample.
 #pragma once
 
 #include <Eigen/Core>
@@ -35,5 +36,11 @@ Truth random_truth(std::mt19937_64& rng, const TruthSpread& s, double g_mps2);
 std::vector<solver::PoseWindow> simulate(const Truth& t, const std::vector<Eigen::Vector3d>& dirs,
                                          double g_mps2, double noise_units, int samples,
                                          std::mt19937_64& rng, bool attach_directions);
+// As above with a sample count per pose and a per-pose error floor: every pose's true specific
+// force is g·d + e, e ~ N(0, floor_mps2² I) drawn once per pose (a systematic error that does
+// not average away with more samples). floor_mps2 = 0 draws nothing extra.
+std::vector<solver::PoseWindow> simulate(const Truth& t, const std::vector<Eigen::Vector3d>& dirs,
+                                         double g_mps2, double noise_units, const std::vector<int>& samples,
+                                         double floor_mps2, std::mt19937_64& rng, bool attach_directions);
 
 }  // namespace calib::solver_sim
