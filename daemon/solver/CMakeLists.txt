@@ -17,7 +17,8 @@ add_library(calib_solver STATIC
   src/lopo.cpp
   src/solve.cpp
   src/result_json.cpp
-  src/static_detector.cpp)
+  src/static_detector.cpp
+  src/verify.cpp)
 target_include_directories(calib_solver PUBLIC include)
 target_link_libraries(calib_solver PUBLIC calib_proto Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE Ceres::ceres fmt::fmt)
