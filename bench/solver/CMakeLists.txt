@@ -24,3 +24,7 @@ calib_target_defaults(bench_offline_pipeline)
 add_executable(bench_floor bench_floor.cpp)
 target_link_libraries(bench_floor PRIVATE calib_solver_sim)
 calib_target_defaults(bench_floor)
+
+add_executable(bench_pipeline_efficiency bench_pipeline_efficiency.cpp)
+target_link_libraries(bench_pipeline_efficiency PRIVATE calib_solver_sim)
+calib_target_defaults(bench_pipeline_efficiency)

@@ -54,7 +54,8 @@ Stats run(solver::Model model, solver::Method method, double floor_mg, bool esti
       const double e = std::abs(est(j) - truth(j)), sd = std::sqrt(res->covariance(j, j));
       inside1 += e <= sd ? 1 : 0;
       inside2 += e <= 2.0 * sd ? 1 : 0;
-      s.sq += e * e / (truth(j) != 0.0 && j < l.k_count ? truth(j) * truth(j) : 1.0);
+      const double scale = j < l.k_count ? std::abs(t.k(0, 0)) : 1.0;  // K relative to its scale, b in g
+      s.sq += e * e / (scale * scale);
       ++count;
     }
   }
@@ -70,7 +71,7 @@ Stats run(solver::Model model, solver::Method method, double floor_mg, bool esti
 int main(int argc, char** argv) {
   const int runs = argc > 1 ? std::stoi(argv[1]) : 2000;
   std::printf("%-12s %8s %12s %9s %9s %9s %14s %14s\n", "model/method", "floor mg", "est. floor", "1s cover",
-              "2s cover", "accepted", "rel RMSE", "count-weights");
+              "2s cover", "accepted", "RMSE", "count-weights");
   for (auto [model, method, name] : {std::tuple{solver::Model::kM9, solver::Method::kAutocal, "m9 autocal"},
                                      std::tuple{solver::Model::kM12, solver::Method::kKnown, "m12 known"}}) {
     for (double floor_mg : {0.0, 0.3, 1.0}) {
@@ -80,6 +81,6 @@ int main(int argc, char** argv) {
                   static_cast<double>(a.accepted) / a.runs, a.sq, c.sq, a.failures + c.failures ? "  (failures)" : "");
     }
   }
-  std::printf("nominal coverage 0.683 (1 sigma), 0.954 (2 sigma); rel RMSE: K entries relative, b in g\n");
+  std::printf("nominal coverage 0.683 (1 sigma), 0.954 (2 sigma); RMSE pooled over parameters: K entries relative to K00, b in g\n");
   return 0;
 }
