@@ -136,7 +136,13 @@ TEST(ReplayMpu6050, M6AndM9SolveAndM9IsHonestlyWider) {
   EXPECT_LT(r6->rms_norm_error_after, 0.01);
   EXPECT_TRUE(r6->accepted) << (r6->reasons.empty() ? "" : r6->reasons.front().detail);
   EXPECT_LT(r6->predicted_error_mg, 2.0);
-  EXPECT_EQ(r6->suggested_model, "m9");  // m9 predicts left-out poses better
+  // m9 predicts the left-out poses better but is rejected on these poses (below): not suggested.
+  EXPECT_EQ(r6->suggested_model, "");
+  bool named = false;
+  for (const auto& w : r6->warnings)
+    named = named || (w.code == "richer_model" && w.detail.find("m9") != std::string::npos &&
+                      w.detail.find("rejected: predicted_error_high") != std::string::npos);
+  EXPECT_TRUE(named);
   EXPECT_GT(r9->bias_std.sum(), r6->bias_std.sum());
   EXPECT_GT(r9->bias_crlb.sum(), r6->bias_crlb.sum());
   EXPECT_EQ(r9->redundancy, 1);

@@ -4,8 +4,8 @@
 // m12 → m12q, known orientations also → m12; +t when every pose has a temperature spanning
 // ≥ 2 °C) and compared by their leave-one-pose-out prediction error (in-sample RMS always
 // favours more parameters; LOPO does not). The best one is named in the warning richer_model
-// when it lowers the LOPO error by at least 10 %; otherwise the floor is per-pose error that
-// no model term removes, and the warning says so.
+// when it lowers the LOPO error by at least 10 % and is itself accepted; otherwise the warning
+// lists what was tried (and why a better-predicting model was rejected).
 #include <cmath>
 #include <fmt/format.h>
 
@@ -73,9 +73,10 @@ void attach_model_advice(std::span<const PoseWindow> poses, const SolveOptions& 
     o.advise_models = false;
     auto rc = solve(poses, o);
     if (!rc || !std::isfinite(rc->lopo_rms_mps2)) continue;
-    tried += fmt::format("{}{} {:.3g} mg", tried.empty() ? "" : ", ", label(c.model, c.temperature),
-                         rc->lopo_rms_mps2 / kMgMps2);
-    if (rc->lopo_rms_mps2 < best_lopo) {
+    tried += fmt::format("{}{} {:.3g} mg{}", tried.empty() ? "" : ", ", label(c.model, c.temperature),
+                         rc->lopo_rms_mps2 / kMgMps2,
+                         rc->accepted || rc->reasons.empty() ? "" : " but rejected: " + rc->reasons.front().code);
+    if (rc->accepted && rc->lopo_rms_mps2 < best_lopo) {  // never send the operator to a rejected model
       best_lopo = rc->lopo_rms_mps2;
       best_floor = rc->error_floor_mg;
       best = label(c.model, c.temperature);
@@ -92,9 +93,9 @@ void attach_model_advice(std::span<const PoseWindow> poses, const SolveOptions& 
                                      best_floor, tried, best)});
   } else {
     r.warnings.push_back(
-        {"richer_model", fmt::format("no richer model predicts left-out poses better than {} ({:.3g} mg; tried: {}): "
-                                     "the floor is per-pose error (drift, nonlinearity, fixture or hand), not a "
-                                     "missing model term",
+        {"richer_model", fmt::format("no accepted richer model predicts left-out poses better than {} ({:.3g} mg; "
+                                     "tried: {}): the floor is per-pose error (drift, nonlinearity, fixture or "
+                                     "hand) or the poses cannot determine the richer model",
                                      self, r.lopo_rms_mps2 / kMgMps2, tried)});
   }
 }
