@@ -76,3 +76,32 @@ TEST(ResultJson, RefusesMalformedInput) {
 
 }  // namespace
 }  // namespace calib::solver
+
+namespace calib::solver {
+namespace {
+
+TEST(ResultJson, FloorVerdictAndDerivedFieldsRoundTrip) {
+  std::mt19937_64 rng(8);
+  const auto t = solver_sim::random_truth(rng, {}, 9.80665);
+  const auto poses = solver_sim::simulate(t, solver_sim::pose_plan(26), 9.80665, 0.003, std::vector<int>(26, 300),
+                                          1.0 * kMgMps2, rng, false);
+  auto r = solve(poses, {});
+  ASSERT_TRUE(r.has_value());
+  const auto j = result_to_json(*r);
+  for (const char* key : {"error_floor_mg", "error_floor_significant", "predicted_error_mg", "tolerance_mg",
+                          "outlier_z_bound", "converged", "scale_factors_std", "misalignment_deg_std", "warnings"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_TRUE(j["poses"][0].contains("z"));
+  auto back = result_from_json(j);
+  ASSERT_TRUE(back.has_value()) << back.error().message;
+  EXPECT_DOUBLE_EQ(back->error_floor_mg, r->error_floor_mg);
+  EXPECT_DOUBLE_EQ(back->predicted_error_mg, r->predicted_error_mg);
+  EXPECT_DOUBLE_EQ(back->tolerance_mg, r->tolerance_mg);
+  EXPECT_EQ(back->error_floor_significant, r->error_floor_significant);
+  EXPECT_EQ(back->scale_factors_std, r->scale_factors_std);
+  EXPECT_DOUBLE_EQ(back->poses[3].z, r->poses[3].z);
+  EXPECT_EQ(back->warnings.size(), r->warnings.size());
+}
+
+}  // namespace
+}  // namespace calib::solver
