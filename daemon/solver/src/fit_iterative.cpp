@@ -22,6 +22,7 @@
 namespace calib::solver::detail {
 namespace {
 
+using ThetaJet = ceres::Jet<double, kMaxParameters>;
 using PoseJet = ceres::Jet<double, kMaxParameters + 3>;
 
 std::vector<std::size_t> used_poses(const FitProblem& p) {
@@ -50,26 +51,6 @@ Result<void> check_theta(const LmSummary& s, const Eigen::VectorXd& theta) {
   return {};
 }
 
-// Normalised norm residuals (‖a_i‖ − g)/σ_i and their Jacobian, with Jets of N derivatives.
-template <int N>
-bool autocal_residuals(const FitProblem& p, const std::vector<std::size_t>& used, const std::vector<double>& sigma,
-                       const Eigen::VectorXd& theta, Eigen::VectorXd& r, Eigen::MatrixXd& j) {
-  using Jet = ceres::Jet<double, N>;
-  const int np = p.layout.size;
-  r.resize(static_cast<Eigen::Index>(used.size()));
-  j.resize(static_cast<Eigen::Index>(used.size()), np);
-  std::vector<Jet> t(static_cast<std::size_t>(np));
-  for (int k = 0; k < np; ++k) t[static_cast<std::size_t>(k)] = Jet(theta(k), k);
-  for (std::size_t row = 0; row < used.size(); ++row) {
-    const std::size_t i = used[row];
-    const Eigen::Matrix<Jet, 3, 1> a = apply_model<Jet>(p.layout, t.data(), p.poses[i].mean, p.dtemp[i]);
-    const Jet e = (a.norm() - Jet(p.g_mps2)) / sigma[i];
-    r(static_cast<Eigen::Index>(row)) = e.a;
-    j.row(static_cast<Eigen::Index>(row)) = e.v.head(np).transpose();
-  }
-  return true;
-}
-
 }  // namespace
 
 Result<FitOutput> fit_autocal(const FitProblem& p, const Eigen::VectorXd& theta0) {
@@ -80,9 +61,18 @@ Result<FitOutput> fit_autocal(const FitProblem& p, const Eigen::VectorXd& theta0
   const std::vector<std::size_t> used = used_poses(p);
   const int np = p.layout.size;
   auto eval = [&](const Eigen::VectorXd& theta, Eigen::VectorXd& r, Eigen::MatrixXd& j) {
-    // Jets as wide as the model needs (m6/m9/m9q/m12: 12; quadratic or +t: 24).
-    return np <= 12 ? autocal_residuals<12>(p, used, sigma, theta, r, j)
-                    : autocal_residuals<kMaxParameters>(p, used, sigma, theta, r, j);
+    r.resize(static_cast<Eigen::Index>(used.size()));
+    j.resize(static_cast<Eigen::Index>(used.size()), np);
+    std::vector<ThetaJet> t(static_cast<std::size_t>(np));
+    for (int k = 0; k < np; ++k) t[static_cast<std::size_t>(k)] = ThetaJet(theta(k), k);
+    for (std::size_t row = 0; row < used.size(); ++row) {
+      const std::size_t i = used[row];
+      const Eigen::Matrix<ThetaJet, 3, 1> a = apply_model<ThetaJet>(p.layout, t.data(), p.poses[i].mean, p.dtemp[i]);
+      const ThetaJet e = (a.norm() - ThetaJet(p.g_mps2)) / sigma[i];
+      r(static_cast<Eigen::Index>(row)) = e.a;
+      j.row(static_cast<Eigen::Index>(row)) = e.v.head(np).transpose();
+    }
+    return true;
   };
   auto plus = [](const Eigen::VectorXd& x, const Eigen::VectorXd& d) -> Eigen::VectorXd { return x + d; };
   auto run = [&](double cauchy_scale) -> Result<int> {
