@@ -6,7 +6,7 @@ add_library(calib_solver STATIC
   src/crlb.cpp
   src/fit_common.cpp
   src/fit_closed_form.cpp
-  src/fit_iterative.cpp
+  src/fit_ceres.cpp
   src/validate.cpp
   src/uncertainty.cpp
   src/error_floor.cpp
@@ -21,10 +21,7 @@ add_library(calib_solver STATIC
   src/verify.cpp)
 target_include_directories(calib_solver PUBLIC include)
 target_link_libraries(calib_solver PUBLIC calib_proto Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE fmt::fmt)
-# Only the header-only ceres::Jet (forward-mode autodiff) is used; the minimiser is lm.hpp, so
-# nothing that links the solver loads libceres and its sparse/BLAS/logging libraries.
-target_include_directories(calib_solver SYSTEM PRIVATE $<TARGET_PROPERTY:Ceres::ceres,INTERFACE_INCLUDE_DIRECTORIES>)
+  PRIVATE Ceres::ceres fmt::fmt)
 calib_target_defaults(calib_solver)
 
 # calib_solver_io: file input for the offline tools (kept out of the pure solver).
