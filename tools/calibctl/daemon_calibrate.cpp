@@ -126,6 +126,7 @@ json start_parameters(const CalibrateArgs& a, const json& plan) {
   if (!a.model.empty()) p["model"] = a.model;
   if (!a.method.empty()) p["method"] = a.method;
   if (a.g_mps2) p["g_mps2"] = *a.g_mps2;
+  if (a.tolerance_mg) p["tolerance_mg"] = *a.tolerance_mg;
   if (a.collect_s) p["collect_s"] = *a.collect_s;
   if (a.pose_tolerance_deg) p["thresholds"] = {{"pose_tolerance_deg", *a.pose_tolerance_deg}};
   p["write"] = a.write;

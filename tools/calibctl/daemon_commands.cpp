@@ -214,6 +214,8 @@ void add_daemon_commands(CLI::App& app, int& exit_code) {
   cal->add_option("--model", ca.model, "m6, m9, m12, m9q, m12q (+t); daemon default m9");
   cal->add_option("--method", ca.method, "six-position, known, ellipsoid, autocal, mle; daemon default autocal");
   cal->add_option("--g", ca.g_mps2, "local gravity, m/s²");
+  cal->add_option("--tolerance-mg", ca.tolerance_mg, "reject a result whose predicted output error exceeds this, mg")
+      ->check(CLI::Range(0.001, 1000.0));
   cal->add_option("--collect-s", ca.collect_s, "seconds of still data per pose");
   cal->add_option("--pose-tolerance-deg", ca.pose_tolerance_deg, "accept a pose within this angle");
   cal->add_flag("--write", ca.write, "write accepted results to flash (admin)");

@@ -38,6 +38,7 @@ struct CalibrateArgs {
   std::string model;
   std::string method;
   std::optional<double> g_mps2;
+  std::optional<double> tolerance_mg;
   std::optional<double> collect_s;
   std::optional<double> pose_tolerance_deg;
   bool write = false;

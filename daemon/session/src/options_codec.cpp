@@ -155,6 +155,14 @@ std::expected<SessionOptions, OptionsError> decode_options(const json& j, Sessio
       o.solve.g_mps2 = **g;
       o.solve.g_source = stored ? j.value("g_source", std::string("given")) : "given";
     }
+    auto tolerance = typed<double>(j, "tolerance_mg", "tolerance_mg");
+    if (!tolerance) return Unexpected(tolerance.error());
+    if (*tolerance) {
+      if (!(**tolerance > 0.0 && **tolerance <= 1000.0)) {
+        return Unexpected(OptionsError{"tolerance_mg", "must be in (0, 1000] mg"});
+      }
+      o.solve.tolerance_mg = **tolerance;
+    }
     for (const auto& f : kNumbers) {
       if (auto r = number(j, f, o, src); !r) return Unexpected(r.error());
     }
@@ -194,6 +202,7 @@ json encode_options(const SessionOptions& o) {
       {"g_source", o.solve.g_source},
       {"temperature_terms", o.solve.temperature_terms},
       {"robust", o.solve.robust},
+      {"tolerance_mg", o.solve.tolerance_mg},
       {"thresholds",
        {{"still_factor", o.thresholds.still_factor},
         {"still_threshold_mps2", o.thresholds.still_threshold_mps2},
