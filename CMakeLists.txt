@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # calibd — calibration station for MEMS accelerometers and IMUs.
 cmake_minimum_required(VERSION 3.25)
 project(calibd VERSION 0.1.0 LANGUAGES C CXX)

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # Shared compile settings: warnings, sanitizers and small helpers for targets and tests.
 
 # ccache, when installed, makes rebuilds and the sanitizer stages cheap; it never changes a result.

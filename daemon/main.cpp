@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // calibd: the calibration daemon. Parses options and the JSON config file, opens the store,
 // wires the event loop, varlink server, worker thread, device pool and io.calibd service,
 // restores unfinished sessions and runs until SIGTERM / SIGINT. SIGHUP re-reads the config
@@ -9,6 +10,8 @@
 // reader threads only fill ring buffers; one worker runs the solver and blocking device
 // requests; the pool's opener thread opens and releases devices. Every thread entry point
 // catches everything; an error at start-up is printed and exits with status 1.
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -20,16 +23,14 @@
 #include <fstream>
 #include <functional>
 #include <nlohmann/json.hpp>
-#include <spdlog/sinks/stdout_color_sinks.h>
-#include <spdlog/spdlog.h>
 
 #include "calib/pool/device_pool.hpp"
+#include "calib/runtime/event_loop.hpp"
 #include "calib/runtime/executor.hpp"
 #include "calib/session/options_codec.hpp"
 #include "calib/store/store.hpp"
 #include "calibd_service.hpp"
 #include "service_manager.hpp"
-#include "calib/runtime/event_loop.hpp"
 #include "varlink_idl.hpp"
 #include "varlink_server.hpp"
 
@@ -116,15 +117,16 @@ int run(Options& o) {
   // Set by the SIGHUP handler once the service exists.
   std::function<void()> reload;
   // Before any other thread starts, so every thread has the signals blocked.
-  if (auto ok = loop.watch_signals({SIGTERM, SIGINT, SIGHUP}, [&loop, &reload](int signo) {
-        if (signo == SIGHUP) {
-          if (reload) reload();
-          return;
-        }
-        spdlog::info("signal {}: shutting down", signo);
-        service_manager::notify_stopping();
-        loop.stop();
-      });
+  if (auto ok = loop.watch_signals({SIGTERM, SIGINT, SIGHUP},
+                                   [&loop, &reload](int signo) {
+                                     if (signo == SIGHUP) {
+                                       if (reload) reload();
+                                       return;
+                                     }
+                                     spdlog::info("signal {}: shutting down", signo);
+                                     service_manager::notify_stopping();
+                                     loop.stop();
+                                   });
       !ok) {
     std::fprintf(stderr, "calibd: signals: %s\n", ok.error().message.c_str());
     return 1;
@@ -164,12 +166,11 @@ int run(Options& o) {
   po.specs = o.devices;
   po.discover = !o.no_discover;
   auto* svc = calibd.get();
-  pool::DevicePool pool(loop, po,
-                           {[svc](const pool::PoolDevice& d) { svc->on_attached(d); },
-                            [svc](const std::string& serial) { svc->on_detached(serial); },
-                            [svc](const std::string& serial, std::span<const drivers::Sample> s) {
-                              svc->on_samples(serial, s);
-                            }});
+  pool::DevicePool pool(
+      loop, po,
+      {[svc](const pool::PoolDevice& d) { svc->on_attached(d); },
+       [svc](const std::string& serial) { svc->on_detached(serial); },
+       [svc](const std::string& serial, std::span<const drivers::Sample> s) { svc->on_samples(serial, s); }});
   calibd->set_pool(&pool);
 
   if (auto restored = calibd->restore_sessions(); !restored) {
@@ -186,7 +187,8 @@ int run(Options& o) {
     server.stop();
     return 1;
   }
-  auto tick = loop.add_timer(std::chrono::milliseconds(100), [svc] { svc->tick(); }, true);
+  auto tick = loop.add_timer(
+      std::chrono::milliseconds(100), [svc] { svc->tick(); }, true);
   if (!tick) {
     std::fprintf(stderr, "calibd: timer: %s\n", tick.error().message.c_str());
     return 1;
@@ -210,7 +212,8 @@ int run(Options& o) {
     service_manager::notify_ready("serving");
   };
   if (auto interval = service_manager::watchdog_interval()) {
-    auto dog = loop.add_timer(*interval, [] { service_manager::notify_watchdog(); }, true);
+    auto dog = loop.add_timer(
+        *interval, [] { service_manager::notify_watchdog(); }, true);
     if (!dog) {
       std::fprintf(stderr, "calibd: watchdog timer: %s\n", dog.error().message.c_str());
       return 1;
@@ -242,12 +245,15 @@ int main(int argc, char** argv) {
   std::vector<std::string> devices;
   std::string level;
   bool no_discover = false;
-  app.add_option("--socket", socket, "varlink socket path (default: $XDG_RUNTIME_DIR/calibd/calibd.sock, "
-                                     "/run/calibd/calibd.sock as root)");
-  app.add_option("--db", db, "SQLite database (default: ~/.local/state/calibd/calibd.db, "
-                             "/var/lib/calibd/calibd.db as root)");
-  app.add_option("--device", devices, "device spec, repeatable: /dev/ttyACM0, usb:VID:PID[:SERIAL], hid:PATH, "
-                                      "text:PATH?...");
+  app.add_option("--socket", socket,
+                 "varlink socket path (default: $XDG_RUNTIME_DIR/calibd/calibd.sock, "
+                 "/run/calibd/calibd.sock as root)");
+  app.add_option("--db", db,
+                 "SQLite database (default: ~/.local/state/calibd/calibd.db, "
+                 "/var/lib/calibd/calibd.db as root)");
+  app.add_option("--device", devices,
+                 "device spec, repeatable: /dev/ttyACM0, usb:VID:PID[:SERIAL], hid:PATH, "
+                 "text:PATH?...");
   app.add_flag("--no-discover", no_discover, "only use the --device specs");
   app.add_option("--config", o.config, "JSON configuration file (docs/daemon.md)");
   app.add_option("--log-level", level, "trace, debug, info, warn, error, critical, off")

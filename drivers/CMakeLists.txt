@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # calib_drivers: transports, device families, discovery/hotplug, ring buffer. No session state.
 # Every family folder (a drivers/<folder>/ with a family.cpp, listed once in family_list.cpp)
 # is built here whole, except the pure protocol codecs of CALIB_FAMILY_PROTOCOL_SOURCES,

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Spec → transport → family → device assembly (see registry.hpp). Option keys and values are
 // checked against the descriptors' option lists, so a bad "baud=fast" is an error naming the
 // option and a key no family declares is refused.
@@ -24,11 +25,9 @@ Result<LineParams> line_params(const FamilyOptions& options) {
 }
 
 // A text: path that is not a tty (a recording, a FIFO) is read as a plain file.
-Result<std::unique_ptr<Transport>> text_transport(const DeviceSpec& spec,
-                                                  const FamilyOptions& options) {
+Result<std::unique_ptr<Transport>> text_transport(const DeviceSpec& spec, const FamilyOptions& options) {
   struct stat st {};
-  if (::stat(spec.path.c_str(), &st) != 0)
-    return fail(ErrorCode::kNotFound, spec.path + ": no such file");
+  if (::stat(spec.path.c_str(), &st) != 0) return fail(ErrorCode::kNotFound, spec.path + ": no such file");
   if (S_ISCHR(st.st_mode)) {
     auto lp = line_params(options);
     if (!lp) return std::unexpected(lp.error());
@@ -45,8 +44,7 @@ std::string default_family(const DeviceSpec& spec) {
 
 }  // namespace
 
-std::vector<const FamilyDescriptor*> with_families(
-    std::initializer_list<const FamilyDescriptor*> extra) {
+std::vector<const FamilyDescriptor*> with_families(std::initializer_list<const FamilyDescriptor*> extra) {
   std::vector<const FamilyDescriptor*> out(extra);
   const FamilyList builtin = device_families();
   out.insert(out.end(), builtin.begin(), builtin.end());
@@ -80,8 +78,7 @@ Result<void> validate_spec_options(const DeviceSpec& spec, FamilyList families) 
   }
   // Transport options are typed whatever the family.
   for (const auto& o : transport_options()) {
-    if (auto it = spec.options.find(std::string(o.key));
-        it != spec.options.end() && o.key != "family") {
+    if (auto it = spec.options.find(std::string(o.key)); it != spec.options.end() && o.key != "family") {
       if (auto c = check_option_value(o, it->second); !c) return c;
     }
   }
@@ -123,8 +120,7 @@ Result<std::unique_ptr<Transport>> make_transport(const DeviceSpec& spec) {
   return fail(ErrorCode::kInternal, "unknown spec kind");
 }
 
-Result<std::unique_ptr<Device>> open_family(const FamilyDescriptor& family,
-                                            std::unique_ptr<Transport> transport,
+Result<std::unique_ptr<Device>> open_family(const FamilyDescriptor& family, std::unique_ptr<Transport> transport,
                                             const DeviceSpec& spec) {
   auto options = FamilyOptions::resolve(spec, family.options);
   if (!options) return std::unexpected(options.error());
@@ -137,15 +133,12 @@ Result<std::unique_ptr<Device>> open_device(const DeviceSpec& spec, FamilyList f
   const FamilyDescriptor* entry = nullptr;
   if (family != kAutoFamily) {
     entry = find_family(family, families);
-    if (entry == nullptr)
-      return fail(ErrorCode::kInvalidArgument, name + ": unknown family '" + family + "'");
+    if (entry == nullptr) return fail(ErrorCode::kInvalidArgument, name + ": unknown family '" + family + "'");
   }
-  if (auto v = validate_spec_options(spec, families); !v)
-    return fail(v.error().code, name + ": " + v.error().message);
+  if (auto v = validate_spec_options(spec, families); !v) return fail(v.error().code, name + ": " + v.error().message);
   auto transport = make_transport(spec);
   if (!transport) return fail(transport.error().code, name + ": " + transport.error().message);
-  if (auto r = (*transport)->open(); !r)
-    return fail(r.error().code, name + ": " + r.error().message);
+  if (auto r = (*transport)->open(); !r) return fail(r.error().code, name + ": " + r.error().message);
   if (entry == nullptr) {
     const PortHints hints{spec.path, spec.vendor_id, spec.product_id};
     const Identification id = identify_port(**transport, families, hints);

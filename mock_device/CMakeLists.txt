@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # mock_device: a simulated IMU speaking the wire protocol over a pseudo-terminal.
 
 # calib_mock_flash: the simulated NOR flash (also used by the firmware store tests).

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # calib_firmware: freestanding C (no heap) shared by device firmware, the mock device and the host.
 add_library(calib_firmware STATIC
   firmware/cal_crc32c.c

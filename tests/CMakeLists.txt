@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # Test suite. Labels: unit, sim, replay, contract, fuzz, install (ctest -L LABEL).
 foreach(dir unit sim replay contract fuzz install)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)

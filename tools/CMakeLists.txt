@@ -1,3 +1,10 @@
+# SPDX-License-Identifier: MIT
+# calib_client: the blocking varlink client that calibctl, the tests and tools share.
+add_library(calib_client STATIC client/src/varlink_client.cpp)
+target_include_directories(calib_client PUBLIC client/include)
+target_link_libraries(calib_client PUBLIC calib_common nlohmann_json::nlohmann_json)
+calib_target_defaults(calib_client)
+
 # calibctl: operator/rig client (daemon_commands*) and offline tools (offline_commands*).
 add_executable(calibctl
   calibctl/main.cpp
@@ -9,10 +16,9 @@ add_executable(calibctl
   calibctl/daemon_calibrate.cpp
   calibctl/daemon_watch.cpp
   calibctl/daemon_rig.cpp
-  calibctl/varlink_client.cpp
   calibctl/ui_args.cpp
   calibctl/ui_events.cpp
   calibctl/ui_render.cpp)
 target_include_directories(calibctl PRIVATE calibctl)
-target_link_libraries(calibctl PRIVATE calib_proto calib_solver calib_solver_io CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt)
+target_link_libraries(calibctl PRIVATE calib_client calib_proto calib_solver calib_solver_io CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt)
 calib_target_defaults(calibctl)

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """Prints the main job's outcome: the fitted parameters, their 1σ and the mock's truth.
 
 Usage: demo_report.py RESULT.json DEVICE_INFO.json TRUTH.json

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
 # Installs every build and test dependency of calibd from Debian 12 packages.
 # Idempotent and quiet: does nothing when all packages are already present.
 set -euo pipefail

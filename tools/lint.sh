@@ -20,7 +20,7 @@ mapfile -t sources < <(git ls-files '*.c' '*.h' '*.cpp' '*.hpp' | grep -v '^test
 status=0
 
 missing_spdx=()
-for f in "${sources[@]}" $(git ls-files '*.py' '*.sh' 'CMakeLists.txt' '*.cmake' '.ci/run'); do
+for f in "${sources[@]}" $(git ls-files '*.py' '*.sh' 'CMakeLists.txt' '*/CMakeLists.txt' '*.cmake' '.ci/run'); do
   head -n 3 "$f" | grep -q 'SPDX-License-Identifier:' || missing_spdx+=("$f")
 done
 if [ ${#missing_spdx[@]} -gt 0 ]; then

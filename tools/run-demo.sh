@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
 # The README's main job: installs dependencies, builds, starts one mock device and calibd,
 # runs a complete automated 12-pose m9 calibration through the mock rig with write-back,
 # and prints the result next to the mock's true parameters. Leaves nothing running.

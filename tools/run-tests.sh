@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
 # The README's test command: installs dependencies, builds everything and runs the whole
 # ctest suite. Usage: tools/run-tests.sh [extra ctest args]. Build dir: build/default.
 set -euo pipefail

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Throughput of the event-loop side of a session: samples per second through the still
 // detector alone, and through a whole Session (detector, classifier, collection, events) for
 // a 12-pose plan with four devices. The daemon needs a few thousand samples/s per device; the

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # Driver benchmarks: end-to-end ingest of mock devices over ptys.
 add_executable(bench_ingest bench_ingest.cpp)
 target_link_libraries(bench_ingest PRIVATE calib_drivers nlohmann_json::nlohmann_json)

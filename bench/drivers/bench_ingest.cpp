@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // End-to-end ingest benchmark: N simulated IMUs at R Hz for T seconds through the real path
 // (mock_device over ptys → serial transport → calibd-wire device reader threads → SPSC rings
 // → one consumer thread), printing samples received, expected (from the mock's own
@@ -20,11 +21,10 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "calib/drivers/wire_device.hpp"
 
@@ -49,12 +49,18 @@ bool parse_args(int argc, char** argv, Args& a) {
     const std::string k = argv[i];
     if (i + 1 >= argc) return false;
     const char* v = argv[++i];
-    if (k == "--devices") a.devices = std::atoi(v);
-    else if (k == "--rate") a.rate_hz = static_cast<std::uint32_t>(std::atol(v));
-    else if (k == "--seconds") a.seconds = std::atof(v);
-    else if (k == "--mock") a.mock = v;
-    else if (k == "--ring") a.ring = static_cast<std::size_t>(std::atol(v));
-    else return false;
+    if (k == "--devices")
+      a.devices = std::atoi(v);
+    else if (k == "--rate")
+      a.rate_hz = static_cast<std::uint32_t>(std::atol(v));
+    else if (k == "--seconds")
+      a.seconds = std::atof(v);
+    else if (k == "--mock")
+      a.mock = v;
+    else if (k == "--ring")
+      a.ring = static_cast<std::size_t>(std::atol(v));
+    else
+      return false;
   }
   return a.devices >= 1 && a.devices <= 16 && a.rate_hz > 0 && a.seconds > 0 && !a.mock.empty();
 }
@@ -86,11 +92,17 @@ int main(int argc, char** argv) {
   const fs::path stats_path = dir / "stats.json";
   const std::string pty_base = (dir / "imu").string();
 
-  const std::vector<std::string> mock_argv = {args.mock,      "--fixture", std::to_string(args.devices),
-                                              "--rate",       std::to_string(args.rate_hz),
-                                              "--pty",        pty_base,
-                                              "--seed",       "1",
-                                              "--stats-out",  stats_path.string()};
+  const std::vector<std::string> mock_argv = {args.mock,
+                                              "--fixture",
+                                              std::to_string(args.devices),
+                                              "--rate",
+                                              std::to_string(args.rate_hz),
+                                              "--pty",
+                                              pty_base,
+                                              "--seed",
+                                              "1",
+                                              "--stats-out",
+                                              stats_path.string()};
   std::vector<char*> cargv;
   for (const auto& s : mock_argv) cargv.push_back(const_cast<char*>(s.c_str()));
   cargv.push_back(nullptr);
@@ -236,8 +248,8 @@ int main(int argc, char** argv) {
   std::printf("  sequence gaps               %llu  (consumer-side seq breaks %llu)\n",
               static_cast<unsigned long long>(gaps), static_cast<unsigned long long>(breaks));
   std::printf("  ring overruns               %llu\n", static_cast<unsigned long long>(overruns));
-  std::printf("  frames rejected             %llu  (bytes discarded %llu)\n",
-              static_cast<unsigned long long>(rejected), static_cast<unsigned long long>(discarded));
+  std::printf("  frames rejected             %llu  (bytes discarded %llu)\n", static_cast<unsigned long long>(rejected),
+              static_cast<unsigned long long>(discarded));
   std::printf("  cpu (receiving process)     %.2f s = %.1f %% of one core\n", cpu, 100.0 * cpu / wall);
   for (std::size_t d = 0; d < st.size(); ++d) {
     if (sent[d] != counts[d].samples || st[d].sequence_gaps != 0 || st[d].ring_overruns != 0) {

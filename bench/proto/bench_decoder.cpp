@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // bench_decoder: throughput of the streaming wire decoder (bytes/s and frames/s) on a
 // realistic stream of sample-batch frames, beside a memcpy of the same buffer measured in
 // the same run; prints the decoder/memcpy ratio at the end. Also CRC-32C per path.
@@ -44,20 +45,18 @@ Stream make_stream(std::size_t per_batch, std::uint8_t flags) {
     b.flags = flags;
     b.count = static_cast<std::uint8_t>(per_batch);
     for (std::size_t i = 0; i < per_batch; ++i) {
-      b.samples[i].accel = {static_cast<std::int32_t>(31 + noise(rng)),
-                            static_cast<std::int32_t>(-17 + noise(rng)),
+      b.samples[i].accel = {static_cast<std::int32_t>(31 + noise(rng)), static_cast<std::int32_t>(-17 + noise(rng)),
                             static_cast<std::int32_t>(2048 + noise(rng))};
-      b.samples[i].gyro = {static_cast<std::int32_t>(noise(rng)),
-                           static_cast<std::int32_t>(noise(rng)),
+      b.samples[i].gyro = {static_cast<std::int32_t>(noise(rng)), static_cast<std::int32_t>(noise(rng)),
                            static_cast<std::int32_t>(noise(rng))};
       b.samples[i].temp_centi_c = 2500;
     }
     PayloadBuffer payload{};
     const std::size_t n = encode_samples(b, payload).value();
     EncodedFrame frame{};
-    const std::size_t m = calib::proto::encode_frame(calib::proto::MsgType::kSamples, frame_seq++,
-                                                     std::span(payload).first(n), frame)
-                              .value();
+    const std::size_t m =
+        calib::proto::encode_frame(calib::proto::MsgType::kSamples, frame_seq++, std::span(payload).first(n), frame)
+            .value();
     s.bytes.insert(s.bytes.end(), frame.begin(), frame.begin() + static_cast<std::ptrdiff_t>(m));
     ++s.frames;
     seq += static_cast<std::uint32_t>(per_batch);
@@ -68,8 +67,7 @@ Stream make_stream(std::size_t per_batch, std::uint8_t flags) {
 const Stream& stream_for(std::int64_t kind) {
   static const Stream full = make_stream(40, 0);  // 40 accel samples, ~510-byte frames
   static const Stream small = make_stream(8, 0);  // 8 samples: 1 ms batches at 8 kHz
-  static const Stream imu =
-      make_stream(18, calib::proto::kSampleHasGyro | calib::proto::kSampleHasTemp);
+  static const Stream imu = make_stream(18, calib::proto::kSampleHasGyro | calib::proto::kSampleHasTemp);
   return kind == 0 ? full : kind == 1 ? small : imu;
 }
 
@@ -89,8 +87,7 @@ void BM_Decode(benchmark::State& state) {
   }
   if (frames != s.frames * state.iterations()) state.SkipWithError("decoder lost frames");
   state.SetBytesProcessed(static_cast<std::int64_t>(s.bytes.size() * state.iterations()));
-  state.counters["frames/s"] =
-      benchmark::Counter(static_cast<double>(frames), benchmark::Counter::kIsRate);
+  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(frames), benchmark::Counter::kIsRate);
   state.SetLabel(kind_name(state.range(0)));
 }
 
@@ -105,8 +102,7 @@ void BM_DecodeAndParse(benchmark::State& state) {
     });
   }
   state.SetBytesProcessed(static_cast<std::int64_t>(s.bytes.size() * state.iterations()));
-  state.counters["samples/s"] =
-      benchmark::Counter(static_cast<double>(samples), benchmark::Counter::kIsRate);
+  state.counters["samples/s"] = benchmark::Counter(static_cast<double>(samples), benchmark::Counter::kIsRate);
   state.SetLabel(kind_name(state.range(0)));
 }
 
@@ -169,8 +165,7 @@ class RatioReporter : public benchmark::ConsoleReporter {
       std::printf(
           "%-8s memcpy %9.1f MB/s | decode %8.1f MB/s (%.3f of memcpy) | decode+parse %8.1f MB/s "
           "(%.3f)\n",
-          kind_name(k), mem / 1e6, dec / 1e6, mem > 0 ? dec / mem : 0.0, parse / 1e6,
-          mem > 0 ? parse / mem : 0.0);
+          kind_name(k), mem / 1e6, dec / 1e6, mem > 0 ? dec / mem : 0.0, parse / 1e6, mem > 0 ? parse / mem : 0.0);
     }
   }
 

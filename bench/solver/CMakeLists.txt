@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # Solver benchmarks: efficiency study (accuracy vs the Cramér–Rao bound), solve times, and
 # results on the real recordings next to their reference numbers.
 add_executable(bench_efficiency bench_efficiency.cpp)

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Efficiency study: Monte-Carlo RMSE / √CRLB for each method on simulated data with known truth,
 // for 6/12/18/26-pose plans and several noise levels (200 samples per pose, offsets ±50 mg,
 // scale ±3 %, misalignment ±0.6°). Usage: bench_efficiency [runs=200]
@@ -14,9 +15,9 @@ int main(int argc, char** argv) {
     solver::Method method;
   };
   const Case cases[] = {
-      {solver::Model::kM9, solver::Method::kAutocal},     {solver::Model::kM9, solver::Method::kMle},
-      {solver::Model::kM9, solver::Method::kEllipsoid},   {solver::Model::kM6, solver::Method::kAutocal},
-      {solver::Model::kM9, solver::Method::kKnown},       {solver::Model::kM12, solver::Method::kKnown},
+      {solver::Model::kM9, solver::Method::kAutocal},      {solver::Model::kM9, solver::Method::kMle},
+      {solver::Model::kM9, solver::Method::kEllipsoid},    {solver::Model::kM6, solver::Method::kAutocal},
+      {solver::Model::kM9, solver::Method::kKnown},        {solver::Model::kM12, solver::Method::kKnown},
       {solver::Model::kM12, solver::Method::kSixPosition}, {solver::Model::kM6, solver::Method::kSixPosition},
   };
   std::printf("runs=%d  samples/pose=200  efficiency = RMSE/sqrt(CRLB), pooled over K and b entries\n", runs);
@@ -41,8 +42,7 @@ int main(int argc, char** argv) {
         const auto st = solver_sim::run_efficiency(cfg);
         double mx = 0.0;
         for (double e : st.per_parameter) mx = e > mx ? e : mx;
-        std::printf("%-5s %-13s %5d %8.1f %9.4f %9.4f %9d %10.3f\n",
-                    std::string(solver::model_name(c.model)).c_str(),
+        std::printf("%-5s %-13s %5d %8.1f %9.4f %9.4f %9d %10.3f\n", std::string(solver::model_name(c.model)).c_str(),
                     std::string(solver::method_name(c.method)).c_str(), poses, noise_mg, st.pooled, mx, st.failures,
                     1e3 * st.mean_solve_s);
       }

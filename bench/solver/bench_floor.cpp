@@ -81,6 +81,8 @@ int main(int argc, char** argv) {
                   static_cast<double>(a.accepted) / a.runs, a.sq, c.sq, a.failures + c.failures ? "  (failures)" : "");
     }
   }
-  std::printf("nominal coverage 0.683 (1 sigma), 0.954 (2 sigma); RMSE pooled over parameters: K entries relative to K00, b in g\n");
+  std::printf(
+      "nominal coverage 0.683 (1 sigma), 0.954 (2 sigma); RMSE pooled over parameters: K entries relative to K00, b in "
+      "g\n");
   return 0;
 }

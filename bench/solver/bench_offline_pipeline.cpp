@@ -71,9 +71,12 @@ int main(int argc, char** argv) {
   std::string g = "9.81744";
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--g" && i + 1 < argc) g = argv[++i];
-    else if (!a.empty() && a.find_first_not_of("0123456789") == std::string::npos) n = std::stoi(a);
-    else file = a;
+    if (a == "--g" && i + 1 < argc)
+      g = argv[++i];
+    else if (!a.empty() && a.find_first_not_of("0123456789") == std::string::npos)
+      n = std::stoi(a);
+    else
+      file = a;
   }
   const std::string calibctl = std::string(CALIB_BINARY_DIR) + "/tools/calibctl";
   Sample startup, parse, detect, solve_s, whole;
@@ -112,8 +115,9 @@ int main(int argc, char** argv) {
   detect.print("static detection");
   solve_s.print("solve (lopo, floor, advice)");
   whole.print("calibctl solve (process)");
-  std::printf("imu_tk calibrateAcc alone on this file: 230 ms on this machine class (issue 10);"
-              " ratio %.1fx (cpu), %.1fx (wall)\n",
-              0.230 / median(whole.cpu), 0.230 / median(whole.wall));
+  std::printf(
+      "imu_tk calibrateAcc alone on this file: 230 ms on this machine class (issue 10);"
+      " ratio %.1fx (cpu), %.1fx (wall)\n",
+      0.230 / median(whole.cpu), 0.230 / median(whole.wall));
   return 0;
 }

@@ -119,10 +119,11 @@ int main(int argc, char** argv) {
     worst = std::max(worst, std::sqrt(d / l.size));
     ++ok;
   }
-  std::printf("%s %s, %d poses, %d runs (%d failed): pooled RMSE/sqrt(CRLB) %.4f against the detected samples' "
-              "bound, %.4f against all still samples (detector keeps %.1f %% of each still phase)\n",
-              std::string(solver::model_name(*model)).c_str(), std::string(solver::method_name(*method)).c_str(), plan,
-              ok, failures, std::sqrt(s_det / (ok * l.size)), std::sqrt(s_all / (ok * l.size)),
-              100.0 * kept / (ok * static_cast<double>(dirs.size())));
+  std::printf(
+      "%s %s, %d poses, %d runs (%d failed): pooled RMSE/sqrt(CRLB) %.4f against the detected samples' "
+      "bound, %.4f against all still samples (detector keeps %.1f %% of each still phase)\n",
+      std::string(solver::model_name(*model)).c_str(), std::string(solver::method_name(*method)).c_str(), plan, ok,
+      failures, std::sqrt(s_det / (ok * l.size)), std::sqrt(s_all / (ok * l.size)),
+      100.0 * kept / (ok * static_cast<double>(dirs.size())));
   return 0;
 }

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Results on the real recordings (tests/fixtures/real) next to the reference numbers of
 // their README: every valid model × method, RMS(|a|−g), leave-one-pose-out, 1/K, b, verdict.
 #include <cstdio>
@@ -50,10 +51,12 @@ void run_set(const char* title, const std::string& file, double g, double nomina
 
 int main() {
   run_set("Xsens MTi (imu_tk data)", "xsens-mti/xsens_mti.csv", 9.81744, 0.0);
-  std::printf("reference imu_tk (means): rms 1.12e-03 (samples run), 1/K 414.419 412.032 414.621, "
-              "b 33123.8 33275.2 32364.5; datasheet rms 0.0195\n");
+  std::printf(
+      "reference imu_tk (means): rms 1.12e-03 (samples run), 1/K 414.419 412.032 414.621, "
+      "b 33123.8 33275.2 32364.5; datasheet rms 0.0195\n");
   run_set("MPU-6050 (uncuyo)", "mpu6050-uncuyo/mpu6050_uncuyo.csv", 9.80665, 16384.0);
-  std::printf("reference authors' fit: 1/K 1661.1 1675.5 1706.7, b 711.5 -358.5 -1840.1, rms 0.0075 on our "
-              "intervals\n");
+  std::printf(
+      "reference authors' fit: 1/K 1661.1 1675.5 1706.7, b 711.5 -358.5 -1840.1, rms 0.0075 on our "
+      "intervals\n");
   return 0;
 }

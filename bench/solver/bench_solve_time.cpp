@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Solve time per method (Google Benchmark): simulated m9/m12 poses (12 and 26 poses, without
 // the leave-one-pose-out refits, which cost one extra fit per pose), and the real Xsens
 // recording split into CSV reading, static detection and the m9 autocal solve alone.
@@ -36,12 +37,24 @@ void run(benchmark::State& state, solver::Model model, solver::Method method, bo
   }
 }
 
-void BM_Autocal_M9(benchmark::State& s) { run(s, solver::Model::kM9, solver::Method::kAutocal, false); }
-void BM_Mle_M9(benchmark::State& s) { run(s, solver::Model::kM9, solver::Method::kMle, false); }
-void BM_Ellipsoid_M9(benchmark::State& s) { run(s, solver::Model::kM9, solver::Method::kEllipsoid, false); }
-void BM_Known_M12(benchmark::State& s) { run(s, solver::Model::kM12, solver::Method::kKnown, false); }
-void BM_Autocal_M9q(benchmark::State& s) { run(s, solver::Model::kM9q, solver::Method::kAutocal, false); }
-void BM_Autocal_M9_WithLopo(benchmark::State& s) { run(s, solver::Model::kM9, solver::Method::kAutocal, true); }
+void BM_Autocal_M9(benchmark::State& s) {
+  run(s, solver::Model::kM9, solver::Method::kAutocal, false);
+}
+void BM_Mle_M9(benchmark::State& s) {
+  run(s, solver::Model::kM9, solver::Method::kMle, false);
+}
+void BM_Ellipsoid_M9(benchmark::State& s) {
+  run(s, solver::Model::kM9, solver::Method::kEllipsoid, false);
+}
+void BM_Known_M12(benchmark::State& s) {
+  run(s, solver::Model::kM12, solver::Method::kKnown, false);
+}
+void BM_Autocal_M9q(benchmark::State& s) {
+  run(s, solver::Model::kM9q, solver::Method::kAutocal, false);
+}
+void BM_Autocal_M9_WithLopo(benchmark::State& s) {
+  run(s, solver::Model::kM9, solver::Method::kAutocal, true);
+}
 BENCHMARK(BM_Autocal_M9)->Arg(12)->Arg(26)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Mle_M9)->Arg(12)->Arg(26)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Ellipsoid_M9)->Arg(12)->Arg(26)->Unit(benchmark::kMicrosecond);

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // One varlink client connection: framing, in-order dispatch of pipelined calls, bounded
 // non-blocking output. See varlink_connection.hpp for the failures it survives.
 #include "varlink_connection.hpp"
@@ -16,8 +17,8 @@ constexpr std::size_t kReadChunkBytes = 64 * 1024;
 
 }  // namespace
 
-Connection::Connection(VarlinkServer& server, runtime::EventLoop& loop, int fd, std::uint64_t id,
-                       PeerCredentials peer, bool admin)
+Connection::Connection(VarlinkServer& server, runtime::EventLoop& loop, int fd, std::uint64_t id, PeerCredentials peer,
+                       bool admin)
     : server_(server), loop_(loop), fd_(fd), id_(id), peer_(peer), admin_(admin) {}
 
 Connection::~Connection() {
@@ -51,8 +52,7 @@ void Connection::on_events(std::uint32_t events) {
 void Connection::read_available() {
   std::array<char, kReadChunkBytes> buf{};
   const std::size_t max_msg = server_.options().max_message_bytes;
-  while (!closed() && !closing_ && !peer_eof_ &&
-         pending_.size() < server_.options().max_pipelined_calls) {
+  while (!closed() && !closing_ && !peer_eof_ && pending_.size() < server_.options().max_pipelined_calls) {
     const ssize_t n = ::recv(fd_, buf.data(), buf.size(), 0);
     if (n > 0) {
       in_.append(buf.data(), static_cast<std::size_t>(n));
@@ -138,8 +138,7 @@ void Connection::pump() {
   while (!closed() && !active_ && !pending_.empty()) {
     VarlinkCall call = std::move(pending_.front());
     pending_.pop_front();
-    auto reply = std::make_shared<VarlinkReply>(loop_, weak_from_this(), call.more,
-                                                call.oneway, id_);
+    auto reply = std::make_shared<VarlinkReply>(loop_, weak_from_this(), call.more, call.oneway, id_);
     if (!call.oneway) active_ = reply;
     server_.dispatch(std::move(call), reply);
   }
@@ -152,8 +151,7 @@ void Connection::pump() {
 void Connection::finish_call() {
   active_.reset();
   pump();
-  if (!closed() && (closing_ || peer_eof_) && !active_ && pending_.empty() &&
-      queued_bytes() == 0) {
+  if (!closed() && (closing_ || peer_eof_) && !active_ && pending_.empty() && queued_bytes() == 0) {
     close();
   }
 }

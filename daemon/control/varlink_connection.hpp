@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // One accepted client of the varlink server (internal to calib_control): NUL framing of
 // the byte stream, a FIFO of pipelined calls answered one at a time, and a bounded,
 // non-blocking output queue.
@@ -11,9 +12,8 @@
 #include <cstdint>
 #include <deque>
 #include <memory>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "varlink_server.hpp"
 
@@ -21,8 +21,8 @@ namespace calib::control {
 
 class Connection : public std::enable_shared_from_this<Connection> {
  public:
-  Connection(VarlinkServer& server, runtime::EventLoop& loop, int fd, std::uint64_t id,
-             PeerCredentials peer, bool admin);
+  Connection(VarlinkServer& server, runtime::EventLoop& loop, int fd, std::uint64_t id, PeerCredentials peer,
+             bool admin);
   ~Connection();
   Connection(const Connection&) = delete;
   Connection& operator=(const Connection&) = delete;

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The text of proto/control/io.calibd.varlink, compiled into the binary at build time so
 // that org.varlink.service.GetInterfaceDescription serves exactly the interface file.
 #pragma once

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // VarlinkReply: the handle a method handler answers through, now or later. It outlives
 // its connection safely (weak reference) and forwards calls made off the loop thread.
 #include <utility>
@@ -7,13 +8,9 @@
 
 namespace calib::control {
 
-VarlinkReply::VarlinkReply(runtime::EventLoop& loop, std::weak_ptr<Connection> connection, bool more,
-                           bool oneway, std::uint64_t client_id)
-    : loop_(loop),
-      connection_(std::move(connection)),
-      more_(more),
-      oneway_(oneway),
-      client_id_(client_id) {}
+VarlinkReply::VarlinkReply(runtime::EventLoop& loop, std::weak_ptr<Connection> connection, bool more, bool oneway,
+                           std::uint64_t client_id)
+    : loop_(loop), connection_(std::move(connection)), more_(more), oneway_(oneway), client_id_(client_id) {}
 
 bool VarlinkReply::open() const {
   if (finished_ || oneway_) return false;

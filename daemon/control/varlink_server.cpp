@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The varlink server: listening socket setup with its permissions, accept with
 // SO_PEERCRED, the admin rule, method routing and the built-in org.varlink.service.
 //
@@ -7,17 +8,17 @@
 // or methods (typed errors), peers whose credentials cannot be read (not admin).
 #include "varlink_server.hpp"
 
+#include <fcntl.h>
 #include <grp.h>
 #include <pwd.h>
-#include <fcntl.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
 #include <unistd.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cerrno>
+#include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <exception>
@@ -113,7 +114,9 @@ VarlinkServer::VarlinkServer(runtime::EventLoop& loop, ServerOptions options)
   interfaces_[kServiceInterface] = kServiceIdl;
 }
 
-VarlinkServer::~VarlinkServer() { stop(); }
+VarlinkServer::~VarlinkServer() {
+  stop();
+}
 
 void VarlinkServer::add_interface(std::string name, std::string idl_text) {
   interfaces_[std::move(name)] = std::move(idl_text);
@@ -145,13 +148,12 @@ Result<void> VarlinkServer::start() {
     fs::create_directories(dir, ec);
     if (ec) return fail(ErrorCode::kIo, "create " + dir.string() + ": " + ec.message());
     if (::chmod(dir.c_str(), 0750) != 0) return fail(ErrorCode::kIo, errno_text("chmod dir"));
-    if (socket_gid != static_cast<gid_t>(-1) &&
-        ::chown(dir.c_str(), static_cast<uid_t>(-1), socket_gid) != 0) {
+    if (socket_gid != static_cast<gid_t>(-1) && ::chown(dir.c_str(), static_cast<uid_t>(-1), socket_gid) != 0) {
       return fail(ErrorCode::kIo, errno_text("chown dir"));
     }
   }
 
-  struct stat st{};
+  struct stat st {};
   if (::lstat(path.c_str(), &st) == 0) {
     if (!S_ISSOCK(st.st_mode)) {
       return fail(ErrorCode::kBusy, path + " exists and is not a socket");
@@ -172,8 +174,7 @@ Result<void> VarlinkServer::start() {
   }
   created_socket_ = true;
   if (::chmod(path.c_str(), 0660) != 0 ||
-      (socket_gid != static_cast<gid_t>(-1) &&
-       ::chown(path.c_str(), static_cast<uid_t>(-1), socket_gid) != 0)) {
+      (socket_gid != static_cast<gid_t>(-1) && ::chown(path.c_str(), static_cast<uid_t>(-1), socket_gid) != 0)) {
     auto err = fail(ErrorCode::kIo, errno_text("chmod/chown " + path));
     ::close(fd);
     ::unlink(path.c_str());
@@ -188,8 +189,7 @@ Result<void> VarlinkServer::start() {
     return err;
   }
   listen_fd_ = fd;
-  if (auto added = loop_.add_fd(listen_fd_, EPOLLIN, [this](std::uint32_t) { on_accept(); });
-      !added) {
+  if (auto added = loop_.add_fd(listen_fd_, EPOLLIN, [this](std::uint32_t) { on_accept(); }); !added) {
     stop();
     return std::unexpected(added.error());
   }
@@ -231,8 +231,7 @@ void VarlinkServer::stop() {
 
 bool VarlinkServer::peer_is_admin(const PeerCredentials& peer) const {
   if (peer.uid == 0 && options_.root_is_admin) return true;
-  if (std::find(options_.admin_uids.begin(), options_.admin_uids.end(), peer.uid) !=
-      options_.admin_uids.end()) {
+  if (std::find(options_.admin_uids.begin(), options_.admin_uids.end(), peer.uid) != options_.admin_uids.end()) {
     return true;
   }
   if (!options_.admin_group.empty()) {
@@ -266,8 +265,7 @@ void VarlinkServer::on_accept() {
       known_peer = true;
     }
     const std::uint64_t id = next_client_id_++;
-    auto conn = std::make_shared<Connection>(*this, loop_, fd, id, peer,
-                                             known_peer && peer_is_admin(peer));
+    auto conn = std::make_shared<Connection>(*this, loop_, fd, id, peer, known_peer && peer_is_admin(peer));
     if (auto attached = conn->attach(); !attached) {
       std::fprintf(stderr, "calibd: %s\n", attached.error().message.c_str());
       continue;  // ~Connection closes fd
@@ -287,7 +285,9 @@ void VarlinkServer::pause_accepting() {
   accept_pause_timer_ = timer ? *timer : 0;
 }
 
-void VarlinkServer::connection_closed(std::uint64_t client_id) { connections_.erase(client_id); }
+void VarlinkServer::connection_closed(std::uint64_t client_id) {
+  connections_.erase(client_id);
+}
 
 void VarlinkServer::dispatch(VarlinkCall call, std::shared_ptr<VarlinkReply> reply) {
   ++stats_.calls_dispatched;
@@ -322,8 +322,7 @@ void VarlinkServer::dispatch(VarlinkCall call, std::shared_ptr<VarlinkReply> rep
   }
 }
 
-void VarlinkServer::service_call(const VarlinkCall& call,
-                                 const std::shared_ptr<VarlinkReply>& reply) {
+void VarlinkServer::service_call(const VarlinkCall& call, const std::shared_ptr<VarlinkReply>& reply) {
   if (call.method == "org.varlink.service.GetInfo") {
     nlohmann::json names = nlohmann::json::array();
     for (const auto& [name, text] : interfaces_) names.push_back(name);

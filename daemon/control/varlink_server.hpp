@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The varlink server of calibd: NUL-terminated JSON calls over a Unix stream socket,
 // dispatched to handlers on the event-loop thread, with the org.varlink.service
 // introspection interface built in.
@@ -39,10 +40,9 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "calib/result.hpp"
 #include "calib/runtime/event_loop.hpp"
@@ -64,21 +64,21 @@ struct PeerCredentials {
 };
 
 struct VarlinkCall {
-  std::string method;             // fully qualified, e.g. "io.calibd.StartSession"
-  nlohmann::json parameters;      // always an object (empty when the call had none)
+  std::string method;         // fully qualified, e.g. "io.calibd.StartSession"
+  nlohmann::json parameters;  // always an object (empty when the call had none)
   bool more = false;
   bool oneway = false;
   PeerCredentials peer{};
-  std::uint64_t client_id = 0;    // unique per connection for the server's lifetime
-  bool peer_is_admin = false;     // the admin rule above, evaluated on accept
+  std::uint64_t client_id = 0;  // unique per connection for the server's lifetime
+  bool peer_is_admin = false;   // the admin rule above, evaluated on accept
 };
 
 class Connection;
 
 class VarlinkReply : public std::enable_shared_from_this<VarlinkReply> {
  public:
-  VarlinkReply(runtime::EventLoop& loop, std::weak_ptr<Connection> connection, bool more,
-               bool oneway, std::uint64_t client_id);
+  VarlinkReply(runtime::EventLoop& loop, std::weak_ptr<Connection> connection, bool more, bool oneway,
+               std::uint64_t client_id);
   VarlinkReply(const VarlinkReply&) = delete;
   VarlinkReply& operator=(const VarlinkReply&) = delete;
 
@@ -121,13 +121,13 @@ struct ServerOptions {
   // A listening socket handed over by the service manager (systemd socket activation); when
   // set, start() serves it instead of creating socket_path, and stop() leaves the file alone.
   int inherited_listen_fd = -1;
-  std::string socket_group;              // group name for dir + socket; empty: unchanged
+  std::string socket_group;  // group name for dir + socket; empty: unchanged
   std::vector<uid_t> admin_uids;
-  std::string admin_group;               // members are admin; empty: none
+  std::string admin_group;  // members are admin; empty: none
   bool root_is_admin = true;
-  std::size_t max_message_bytes = 1u << 20;           // one call, without the NUL
-  std::size_t max_queued_bytes_per_client = 4u << 20; // unsent output before a drop
-  std::size_t max_pipelined_calls = 64;  // parsed, not yet dispatched; then stop reading
+  std::size_t max_message_bytes = 1u << 20;            // one call, without the NUL
+  std::size_t max_queued_bytes_per_client = 4u << 20;  // unsent output before a drop
+  std::size_t max_pipelined_calls = 64;                // parsed, not yet dispatched; then stop reading
   // org.varlink.service.GetInfo
   std::string vendor = "calibd";
   std::string product = "calibd";
@@ -137,8 +137,8 @@ struct ServerOptions {
 
 struct ServerStats {
   std::uint64_t connections_accepted = 0;
-  std::uint64_t clients_dropped_slow = 0;   // output queue over the limit
-  std::uint64_t protocol_errors = 0;        // malformed / oversize messages
+  std::uint64_t clients_dropped_slow = 0;  // output queue over the limit
+  std::uint64_t protocol_errors = 0;       // malformed / oversize messages
   std::uint64_t calls_dispatched = 0;
 };
 

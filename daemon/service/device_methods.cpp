@@ -55,9 +55,9 @@ json DeviceMethods::device_json(const pool::PoolDevice& d) const {
   if (auto s = sessions_.active_of(d.serial)) {
     session_id = s->id();
     const auto st = s->state();
-    state = st == session::SessionState::kPaused                                                  ? "paused"
+    state = st == session::SessionState::kPaused                                               ? "paused"
             : st == session::SessionState::kWriting || st == session::SessionState::kVerifying ? "writing"
-                                                                                                : "in_session";
+                                                                                               : "in_session";
   }
   if (flash_.busy(d.serial)) state = "writing";
   if (d.device->gone()) state = "gone";

@@ -9,7 +9,9 @@ namespace {
 
 using nlohmann::json;
 
-json vec_json(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+json vec_json(const Eigen::Vector3d& v) {
+  return json::array({v.x(), v.y(), v.z()});
+}
 
 template <typename T>
 json or_null(const std::optional<T>& v) {
@@ -17,14 +19,9 @@ json or_null(const std::optional<T>& v) {
 }
 
 json prompt_json(const session::Prompt& p) {
-  json j = {{"pose_index", p.pose_index},
-            {"pose_count", p.pose_count},
-            {"target_gravity", vec_json(p.target_gravity)},
-            {"label", p.label},
-            {"picture", p.picture},
-            {"pending", p.pending},
-            {"stillness", p.stillness},
-            {"progress", p.progress}};
+  json j = {{"pose_index", p.pose_index}, {"pose_count", p.pose_count}, {"target_gravity", vec_json(p.target_gravity)},
+            {"label", p.label},           {"picture", p.picture},       {"pending", p.pending},
+            {"stillness", p.stillness},   {"progress", p.progress}};
   j["measured_gravity"] = p.measured_gravity ? vec_json(*p.measured_gravity) : json(nullptr);
   j["matched_pose_index"] = or_null(p.matched_pose_index);
   return j;

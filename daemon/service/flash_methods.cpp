@@ -100,8 +100,8 @@ void FlashMethods::write_calibration(const VarlinkCall& call, ReplyPtr reply) {
   callbacks.done = [this, alive, serial, id, reply](const flash::CommitOutcome& o) {
     if (!alive.expired()) finish(serial, id, reply, o);
   };
-  auto flow = std::make_shared<flash::CommitFlow>(std::make_shared<flash::DeviceCommitTarget>(d->device),
-                                                  ctx_.executor, std::move(request), std::move(callbacks));
+  auto flow = std::make_shared<flash::CommitFlow>(std::make_shared<flash::DeviceCommitTarget>(d->device), ctx_.executor,
+                                                  std::move(request), std::move(callbacks));
   writes_[serial] = flow;
   flow->start();
 }

@@ -13,7 +13,9 @@ double now_s() {
   return duration<double>(system_clock::now().time_since_epoch()).count();
 }
 
-std::string error_text(const Error& e) { return std::string(error_code_name(e.code)) + ": " + e.message; }
+std::string error_text(const Error& e) {
+  return std::string(error_code_name(e.code)) + ": " + e.message;
+}
 
 void log_store_error(const Result<void>& r, const char* what) {
   if (!r) spdlog::error("store: {}: {}", what, r.error().message);

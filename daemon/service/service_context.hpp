@@ -35,7 +35,7 @@ struct ServiceContext {
   }
 };
 
-double now_s();  // wall clock, seconds since the epoch
+double now_s();                          // wall clock, seconds since the epoch
 std::string error_text(const Error& e);  // "Timeout: no reply"
 void log_store_error(const Result<void>& r, const char* what);
 

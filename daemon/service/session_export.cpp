@@ -45,11 +45,12 @@ std::string csv(const json& doc) {
   const std::string id = doc["session"].get<std::string>();
   for (const auto& pose : doc["poses"]) {
     for (const auto& [serial, w] : pose["devices"].items()) {
-      out << id << ',' << serial << ',' << pose["index"].get<int>() << ',' << csv_quoted(pose["label"].get<std::string>())
-          << ',' << pose["status"].get<std::string>() << ',' << w["mean"][0].dump() << ',' << w["mean"][1].dump() << ','
-          << w["mean"][2].dump() << ',' << w["cov"][0][0].dump() << ',' << w["cov"][1][1].dump() << ','
-          << w["cov"][2][2].dump() << ',' << w["n"].dump() << ',' << (w["temp_c"].is_null() ? "" : w["temp_c"].dump())
-          << ',' << w["t_start_s"].dump() << ',' << w["t_end_s"].dump() << '\n';
+      out << id << ',' << serial << ',' << pose["index"].get<int>() << ','
+          << csv_quoted(pose["label"].get<std::string>()) << ',' << pose["status"].get<std::string>() << ','
+          << w["mean"][0].dump() << ',' << w["mean"][1].dump() << ',' << w["mean"][2].dump() << ','
+          << w["cov"][0][0].dump() << ',' << w["cov"][1][1].dump() << ',' << w["cov"][2][2].dump() << ','
+          << w["n"].dump() << ',' << (w["temp_c"].is_null() ? "" : w["temp_c"].dump()) << ',' << w["t_start_s"].dump()
+          << ',' << w["t_end_s"].dump() << '\n';
     }
   }
   return out.str();

@@ -19,7 +19,7 @@ namespace calib::service {
 struct ExportInput {
   store::SessionRow session;
   std::map<std::string, std::map<int, solver::PoseWindow>> windows;  // serial → pose → window
-  std::map<int, std::string> pose_status;                              // pose → "done"/"skipped"/...
+  std::map<int, std::string> pose_status;                            // pose → "done"/"skipped"/...
   std::vector<nlohmann::json> results;
   std::vector<nlohmann::json> events;
 };

@@ -35,7 +35,8 @@ void reply_session_error(const ReplyPtr& reply, const session::Session& s, const
   if (e.code == ErrorCode::kInvalidArgument) {
     invalid(reply, "pose_index", e.message);
   } else {
-    reply->error(idl_errors::kWrongState, {{"session", s.id()}, {"state", session::state_name(s.state())}, {"reason", e.message}});
+    reply->error(idl_errors::kWrongState,
+                 {{"session", s.id()}, {"state", session::state_name(s.state())}, {"reason", e.message}});
   }
 }
 
@@ -67,7 +68,8 @@ void SessionMethods::start_session(const VarlinkCall& call, ReplyPtr reply) {
   session::SessionOptions o = std::move(*decoded);
   o.uid = call.peer.uid;
   if (o.write && !call.peer_is_admin) {
-    reply->error(idl_errors::kPermissionDenied, {{"method", "io.calibd.StartSession (write: true)"}, {"uid", call.peer.uid}});
+    reply->error(idl_errors::kPermissionDenied,
+                 {{"method", "io.calibd.StartSession (write: true)"}, {"uid", call.peer.uid}});
     return;
   }
   std::vector<session::SlotSpec> slots;
@@ -161,18 +163,20 @@ void SessionMethods::subscribe(const VarlinkCall& call, ReplyPtr reply) {
   auto s = sessions_.find(id);
   if (!s || session::is_terminal(s->state())) {
     // Finished in an earlier run without a stored "finished" event (e.g. marked failed).
-    json ev = {{"session", id}, {"seq", events->empty() ? from.value_or(0) : events->back().value("seq", 0)},
-               {"state", (*row)->state}, {"type", "finished"}, {"time_s", now_s()}};
+    json ev = {{"session", id},
+               {"seq", events->empty() ? from.value_or(0) : events->back().value("seq", 0)},
+               {"state", (*row)->state},
+               {"type", "finished"},
+               {"time_s", now_s()}};
     reply->reply({{"event", ev}}, false);
     return;
   }
   sessions_.add_subscriber(id, reply);
 }
 
-
 std::shared_ptr<session::Session> SessionMethods::pose_call_session(const VarlinkCall& call, const ReplyPtr& reply,
-                                                                 std::optional<int>& pose,
-                                                                 bool pose_required) const {
+                                                                    std::optional<int>& pose,
+                                                                    bool pose_required) const {
   std::string id;
   if (!get_string(call.parameters, "session", id, reply)) return nullptr;
   if (!get_opt(call.parameters, "pose_index", pose, reply)) return nullptr;
@@ -224,7 +228,8 @@ void SessionMethods::abort_session(const VarlinkCall& call, ReplyPtr reply) {
   auto s = sessions_.find(id);
   if (!s) {
     auto row = ctx_.store.session(id);
-    if (row && *row && !session::is_terminal(session::parse_state((*row)->state).value_or(session::SessionState::kDone))) {
+    if (row && *row &&
+        !session::is_terminal(session::parse_state((*row)->state).value_or(session::SessionState::kDone))) {
       log_store_error(ctx_.store.set_session_state(id, "aborted", std::nullopt), "abort");
       reply->reply(json::object());
       return;
@@ -263,7 +268,7 @@ void SessionMethods::get_result(const VarlinkCall& call, ReplyPtr reply) {
   json devices = json::array();
   for (std::size_t i = 0; i < (*row)->serials.size(); ++i) {
     const auto& serial = (*row)->serials[i];
-    json entry = {{"id", (*row)->ids[i]}, {"serial", serial}, {"result", nullptr}, {"written", false},
+    json entry = {{"id", (*row)->ids[i]}, {"serial", serial},      {"result", nullptr}, {"written", false},
                   {"verified", false},    {"generation", nullptr}, {"error", nullptr}};
     if (results) {
       for (const auto& r : *results) {
@@ -332,8 +337,10 @@ void SessionMethods::export_session(const VarlinkCall& call, ReplyPtr reply) {
       out = std::move(*r);
     }
   };
-  if (!row) error = row.error();
-  else in.session = **row;
+  if (!row)
+    error = row.error();
+  else
+    in.session = **row;
   take(st.pose_windows(id), in.windows);
   take(st.pose_status(id), in.pose_status);
   take(st.results(id), in.results);

@@ -141,9 +141,8 @@ void SessionRegistry::on_outcome(const std::string& session_id, const session::D
 void SessionRegistry::on_flash_write(const std::string& session_id, const std::string& serial, std::uint32_t uid,
                                      std::optional<std::uint32_t> old_generation,
                                      std::optional<std::uint32_t> new_generation, const std::string& text) {
-  log_store_error(
-      ctx_.store.add_flash_write({session_id, serial, uid, now_s(), old_generation, new_generation, text}),
-      "flash write audit");
+  log_store_error(ctx_.store.add_flash_write({session_id, serial, uid, now_s(), old_generation, new_generation, text}),
+                  "flash write audit");
 }
 
 void SessionRegistry::on_state(const std::string& session_id, session::SessionState state, double wall_s) {

@@ -25,8 +25,9 @@ Result<std::optional<int>> take_listen_socket() {
     }
   }
   if (n > 0 && !chosen) {
-    return std::unexpected(Error{ErrorCode::kInvalidArgument,
-                                 std::to_string(n) + " socket(s) passed by systemd, none a listening Unix stream socket"});
+    return std::unexpected(
+        Error{ErrorCode::kInvalidArgument,
+              std::to_string(n) + " socket(s) passed by systemd, none a listening Unix stream socket"});
   }
   return chosen;
 }
@@ -35,15 +36,21 @@ void notify_ready(std::string_view status) {
   sd_notifyf(0, "READY=1\nSTATUS=%.*s", static_cast<int>(status.size()), status.data());
 }
 
-void notify_reloading() { sd_notify(0, "RELOADING=1"); }
+void notify_reloading() {
+  sd_notify(0, "RELOADING=1");
+}
 
-void notify_stopping() { sd_notify(0, "STOPPING=1"); }
+void notify_stopping() {
+  sd_notify(0, "STOPPING=1");
+}
 
 void notify_status(std::string_view status) {
   sd_notifyf(0, "STATUS=%.*s", static_cast<int>(status.size()), status.data());
 }
 
-void notify_watchdog() { sd_notify(0, "WATCHDOG=1"); }
+void notify_watchdog() {
+  sd_notify(0, "WATCHDOG=1");
+}
 
 std::optional<std::chrono::milliseconds> watchdog_interval() {
   std::uint64_t usec = 0;

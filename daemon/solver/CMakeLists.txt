@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # calib_solver: models, methods, uncertainty, acceptance, static detection (no I/O).
 add_library(calib_solver STATIC
   src/names.cpp

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Implements the field-by-field record comparison (see cal_compare.hpp).
 #include "calibd_wire/cal_compare.hpp"
 
@@ -6,7 +7,9 @@
 namespace calib::drivers::wire {
 namespace {
 
-bool same_bits(float a, float b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+bool same_bits(float a, float b) {
+  return std::memcmp(&a, &b, sizeof a) == 0;
+}
 
 template <std::size_t N>
 std::optional<std::string> diff_array(const char* name, const float (&a)[N], const float (&b)[N]) {

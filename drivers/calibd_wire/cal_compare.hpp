@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Field-by-field comparison of calibration records, used to verify what a device read
 // back after CAL_STAGE and after CAL_CONFIRM against what the host sent. Floats compare
 // by bit pattern: the record travels as IEEE-754 bytes, so any difference is corruption.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Implements the calibration write sequence (see cal_write.hpp for the steps and failures).
 #include "calibd_wire/cal_write.hpp"
 
@@ -33,9 +34,8 @@ Result<proto::CalInfo> write_calibration_sequence(CalRequests& device, const cal
   cal_record want = record;
   if (want.generation == 0) want.generation = active->generation + 1;
   if (active->has_record && want.generation <= active->generation) {
-    return fail(ErrorCode::kInvalidArgument,
-                "record: generation " + std::to_string(want.generation) + " not above active " +
-                    std::to_string(active->generation));
+    return fail(ErrorCode::kInvalidArgument, "record: generation " + std::to_string(want.generation) +
+                                                 " not above active " + std::to_string(active->generation));
   }
   if (auto r = device.cal_stage(want); !r) return std::unexpected(at_step(r.error(), "stage"));
   auto staged = device.cal_read_staged();

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The host side of the calibration write sequence (proto/wire/calibration-record.md §4):
 // validate → CAL_READ → CAL_STAGE → CAL_READ_STAGED and compare → CAL_COMMIT and compare →
 // CAL_CONFIRM (device reloads flash as at boot) and compare. Problem: every step can fail

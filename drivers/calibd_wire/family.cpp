@@ -37,8 +37,7 @@ bool match(std::span<const std::uint8_t> received) {
   return info;
 }
 
-Result<std::unique_ptr<Device>> open(std::unique_ptr<Transport> transport,
-                                     const FamilyOptions& options) {
+Result<std::unique_ptr<Device>> open(std::unique_ptr<Transport> transport, const FamilyOptions& options) {
   WireOptions opt;
   opt.probe_timeout_ms = options.integer("probe_ms");
   return open_wire_device(std::move(transport), opt);

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Implements the request/response mailbox (see mailbox.hpp).
 #include "calibd_wire/mailbox.hpp"
 

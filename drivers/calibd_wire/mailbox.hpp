@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Routes replies from the device's reader thread to the thread that sent the request.
 // Problem: replies arrive interleaved with sample frames on the reader thread, possibly
 // late (after the caller timed out and retried) or never (device gone). Each request

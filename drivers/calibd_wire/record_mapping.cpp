@@ -15,12 +15,11 @@ struct ModelName {
   std::uint16_t flags = 0;
 };
 
-constexpr std::array<std::pair<std::string_view, std::uint16_t>, 5> kModels = {
-    {{"m6", CAL_MODEL_M6},
-     {"m9", CAL_MODEL_M9},
-     {"m12", CAL_MODEL_M12},
-     {"m9q", CAL_MODEL_M9Q},
-     {"m12q", CAL_MODEL_M12Q}}};
+constexpr std::array<std::pair<std::string_view, std::uint16_t>, 5> kModels = {{{"m6", CAL_MODEL_M6},
+                                                                                {"m9", CAL_MODEL_M9},
+                                                                                {"m12", CAL_MODEL_M12},
+                                                                                {"m9q", CAL_MODEL_M9Q},
+                                                                                {"m12q", CAL_MODEL_M12Q}}};
 
 std::optional<ModelName> parse_model(std::string_view name) {
   ModelName m;
@@ -73,9 +72,7 @@ std::array<double, N> as_float(const std::array<double, N>& a) {
 
 Result<cal_record> record_from_calibration(const Calibration& value, std::uint32_t generation) {
   const auto model = parse_model(value.model);
-  if (!model)
-    return fail(ErrorCode::kInvalidArgument,
-                "calibd-wire cannot store model '" + value.model + "'");
+  if (!model) return fail(ErrorCode::kInvalidArgument, "calibd-wire cannot store model '" + value.model + "'");
   cal_record rec{};
   rec.generation = generation;
   rec.model_id = model->id;
@@ -90,8 +87,7 @@ Result<cal_record> record_from_calibration(const Calibration& value, std::uint32
     }
     out = static_cast<float>(v);
   };
-  for (std::size_t i = 0; i < 9; ++i)
-    put(value.matrix[i], rec.matrix[i], "matrix[" + std::to_string(i) + "]");
+  for (std::size_t i = 0; i < 9; ++i) put(value.matrix[i], rec.matrix[i], "matrix[" + std::to_string(i) + "]");
   for (std::size_t i = 0; i < 3; ++i) {
     const std::string n = "[" + std::to_string(i) + "]";
     put(value.bias[i], rec.bias[i], "bias" + n);
@@ -101,8 +97,7 @@ Result<cal_record> record_from_calibration(const Calibration& value, std::uint32
   }
   put(value.ref_temp_c, rec.ref_temp_c, "ref_temp_c");
   put(value.g_mps2, rec.g_mps2, "g_mps2");
-  if (!bad.empty())
-    return fail(ErrorCode::kInvalidArgument, "calibration " + bad + " does not fit a float32");
+  if (!bad.empty()) return fail(ErrorCode::kInvalidArgument, "calibration " + bad + " does not fit a float32");
   rec.calibrated_unix_s = value.calibrated_unix_s;
   return rec;
 }

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The calibd-wire device class. Problem: one byte stream carries both unsolicited sample
 // batches (up to thousands per second) and replies to requests from another thread; the
 // device may be unplugged at any moment, may send garbage after hotplug, may NAK, may lose
@@ -44,8 +45,7 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
   Result<void> set_rate(std::uint32_t rate_hz) override {
     proto::PayloadBuffer p{};
     const std::size_t n = proto::encode_u32(rate_hz, p);
-    auto r = request(MsgType::kSetRate, std::span(p.data(), n), MsgType::kAck,
-                     options_.request_timeout_ms);
+    auto r = request(MsgType::kSetRate, std::span(p.data(), n), MsgType::kAck, options_.request_timeout_ms);
     if (!r) return std::unexpected(with_context(r.error(), "set rate"));
     caps_.rate_hz = rate_hz;
     return {};
@@ -53,11 +53,9 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
 
   Result<void> set_output_mode(OutputMode mode) override {
     proto::PayloadBuffer p{};
-    const auto wire_mode =
-        mode == OutputMode::kCalibrated ? proto::OutputMode::kCalibrated : proto::OutputMode::kRaw;
+    const auto wire_mode = mode == OutputMode::kCalibrated ? proto::OutputMode::kCalibrated : proto::OutputMode::kRaw;
     const std::size_t n = proto::encode_output_mode(wire_mode, p);
-    auto r = request(MsgType::kSetOutputMode, std::span(p.data(), n), MsgType::kAck,
-                     options_.request_timeout_ms);
+    auto r = request(MsgType::kSetOutputMode, std::span(p.data(), n), MsgType::kAck, options_.request_timeout_ms);
     if (!r) return std::unexpected(with_context(r.error(), "set output mode"));
     return {};
   }
@@ -68,13 +66,11 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
     return wire::state_from_cal_info(*r);
   }
 
-  Result<CalibrationState> write_calibration(const Calibration& value,
-                                             std::uint32_t generation) override {
+  Result<CalibrationState> write_calibration(const Calibration& value, std::uint32_t generation) override {
     if (!caps_.flash_calibration) {
       return fail(ErrorCode::kUnsupported, name() + ": device has no flash calibration");
     }
-    if (generation == 0)
-      return fail(ErrorCode::kInvalidArgument, "record: generation 0 is the factory state");
+    if (generation == 0) return fail(ErrorCode::kInvalidArgument, "record: generation 0 is the factory state");
     auto record = wire::record_from_calibration(value, generation);
     if (!record) return fail(record.error().code, "record: " + record.error().message);
     auto info = wire::write_calibration_sequence(*this, *record);
@@ -106,14 +102,11 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
   }
 
   // wire::CalRequests, used by the write sequence.
-  Result<proto::CalInfo> cal_read() override {
-    return cal_request(MsgType::kCalRead, {}, options_.request_timeout_ms);
-  }
+  Result<proto::CalInfo> cal_read() override { return cal_request(MsgType::kCalRead, {}, options_.request_timeout_ms); }
   Result<void> cal_stage(const cal_record& record) override {
     proto::PayloadBuffer p{};
     const std::size_t n = proto::encode_cal_record(record, p);
-    auto r = request(MsgType::kCalStage, std::span(p.data(), n), MsgType::kAck,
-                     options_.request_timeout_ms);
+    auto r = request(MsgType::kCalStage, std::span(p.data(), n), MsgType::kAck, options_.request_timeout_ms);
     if (!r) return std::unexpected(r.error());
     return {};
   }
@@ -123,8 +116,7 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
   Result<proto::CalInfo> cal_commit(std::uint32_t generation, int& attempts_used) override {
     proto::PayloadBuffer p{};
     const std::size_t n = proto::encode_u32(generation, p);
-    return cal_request(MsgType::kCalCommit, std::span(p.data(), n), options_.flash_timeout_ms,
-                       &attempts_used);
+    return cal_request(MsgType::kCalCommit, std::span(p.data(), n), options_.flash_timeout_ms, &attempts_used);
   }
   Result<proto::CalInfo> cal_confirm(std::uint32_t generation) override {
     proto::PayloadBuffer p{};
@@ -141,18 +133,16 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
 
   Result<void> on_stream_stop() override {
     auto r = request(MsgType::kStreamStop, {}, MsgType::kAck, options_.request_timeout_ms);
-    if (!r && r.error().code != ErrorCode::kDeviceGone)
-      return std::unexpected(with_context(r.error(), "stream stop"));
+    if (!r && r.error().code != ErrorCode::kDeviceGone) return std::unexpected(with_context(r.error(), "stream stop"));
     return {};
   }
 
-  Result<proto::CalInfo> cal_request(MsgType type, std::span<const std::uint8_t> payload,
-                                     int timeout_ms, int* attempts_used = nullptr) {
+  Result<proto::CalInfo> cal_request(MsgType type, std::span<const std::uint8_t> payload, int timeout_ms,
+                                     int* attempts_used = nullptr) {
     auto r = request(type, payload, MsgType::kCalInfo, timeout_ms, attempts_used);
     if (!r) return std::unexpected(r.error());
     auto info = proto::parse_cal_info(r->payload);
-    if (!info)
-      return fail(ErrorCode::kProtocol, name() + ": bad CAL_INFO: " + info.error().message);
+    if (!info) return fail(ErrorCode::kProtocol, name() + ": bad CAL_INFO: " + info.error().message);
     return info;
   }
 
@@ -160,8 +150,8 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
   // up to 1 + request_retries attempts (every request is safe to repeat). NAK and unexpected
   // types are errors.
   // `attempts_used` (optional) tells the caller whether a retry happened.
-  Result<Reply> request(MsgType type, std::span<const std::uint8_t> payload, MsgType expected,
-                        int timeout_ms, int* attempts_used = nullptr) {
+  Result<Reply> request(MsgType type, std::span<const std::uint8_t> payload, MsgType expected, int timeout_ms,
+                        int* attempts_used = nullptr) {
     std::lock_guard call_lock(call_mutex_);
     const int attempts = 1 + options_.request_retries;
     auto r = exchange(type, payload, timeout_ms, attempts, attempts_used);
@@ -176,20 +166,18 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
     if (r->type == MsgType::kAck) {
       auto ack = proto::parse_ack(r->payload);
       if (!ack || ack->acked_type != type) {
-        return fail(ErrorCode::kProtocol,
-                    std::string(proto::msg_type_name(type)) + " got an ACK for another request");
+        return fail(ErrorCode::kProtocol, std::string(proto::msg_type_name(type)) + " got an ACK for another request");
       }
     }
     if (r->type != expected) {
-      return fail(ErrorCode::kProtocol, std::string(proto::msg_type_name(type)) +
-                                            " answered with " +
+      return fail(ErrorCode::kProtocol, std::string(proto::msg_type_name(type)) + " answered with " +
                                             std::string(proto::msg_type_name(r->type)));
     }
     return r;
   }
 
-  Result<Reply> exchange(MsgType type, std::span<const std::uint8_t> payload, int timeout_ms,
-                         int attempts, int* attempts_used) {
+  Result<Reply> exchange(MsgType type, std::span<const std::uint8_t> payload, int timeout_ms, int attempts,
+                         int* attempts_used) {
     if (gone()) return std::unexpected(gone_error());
     const std::uint16_t seq = next_seq_++;
     proto::EncodedFrame frame{};
@@ -207,9 +195,9 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
       auto r = mailbox_.wait(seq, std::chrono::milliseconds(timeout_ms));
       if (r || r.error().code != ErrorCode::kTimeout) return r;
     }
-    return fail(ErrorCode::kTimeout, name() + ": " + std::string(proto::msg_type_name(type)) +
-                                         " unanswered after " + std::to_string(attempts) +
-                                         " attempt(s) of " + std::to_string(timeout_ms) + " ms");
+    return fail(ErrorCode::kTimeout, name() + ": " + std::string(proto::msg_type_name(type)) + " unanswered after " +
+                                         std::to_string(attempts) + " attempt(s) of " + std::to_string(timeout_ms) +
+                                         " ms");
   }
 
   Result<void> probe() {
@@ -220,18 +208,15 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
     }
     auto r = [&] {
       std::lock_guard call_lock(call_mutex_);
-      return exchange(MsgType::kGetInfo, {}, options_.probe_timeout_ms, options_.probe_attempts,
-                      nullptr);
+      return exchange(MsgType::kGetInfo, {}, options_.probe_timeout_ms, options_.probe_attempts, nullptr);
     }();
     if (!r) return fail(r.error().code, name() + ": probe (GET_INFO): " + r.error().message);
     if (r->type != MsgType::kInfo) {
-      return fail(ErrorCode::kProtocol,
-                  name() + ": probe answered with " + std::string(proto::msg_type_name(r->type)));
+      return fail(ErrorCode::kProtocol, name() + ": probe answered with " + std::string(proto::msg_type_name(r->type)));
     }
     auto info = proto::parse_info(r->payload);
     if (!info) return fail(ErrorCode::kProtocol, name() + ": bad INFO: " + info.error().message);
-    if (info->serial.empty())
-      return fail(ErrorCode::kProtocol, name() + ": INFO has no serial number");
+    if (info->serial.empty()) return fail(ErrorCode::kProtocol, name() + ": INFO has no serial number");
     identity_ = Identity{"calibd-wire", info->vendor, info->model, info->serial, info->firmware};
     caps_.gyro = (info->capabilities & proto::kCapGyro) != 0;
     caps_.temperature = (info->capabilities & proto::kCapTemperature) != 0;
@@ -245,9 +230,7 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
     return {};
   }
 
-  void on_gone(const Error& why) override {
-    mailbox_.fail_all(Error{ErrorCode::kDeviceGone, why.message});
-  }
+  void on_gone(const Error& why) override { mailbox_.fail_all(Error{ErrorCode::kDeviceGone, why.message}); }
 
   // Reader thread.
   void on_bytes(std::span<const std::uint8_t> bytes) override {
@@ -286,8 +269,7 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
   }
 
   void publish_decoder_stats() {
-    set_framing_counts(decoder_.stats().frames_rejected + frames_rejected_extra_,
-                       decoder_.stats().bytes_discarded);
+    set_framing_counts(decoder_.stats().frames_rejected + frames_rejected_extra_, decoder_.stats().bytes_discarded);
   }
 
   // Stats first, so a caller woken by this reply sees the counts of everything before it.
@@ -311,8 +293,7 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
 
 }  // namespace
 
-Result<std::unique_ptr<Device>> open_wire_device(std::unique_ptr<Transport> transport,
-                                                 WireOptions options) {
+Result<std::unique_ptr<Device>> open_wire_device(std::unique_ptr<Transport> transport, WireOptions options) {
   if (!transport) return fail(ErrorCode::kInvalidArgument, "open_wire_device: no transport");
   auto dev = std::make_unique<WireDevice>(std::move(transport), options);
   if (auto r = dev->start(); !r) return std::unexpected(r.error());

@@ -15,8 +15,7 @@ namespace calib::drivers {
 namespace {
 
 constexpr std::array<OptionSpec, 7> kTransportOptions = {{
-    {"family", OptionType::kString, "",
-     "device family to open (default: probe the port; text: specs: text-stream)"},
+    {"family", OptionType::kString, "", "device family to open (default: probe the port; text: specs: text-stream)"},
     {"baud", OptionType::kUnsigned, "115200", "serial line speed"},
     {"rtscts", OptionType::kBool, "0", "RTS/CTS hardware flow control"},
     {"interface", OptionType::kInteger, "0", "usb: interface number"},
@@ -85,20 +84,17 @@ Result<void> check_option_value(const OptionSpec& option, std::string_view value
       return {};
     case OptionType::kUnsigned: {
       std::uint32_t v = 0;
-      if (!parse_number(value, v))
-        return fail(ErrorCode::kInvalidArgument, what + " is not a number");
+      if (!parse_number(value, v)) return fail(ErrorCode::kInvalidArgument, what + " is not a number");
       return {};
     }
     case OptionType::kInteger: {
       int v = 0;
-      if (!parse_number(value, v))
-        return fail(ErrorCode::kInvalidArgument, what + " is not a number");
+      if (!parse_number(value, v)) return fail(ErrorCode::kInvalidArgument, what + " is not a number");
       return {};
     }
     case OptionType::kNumber: {
       double v = 0.0;
-      if (!parse_double(value, v))
-        return fail(ErrorCode::kInvalidArgument, what + " is not a number");
+      if (!parse_double(value, v)) return fail(ErrorCode::kInvalidArgument, what + " is not a number");
       return {};
     }
     case OptionType::kBool:
@@ -106,27 +102,23 @@ Result<void> check_option_value(const OptionSpec& option, std::string_view value
       return {};
     case OptionType::kHex: {
       std::uint8_t v = 0;
-      if (!parse_number(value, v, 16))
-        return fail(ErrorCode::kInvalidArgument, what + " is not a number");
+      if (!parse_number(value, v, 16)) return fail(ErrorCode::kInvalidArgument, what + " is not a number");
       return {};
     }
     case OptionType::kChoice:
       if (!in_choices(option.choices, value)) {
-        return fail(ErrorCode::kInvalidArgument,
-                    what + " (expected " + choice_list(option.choices) + ")");
+        return fail(ErrorCode::kInvalidArgument, what + " (expected " + choice_list(option.choices) + ")");
       }
       return {};
   }
   return fail(ErrorCode::kInternal, what + ": unknown option type");
 }
 
-Result<FamilyOptions> FamilyOptions::resolve(const DeviceSpec& spec,
-                                             std::span<const OptionSpec> family_options) {
+Result<FamilyOptions> FamilyOptions::resolve(const DeviceSpec& spec, std::span<const OptionSpec> family_options) {
   for (const auto& [key, value] : spec.options) {
     const OptionSpec* o = find_in(family_options, key);
     if (o == nullptr) o = find_in(kTransportOptions, key);
-    if (o == nullptr)
-      return fail(ErrorCode::kInvalidArgument, "unknown option '" + key + "' for this family");
+    if (o == nullptr) return fail(ErrorCode::kInvalidArgument, "unknown option '" + key + "' for this family");
     if (auto r = check_option_value(*o, value); !r) return std::unexpected(r.error());
   }
   return FamilyOptions(spec, family_options);

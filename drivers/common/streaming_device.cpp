@@ -16,9 +16,7 @@
 namespace calib::drivers {
 
 StreamingDevice::StreamingDevice(std::unique_ptr<Transport> transport, std::string family)
-    : transport_(std::move(transport)),
-      family_(std::move(family)),
-      name_(transport_->description()) {
+    : transport_(std::move(transport)), family_(std::move(family)), name_(transport_->description()) {
   identity_.family = family_;
 }
 
@@ -154,8 +152,7 @@ std::string StreamingDevice::gone_reason() const {
 
 Error StreamingDevice::gone_error() const {
   const std::string why = gone_reason();
-  return Error{ErrorCode::kDeviceGone,
-               name_ + ": device gone" + (why.empty() ? "" : " (" + why + ")")};
+  return Error{ErrorCode::kDeviceGone, name_ + ": device gone" + (why.empty() ? "" : " (" + why + ")")};
 }
 
 Error StreamingDevice::unsupported(const std::string& what) const {

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Device discovery (see discovery.hpp): arrivals from the HotplugMonitor are identified by
 // the probe chain and opened through the registry on a worker thread, de-duplicated by serial
 // (DeviceTracker) and posted as device events behind an eventfd. Problem: probing blocks (up to the
@@ -27,8 +28,8 @@ namespace {
 
 class Discovery final : public DeviceDiscovery {
  public:
-  Discovery(std::unique_ptr<HotplugMonitor> monitor,
-            std::map<std::string, std::string> spec_options, FamilyList families)
+  Discovery(std::unique_ptr<HotplugMonitor> monitor, std::map<std::string, std::string> spec_options,
+            FamilyList families)
       : monitor_(std::move(monitor)),
         spec_options_(std::move(spec_options)),
         families_(families.begin(), families.end()) {}
@@ -93,13 +94,7 @@ class Discovery final : public DeviceDiscovery {
         check_gone();
       }
     } catch (...) {
-      post({DeviceEventKind::kProbeFailed,
-            {},
-            {},
-            false,
-            nullptr,
-            "discovery thread stopped on an exception",
-            {}});
+      post({DeviceEventKind::kProbeFailed, {}, {}, false, nullptr, "discovery thread stopped on an exception", {}});
     }
   }
 
@@ -107,8 +102,7 @@ class Discovery final : public DeviceDiscovery {
     if (attached_.contains(port.location)) return;  // duplicate arrival of an attached node
     auto spec = parse_device_spec(port.spec, families_);
     if (!spec) {
-      post(
-          {DeviceEventKind::kProbeFailed, {}, port.spec, false, nullptr, spec.error().message, {}});
+      post({DeviceEventKind::kProbeFailed, {}, port.spec, false, nullptr, spec.error().message, {}});
       return;
     }
     for (const auto& [k, v] : spec_options_) spec->options.emplace(k, v);
@@ -120,13 +114,8 @@ class Discovery final : public DeviceDiscovery {
     }
     if (!dev) return;  // identify_and_open posted the event
     if (!*dev) {
-      post({DeviceEventKind::kProbeFailed,
-            {},
-            port.spec,
-            false,
-            nullptr,
-            dev->error().message,
-            spec->option("family")});
+      post(
+          {DeviceEventKind::kProbeFailed, {}, port.spec, false, nullptr, dev->error().message, spec->option("family")});
       return;
     }
     std::shared_ptr<Device> shared = std::move(**dev);
@@ -146,21 +135,14 @@ class Discovery final : public DeviceDiscovery {
 
   // Opens the port, runs the probe chain and opens the identified family on the same
   // transport. nullopt when it already posted kUnidentified or kProbeFailed itself.
-  std::optional<Result<std::unique_ptr<Device>>> identify_and_open(const PortCandidate& port,
-                                                                   DeviceSpec spec) {
+  std::optional<Result<std::unique_ptr<Device>>> identify_and_open(const PortCandidate& port, DeviceSpec spec) {
     const std::string name = format_device_spec(spec);
     auto transport = make_transport(spec);
     if (transport) {
       if (auto r = (*transport)->open(); !r) transport = std::unexpected(r.error());
     }
     if (!transport) {
-      post({DeviceEventKind::kProbeFailed,
-            {},
-            port.spec,
-            false,
-            nullptr,
-            name + ": " + transport.error().message,
-            {}});
+      post({DeviceEventKind::kProbeFailed, {}, port.spec, false, nullptr, name + ": " + transport.error().message, {}});
       return std::nullopt;
     }
     const PortHints hints{spec.path, port.usb_vendor_id, port.usb_product_id};
@@ -175,11 +157,9 @@ class Discovery final : public DeviceDiscovery {
             {}});
       return std::nullopt;
     }
-    const bool has_serial_option =
-        std::any_of(id.family->options.begin(), id.family->options.end(),
-                    [](const OptionSpec& o) { return o.key == "serial"; });
-    if (has_serial_option && !port.serial_hint.empty())
-      spec.options.emplace("serial", port.serial_hint);
+    const bool has_serial_option = std::any_of(id.family->options.begin(), id.family->options.end(),
+                                               [](const OptionSpec& o) { return o.key == "serial"; });
+    if (has_serial_option && !port.serial_hint.empty()) spec.options.emplace("serial", port.serial_hint);
     auto dev = open_family(*id.family, std::move(*transport), spec);
     if (!dev) {
       post({DeviceEventKind::kProbeFailed,
@@ -187,8 +167,7 @@ class Discovery final : public DeviceDiscovery {
             port.spec,
             false,
             nullptr,
-            name + ": identified as " + std::string(id.family->name) +
-                ", but: " + dev.error().message,
+            name + ": identified as " + std::string(id.family->name) + ", but: " + dev.error().message,
             std::string(id.family->name)});
       return std::nullopt;
     }
@@ -230,8 +209,9 @@ class Discovery final : public DeviceDiscovery {
 
 }  // namespace
 
-Result<std::unique_ptr<DeviceDiscovery>> DeviceDiscovery::create(
-    HotplugOptions options, std::map<std::string, std::string> spec_options, FamilyList families) {
+Result<std::unique_ptr<DeviceDiscovery>> DeviceDiscovery::create(HotplugOptions options,
+                                                                 std::map<std::string, std::string> spec_options,
+                                                                 FamilyList families) {
   auto monitor = HotplugMonitor::create(std::move(options));
   if (!monitor) return std::unexpected(monitor.error());
   auto d = std::make_unique<Discovery>(std::move(*monitor), std::move(spec_options), families);

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Parser for device spec strings (grammar in device_spec.hpp). Problem: specs come from
 // operators and config files; a typo must produce a clear error, never a half-parsed spec
 // that opens the wrong port. Survives: missing parts, bad hex, empty paths, duplicate or
@@ -45,12 +46,10 @@ Result<void> parse_options(std::string_view text, DeviceSpec& spec, FamilyList f
     text = amp == std::string_view::npos ? std::string_view{} : text.substr(amp + 1);
     const std::size_t eq = item.find('=');
     if (eq == std::string_view::npos || eq == 0) {
-      return fail(ErrorCode::kInvalidArgument,
-                  "option '" + std::string(item) + "' is not key=value");
+      return fail(ErrorCode::kInvalidArgument, "option '" + std::string(item) + "' is not key=value");
     }
     std::string key(item.substr(0, eq));
-    if (!known_option(key, families))
-      return fail(ErrorCode::kInvalidArgument, "unknown option '" + key + "'");
+    if (!known_option(key, families)) return fail(ErrorCode::kInvalidArgument, "unknown option '" + key + "'");
     if (!spec.options.emplace(key, std::string(item.substr(eq + 1))).second) {
       return fail(ErrorCode::kInvalidArgument, "option '" + key + "' given twice");
     }
@@ -69,12 +68,10 @@ Result<DeviceSpec> parse_device_spec(std::string_view text, FamilyList families)
   const std::size_t q = text.find('?');
   std::string_view head = text.substr(0, q);
   if (q != std::string_view::npos) {
-    if (auto r = parse_options(text.substr(q + 1), spec, families); !r)
-      return std::unexpected(r.error());
+    if (auto r = parse_options(text.substr(q + 1), spec, families); !r) return std::unexpected(r.error());
   }
   auto take_path = [&](std::string_view rest) -> Result<void> {
-    if (rest.empty())
-      return fail(ErrorCode::kInvalidArgument, "spec '" + std::string(text) + "' has no path");
+    if (rest.empty()) return fail(ErrorCode::kInvalidArgument, "spec '" + std::string(text) + "' has no path");
     spec.path = std::string(rest);
     return {};
   };
@@ -83,8 +80,7 @@ Result<DeviceSpec> parse_device_spec(std::string_view text, FamilyList families)
     spec.kind = SpecKind::kUsb;
     std::string_view rest = head.substr(4);
     const std::size_t c1 = rest.find(':');
-    if (c1 == std::string_view::npos)
-      return fail(ErrorCode::kInvalidArgument, "usb spec needs VID:PID");
+    if (c1 == std::string_view::npos) return fail(ErrorCode::kInvalidArgument, "usb spec needs VID:PID");
     auto vid = parse_hex16(rest.substr(0, c1), "USB vendor id");
     if (!vid) return std::unexpected(vid.error());
     rest = rest.substr(c1 + 1);
@@ -95,8 +91,7 @@ Result<DeviceSpec> parse_device_spec(std::string_view text, FamilyList families)
     spec.product_id = *pid;
     if (c2 != std::string_view::npos) {
       spec.usb_serial = std::string(rest.substr(c2 + 1));
-      if (spec.usb_serial.empty())
-        return fail(ErrorCode::kInvalidArgument, "usb spec has an empty serial");
+      if (spec.usb_serial.empty()) return fail(ErrorCode::kInvalidArgument, "usb spec has an empty serial");
     }
   } else if (head.starts_with("hid:")) {
     spec.kind = SpecKind::kHid;
@@ -111,8 +106,8 @@ Result<DeviceSpec> parse_device_spec(std::string_view text, FamilyList families)
     spec.kind = SpecKind::kTty;
     r = take_path(head);
   } else {
-    return fail(ErrorCode::kInvalidArgument, "unrecognised device spec '" + std::string(text) +
-                                                 "' (expected a path, usb:, hid: or text:)");
+    return fail(ErrorCode::kInvalidArgument,
+                "unrecognised device spec '" + std::string(text) + "' (expected a path, usb:, hid: or text:)");
   }
   if (!r) return std::unexpected(r.error());
   return spec;
@@ -122,8 +117,7 @@ std::string format_device_spec(const DeviceSpec& spec) {
   std::string out;
   switch (spec.kind) {
     case SpecKind::kTty:
-      out =
-          spec.path.starts_with("/") || spec.path.starts_with(".") ? spec.path : "tty:" + spec.path;
+      out = spec.path.starts_with("/") || spec.path.starts_with(".") ? spec.path : "tty:" + spec.path;
       break;
     case SpecKind::kHid:
       out = "hid:" + spec.path;

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // De-duplication of probed devices by serial number (see discovery.hpp). Problem: one
 // device can arrive twice (two names for one node, a re-announced hotplug event, the same
 // serial on two ports after a replug race), and departures can arrive for locations never

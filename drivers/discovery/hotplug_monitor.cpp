@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Hotplug monitor (see discovery.hpp). Problem: arrival/departure notifications are lossy
 // and racy — a node can appear between the initial scan and the start of the watch, inotify
 // can overflow, a directory (/dev/serial/by-id) may not exist until the first USB serial
@@ -48,10 +49,11 @@ class Monitor final : public HotplugMonitor {
     event_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
     wake_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
     inotify_fd_ = ::inotify_init1(IN_CLOEXEC | IN_NONBLOCK);
-    if (event_fd_ < 0 || wake_fd_ < 0 || inotify_fd_ < 0) return fail(ErrorCode::kIo, "hotplug: eventfd/inotify failed");
+    if (event_fd_ < 0 || wake_fd_ < 0 || inotify_fd_ < 0)
+      return fail(ErrorCode::kIo, "hotplug: eventfd/inotify failed");
     add_watches();  // subscribe ...
     if (options_.usb) start_usb();
-    rescan();       // ... then enumerate
+    rescan();  // ... then enumerate
     thread_ = std::thread([this] { run(); });
     return {};
   }

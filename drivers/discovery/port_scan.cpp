@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // One-shot scans of device nodes. Problem: the same serial port shows up under several
 // names (/dev/serial/by-id/..., /dev/ttyACM0), /dev holds dozens of virtual ttys that are
 // not devices, and nodes can vanish between readdir and stat. Every candidate is keyed by
@@ -35,8 +36,7 @@ std::string serial_from_by_id(const std::string& name) {
 // The USB vendor/product ids of the device behind tty `name`: /sys/class/tty/<name>/device
 // is the USB interface (ttyACM) or a child of it (ttyUSB); idVendor/idProduct sit on the USB
 // device a level or two up. {0, 0} when there is none (not USB, test roots).
-std::pair<std::uint16_t, std::uint16_t> usb_ids_of_tty(const std::string& name,
-                                                       const DiscoveryRoots& roots) {
+std::pair<std::uint16_t, std::uint16_t> usb_ids_of_tty(const std::string& name, const DiscoveryRoots& roots) {
   std::error_code ec;
   fs::path dir = fs::canonical(roots.sys / "class" / "tty" / name / "device", ec);
   if (ec) return {0, 0};
@@ -61,15 +61,12 @@ std::vector<PortCandidate> scan_watch_dir(const WatchDir& w, const DiscoveryRoot
   for (const auto& entry : it) {
     const std::string name = entry.path().filename().string();
     if (!name.starts_with(w.prefix)) continue;
-    if (w.require_sysfs_tty && !fs::exists(roots.sys / "class" / "tty" / name / "device", ec))
-      continue;
+    if (w.require_sysfs_tty && !fs::exists(roots.sys / "class" / "tty" / name / "device", ec)) continue;
     const fs::path resolved = fs::canonical(entry.path(), ec);
     if (ec) continue;  // dangling symlink or removed meanwhile
-    PortCandidate c{w.spec_prefix + entry.path().string(), resolved.string(),
-                    by_id ? serial_from_by_id(name) : ""};
+    PortCandidate c{w.spec_prefix + entry.path().string(), resolved.string(), by_id ? serial_from_by_id(name) : ""};
     if (w.spec_prefix.empty())
-      std::tie(c.usb_vendor_id, c.usb_product_id) =
-          usb_ids_of_tty(resolved.filename().string(), roots);
+      std::tie(c.usb_vendor_id, c.usb_product_id) = usb_ids_of_tty(resolved.filename().string(), roots);
     out.push_back(std::move(c));
   }
   std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.spec < b.spec; });
@@ -89,8 +86,7 @@ std::vector<PortCandidate> merge_by_location(const std::vector<std::vector<PortC
   std::vector<PortCandidate> out;
   for (const auto& list : lists) {
     for (const auto& c : list) {
-      const bool known = std::any_of(out.begin(), out.end(),
-                                     [&](const auto& o) { return o.location == c.location; });
+      const bool known = std::any_of(out.begin(), out.end(), [&](const auto& o) { return o.location == c.location; });
       if (!known) out.push_back(c);
     }
   }
@@ -101,8 +97,7 @@ std::vector<PortCandidate> merge_by_location(const std::vector<std::vector<PortC
 
 std::vector<PortCandidate> enumerate_serial_ports(const DiscoveryRoots& roots) {
   const auto dirs = detail::default_watch_dirs(roots);
-  return detail::merge_by_location({detail::scan_watch_dir(dirs[0], roots),
-                                    detail::scan_watch_dir(dirs[1], roots),
+  return detail::merge_by_location({detail::scan_watch_dir(dirs[0], roots), detail::scan_watch_dir(dirs[1], roots),
                                     detail::scan_watch_dir(dirs[2], roots)});
 }
 
@@ -110,8 +105,7 @@ std::vector<PortCandidate> enumerate_hidraw(const DiscoveryRoots& roots) {
   return detail::scan_watch_dir(detail::default_watch_dirs(roots)[3], roots);
 }
 
-std::vector<PortCandidate> enumerate_usb_candidates(std::uint16_t vendor_id,
-                                                    std::uint16_t product_id) {
+std::vector<PortCandidate> enumerate_usb_candidates(std::uint16_t vendor_id, std::uint16_t product_id) {
   std::vector<PortCandidate> out;
   auto list = enumerate_usb(vendor_id, product_id);
   if (!list) return out;
@@ -121,8 +115,7 @@ std::vector<PortCandidate> enumerate_usb_candidates(std::uint16_t vendor_id,
     spec.vendor_id = d.vendor_id;
     spec.product_id = d.product_id;
     spec.usb_serial = d.serial;
-    out.push_back({format_device_spec(spec),
-                   "usb-bus" + std::to_string(d.bus) + "-addr" + std::to_string(d.address),
+    out.push_back({format_device_spec(spec), "usb-bus" + std::to_string(d.bus) + "-addr" + std::to_string(d.address),
                    d.serial, d.vendor_id, d.product_id});
   }
   return out;

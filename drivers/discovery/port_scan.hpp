@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Internal helpers shared by the scans and the hotplug monitor (see port_scan.cpp).
 #pragma once
 

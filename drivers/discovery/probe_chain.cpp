@@ -22,8 +22,7 @@ using Clock = std::chrono::steady_clock;
 constexpr std::size_t kMaxProbeBytes = 64 * 1024;  // enough for any match; older bytes are dropped
 
 int ms_since(Clock::time_point t0) {
-  return static_cast<int>(
-      std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - t0).count());
+  return static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - t0).count());
 }
 
 bool claims(const FamilyDescriptor& f, const PortHints& hints) {
@@ -34,8 +33,7 @@ bool claims(const FamilyDescriptor& f, const PortHints& hints) {
     }
   }
   for (auto pattern : f.port_patterns) {
-    if (!hints.path.empty() && ::fnmatch(std::string(pattern).c_str(), hints.path.c_str(), 0) == 0)
-      return true;
+    if (!hints.path.empty() && ::fnmatch(std::string(pattern).c_str(), hints.path.c_str(), 0) == 0) return true;
   }
   return false;
 }
@@ -55,8 +53,7 @@ bool read_some(Transport& t, std::vector<std::uint8_t>& buf, int wait_ms, std::s
     return false;
   }
   buf.insert(buf.end(), chunk.begin(), chunk.begin() + static_cast<std::ptrdiff_t>(*n));
-  if (buf.size() > kMaxProbeBytes)
-    buf.erase(buf.begin(), buf.end() - static_cast<std::ptrdiff_t>(kMaxProbeBytes));
+  if (buf.size() > kMaxProbeBytes) buf.erase(buf.begin(), buf.end() - static_cast<std::ptrdiff_t>(kMaxProbeBytes));
   return true;
 }
 
@@ -66,8 +63,8 @@ std::string Identification::summary() const {
   std::string out;
   for (const auto& a : attempts) {
     if (!out.empty()) out += "; ";
-    out += a.family + ": " + a.outcome + " (" + std::to_string(a.elapsed_ms) + " ms, " +
-           std::to_string(a.bytes) + " bytes)";
+    out += a.family + ": " + a.outcome + " (" + std::to_string(a.elapsed_ms) + " ms, " + std::to_string(a.bytes) +
+           " bytes)";
   }
   return out.empty() ? "no family has a probe" : out;
 }
@@ -88,8 +85,7 @@ std::vector<const FamilyDescriptor*> ordered(FamilyList families, const PortHint
 }  // namespace
 
 ProbeOrder probe_order(FamilyList families, const PortHints& hints) {
-  return {ordered(families, hints, &ProbeSpec::listens),
-          ordered(families, hints, &ProbeSpec::queries)};
+  return {ordered(families, hints, &ProbeSpec::listens), ordered(families, hints, &ProbeSpec::queries)};
 }
 
 Identification identify_port(Transport& transport, FamilyList families, const PortHints& hints) {
@@ -130,8 +126,7 @@ Identification identify_port(Transport& transport, FamilyList families, const Po
     auto last_send = t0;
     auto w = transport.write(std::span<const std::uint8_t>(query.data(), n), f->probe.query_ms);
     if (!w && w.error().code != ErrorCode::kDeviceGone) {  // e.g. flow control holds the line
-      id.attempts.push_back(
-          {std::string(f->name), "write failed: " + w.error().message, ms_since(t0), 0});
+      id.attempts.push_back({std::string(f->name), "write failed: " + w.error().message, ms_since(t0), 0});
       continue;
     }
     bool alive = static_cast<bool>(w);
@@ -140,12 +135,10 @@ Identification identify_port(Transport& transport, FamilyList families, const Po
     while (alive && !matched && ms_since(t0) < f->probe.query_ms) {
       alive = read_some(transport, buf, std::min(50, f->probe.query_ms - ms_since(t0)), error);
       matched = alive && f->probe.reply_match(buf);
-      if (alive && !matched && f->probe.resend_ms > 0 &&
-          ms_since(last_send) >= f->probe.resend_ms &&
+      if (alive && !matched && f->probe.resend_ms > 0 && ms_since(last_send) >= f->probe.resend_ms &&
           ms_since(t0) + f->probe.resend_ms <= f->probe.query_ms) {
         last_send = Clock::now();
-        auto again =
-            transport.write(std::span<const std::uint8_t>(query.data(), n), f->probe.query_ms);
+        auto again = transport.write(std::span<const std::uint8_t>(query.data(), n), f->probe.query_ms);
         if (!again) {
           alive = false;
           error = again.error().message;

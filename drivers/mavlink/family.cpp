@@ -6,9 +6,10 @@
 // the chain's listening window is as long as its longest listener for every port (a lost
 // heartbeat leaves the port unidentified in that pass). One device per spec: the IMU
 // instance `imu` (default 0, the first IMU); a board's other instances need a spec each.
+#include "calib/drivers/family.hpp"
+
 #include <array>
 
-#include "calib/drivers/family.hpp"
 #include "mavlink/mavlink_device.hpp"
 #include "mavlink/probe.hpp"
 

@@ -64,8 +64,15 @@ Result<std::vector<std::uint8_t>> encode_frame(const FrameHeader& h, std::uint32
   } else if (h.version == 2) {
     len = payload.size();
     while (len > 1 && payload[len - 1] == 0) --len;
-    out = {kStxV2, static_cast<std::uint8_t>(len), 0, 0, h.seq, h.sysid, h.compid,
-           static_cast<std::uint8_t>(msgid), static_cast<std::uint8_t>(msgid >> 8),
+    out = {kStxV2,
+           static_cast<std::uint8_t>(len),
+           0,
+           0,
+           h.seq,
+           h.sysid,
+           h.compid,
+           static_cast<std::uint8_t>(msgid),
+           static_cast<std::uint8_t>(msgid >> 8),
            static_cast<std::uint8_t>(msgid >> 16)};
   } else {
     return fail(ErrorCode::kInvalidArgument, "mavlink: version must be 1 or 2");

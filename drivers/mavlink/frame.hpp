@@ -57,14 +57,14 @@ std::uint16_t crc_x25(std::span<const std::uint8_t> bytes, std::uint16_t crc = 0
 std::uint16_t crc_x25_byte(std::uint8_t byte, std::uint16_t crc) noexcept;
 
 struct Frame {
-  int version = 2;                 // 1 or 2
+  int version = 2;  // 1 or 2
   std::uint8_t incompat = 0;
   std::uint8_t compat = 0;
   std::uint8_t seq = 0;
   std::uint8_t sysid = 0;
   std::uint8_t compid = 0;
   std::uint32_t msgid = 0;
-  std::uint8_t wire_len = 0;       // payload bytes on the wire
+  std::uint8_t wire_len = 0;          // payload bytes on the wire
   std::vector<std::uint8_t> payload;  // zero-filled to the full length
 };
 

@@ -15,6 +15,8 @@
 // confirmed by its PARAM_VALUE echo (3 attempts; a refused write echoes the old value and
 // fails the step), then on PX4 MAV_CMD_PREFLIGHT_STORAGE (ArduPilot persists every
 // PARAM_SET), then a read back.
+#include "mavlink/mavlink_device.hpp"
+
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -24,7 +26,6 @@
 
 #include "calib/drivers/streaming_device.hpp"
 #include "mavlink/frame.hpp"
-#include "mavlink/mavlink_device.hpp"
 #include "mavlink/messages.hpp"
 
 namespace calib::drivers::mavlink {
@@ -49,7 +50,8 @@ class MavlinkDevice final : public StreamingDevice {
           return h && (h->autopilot == kAutopilotArduPilot || h->autopilot == kAutopilotPx4);
         },
         std::max(options_.reply_ms, 2500));
-    if (!hb) return fail(hb.error().code, name() + ": heartbeat of an ArduPilot or PX4 autopilot: " + hb.error().message);
+    if (!hb)
+      return fail(hb.error().code, name() + ": heartbeat of an ArduPilot or PX4 autopilot: " + hb.error().message);
     sysid_ = hb->sysid;
     compid_ = hb->compid;
     autopilot_ = decode_heartbeat(*hb)->autopilot == kAutopilotPx4 ? Autopilot::kPx4 : Autopilot::kArduPilot;
@@ -106,8 +108,10 @@ class MavlinkDevice final : public StreamingDevice {
     auto board = board_params_for(value, options_.counts_per_g);
     if (!board) return fail(board.error().code, "record: " + board.error().message);
     for (std::size_t i = 0; i < 3; ++i) {
-      if (auto r = set_param(names_.offset[i], static_cast<float>(board->offset_mps2[i])); !r) return std::unexpected(r.error());
-      if (auto r = set_param(names_.scale[i], static_cast<float>(board->scale[i])); !r) return std::unexpected(r.error());
+      if (auto r = set_param(names_.offset[i], static_cast<float>(board->offset_mps2[i])); !r)
+        return std::unexpected(r.error());
+      if (auto r = set_param(names_.scale[i], static_cast<float>(board->scale[i])); !r)
+        return std::unexpected(r.error());
     }
     if (autopilot_ == Autopilot::kPx4) {
       CommandLong c;
@@ -143,8 +147,8 @@ class MavlinkDevice final : public StreamingDevice {
     if (!f) return fail(f.error().code, "stage: " + id + ": " + f.error().message);
     const float echo = decode_param_value(*f)->value;
     if (echo != value) {
-      return fail(ErrorCode::kNak, "stage: " + id + ": the board kept " + std::to_string(echo) +
-                                       " instead of " + std::to_string(value) + " (write refused)");
+      return fail(ErrorCode::kNak, "stage: " + id + ": the board kept " + std::to_string(echo) + " instead of " +
+                                       std::to_string(value) + " (write refused)");
     }
     return {};
   }
@@ -203,7 +207,8 @@ class MavlinkDevice final : public StreamingDevice {
       auto got = wait_armed(options_.reply_ms / 3 + 1);
       if (got || got.error().code != ErrorCode::kTimeout) return got;
     }
-    return fail(ErrorCode::kTimeout, "no reply after 3 attempts of " + std::to_string(options_.reply_ms / 3 + 1) + " ms");
+    return fail(ErrorCode::kTimeout,
+                "no reply after 3 attempts of " + std::to_string(options_.reply_ms / 3 + 1) + " ms");
   }
 
   Result<Frame> wait_frame(std::function<bool(const Frame&)> match, int timeout_ms) {

@@ -14,11 +14,11 @@
 namespace calib::drivers::mavlink {
 
 struct MavlinkOptions {
-  std::string serial;          // empty: "<autopilot>-<sysid>-imu<n>-<accel id>" from the board
-  int imu = 0;                 // IMU instance 0..2
-  std::uint32_t rate_hz = 100; // requested with SET_MESSAGE_INTERVAL when streaming starts
-  double counts_per_g = 1e6;   // fixed point of the de-calibrated accel in Sample
-  int reply_ms = 1000;         // heartbeat / PARAM_VALUE / COMMAND_ACK wait (re-sent 3 times)
+  std::string serial;           // empty: "<autopilot>-<sysid>-imu<n>-<accel id>" from the board
+  int imu = 0;                  // IMU instance 0..2
+  std::uint32_t rate_hz = 100;  // requested with SET_MESSAGE_INTERVAL when streaming starts
+  double counts_per_g = 1e6;    // fixed point of the de-calibrated accel in Sample
+  int reply_ms = 1000;          // heartbeat / PARAM_VALUE / COMMAND_ACK wait (re-sent 3 times)
 };
 
 // Waits for the heartbeat of an ArduPilot or PX4 autopilot (which decides the parameter names

@@ -68,7 +68,9 @@ Result<std::vector<std::uint8_t>> encode(const ParamRequestRead& m) {
   return out;
 }
 
-std::vector<std::uint8_t> encode(const ParamRequestList& m) { return {m.target_system, m.target_component}; }
+std::vector<std::uint8_t> encode(const ParamRequestList& m) {
+  return {m.target_system, m.target_component};
+}
 
 Result<std::vector<std::uint8_t>> encode(const ParamValue& m) {
   auto id = param_id_to_wire(m.param_id);

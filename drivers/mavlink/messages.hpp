@@ -47,7 +47,7 @@ struct Heartbeat {
 struct ParamRequestRead {
   std::uint8_t target_system = 0;
   std::uint8_t target_component = 0;
-  std::string param_id;        // used when param_index == -1
+  std::string param_id;  // used when param_index == -1
   std::int16_t param_index = -1;
 };
 

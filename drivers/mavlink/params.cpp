@@ -9,7 +9,8 @@ namespace calib::drivers::mavlink {
 
 Result<AccelParamNames> accel_param_names(Autopilot autopilot, int instance) {
   if (instance < 0 || instance >= kMaxImuInstances) {
-    return fail(ErrorCode::kInvalidArgument, "mavlink: IMU instance must be 0.." + std::to_string(kMaxImuInstances - 1));
+    return fail(ErrorCode::kInvalidArgument,
+                "mavlink: IMU instance must be 0.." + std::to_string(kMaxImuInstances - 1));
   }
   static constexpr std::array<char, 3> kAxes{'X', 'Y', 'Z'};
   AccelParamNames n;

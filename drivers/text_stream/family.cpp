@@ -15,14 +15,12 @@ namespace calib::drivers::text_stream {
 namespace {
 
 constexpr std::array<OptionSpec, 6> kOptions = {{
-    {"serial", OptionType::kString, "",
-     "serial number (the stream carries none; discovery uses the port's)"},
+    {"serial", OptionType::kString, "", "serial number (the stream carries none; discovery uses the port's)"},
     {"units", OptionType::kChoice, "g", "unit of the accel columns", "counts|g|mps2"},
     {"time", OptionType::kChoice, "s", "unit of the time column", "s|ms|us"},
     {"counts_per_g", OptionType::kNumber, "0", "nominal sensitivity with units=counts"},
     {"rate", OptionType::kUnsigned, "0", "nominal sample rate in Hz (0 = unknown)"},
-    {"probe_ms", OptionType::kInteger, "1000",
-     "wait this long for a parsable line when opening (0 = skip)"},
+    {"probe_ms", OptionType::kInteger, "1000", "wait this long for a parsable line when opening (0 = skip)"},
 }};
 
 bool match(std::span<const std::uint8_t> received) {
@@ -38,14 +36,11 @@ bool match(std::span<const std::uint8_t> received) {
   return parsed >= 2;
 }
 
-Result<std::unique_ptr<Device>> open(std::unique_ptr<Transport> transport,
-                                     const FamilyOptions& options) {
+Result<std::unique_ptr<Device>> open(std::unique_ptr<Transport> transport, const FamilyOptions& options) {
   TextStreamOptions opt;
   opt.serial = options.text("serial");
   const std::string units = options.text("units");
-  opt.format.units = units == "counts" ? TextUnits::kCounts
-                     : units == "mps2" ? TextUnits::kMps2
-                                       : TextUnits::kG;
+  opt.format.units = units == "counts" ? TextUnits::kCounts : units == "mps2" ? TextUnits::kMps2 : TextUnits::kG;
   const std::string time = options.text("time");
   opt.format.time_units = time == "ms"   ? TextTimeUnits::kMillis
                           : time == "us" ? TextTimeUnits::kMicros

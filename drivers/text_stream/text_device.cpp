@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The text-stream device class. Problem: a read-only text source has no framing but
 // newlines, no sequence numbers and no identity, and hobby sketches print their own layouts
 // (six columns, i2cdevlib "a/g:", labelled "ax:… ay:…"; recognise_text_line()). The reader
@@ -8,10 +9,9 @@
 // the ring while streaming. The first recognised layout is named in Identity::model
 // ("text-stream (ax,ay,az,gx,gy,gz)"); when lines are recognised but none converts in the
 // configured units (raw counts sent without units=counts), opening fails with the layout and
-// text_units_hint() on the median of the first lines, so discovery reports why. Survives: torn first line, CRLF, junk lines (counted as
-// rejected), EOF or hang-up (reported gone, with the reason), a full ring (counted overrun).
-// The reader thread, ring port, statistics and the unsupported calibration operations come
-// from StreamingDevice.
+// text_units_hint() on the median of the first lines, so discovery reports why. Survives: torn first line, CRLF, junk
+// lines (counted as rejected), EOF or hang-up (reported gone, with the reason), a full ring (counted overrun). The
+// reader thread, ring port, statistics and the unsupported calibration operations come from StreamingDevice.
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -49,8 +49,8 @@ class TextStreamDevice final : public StreamingDevice {
                                        [this] { return lines_ok_ > 0 || gone(); });
     if (layout_) identity_.model = options_.model + " (" + std::string(text_layout_name(*layout_)) + ")";
     if (lines_ok_ > 0) return {};
-    if (ok && gone()) return fail(ErrorCode::kDeviceGone, name() + ": gone before the first sample line (" +
-                                                             gone_reason() + ")");
+    if (ok && gone())
+      return fail(ErrorCode::kDeviceGone, name() + ": gone before the first sample line (" + gone_reason() + ")");
     std::string why = name() + ": no parsable sample line within " + std::to_string(options_.probe_timeout_ms) + " ms";
     if (layout_) {
       why += " (" + std::to_string(seen_.size()) + " " + std::string(text_layout_name(*layout_)) +
@@ -136,10 +136,10 @@ class TextStreamDevice final : public StreamingDevice {
     s.seq = next_seq_++;
     s.accel = accel;
     auto t = text_time_to_us(parsed, options_.format);
-    s.t_us = t ? *t
-               : static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(
-                                                std::chrono::steady_clock::now() - t0_)
-                                                .count());
+    s.t_us =
+        t ? *t
+          : static_cast<std::uint64_t>(
+                std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() - t0_).count());
     push_sample(s);
   }
 
@@ -148,9 +148,9 @@ class TextStreamDevice final : public StreamingDevice {
 
   std::mutex probe_mutex_;
   std::condition_variable probe_cv_;
-  int lines_ok_ = 0;  // guarded by probe_mutex_ for the waiter; written once by the reader
-  std::optional<TextLayout> layout_;          // guarded by probe_mutex_
-  std::vector<std::array<double, 3>> seen_;   // guarded by probe_mutex_
+  int lines_ok_ = 0;                         // guarded by probe_mutex_ for the waiter; written once by the reader
+  std::optional<TextLayout> layout_;         // guarded by probe_mutex_
+  std::vector<std::array<double, 3>> seen_;  // guarded by probe_mutex_
 
   // Reader thread only.
   std::string line_;
@@ -164,8 +164,7 @@ Result<std::unique_ptr<Device>> open_text_stream_device(std::unique_ptr<Transpor
                                                         TextStreamOptions options) {
   if (!transport) return fail(ErrorCode::kInvalidArgument, "text-stream: no transport");
   if (options.serial.empty()) {
-    return fail(ErrorCode::kInvalidArgument,
-                "text-stream: a serial number must be configured (serial=...)");
+    return fail(ErrorCode::kInvalidArgument, "text-stream: a serial number must be configured (serial=...)");
   }
   if (options.format.units == TextUnits::kCounts && !(options.format.counts_per_g > 0.0)) {
     return fail(ErrorCode::kInvalidArgument, "text-stream: units=counts needs counts_per_g=...");

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Pure parser for the text-stream family. Problem: hobby and lab IMUs print samples as text
 // in every dialect — commas, tabs, runs of spaces, semicolons, CRLF, headers and comments,
 // a torn first line when the port is opened mid-stream. Survives all of those by treating
@@ -18,7 +19,9 @@
 namespace calib::drivers {
 namespace {
 
-bool is_separator(char c) { return c == ',' || c == ';' || c == ' ' || c == '\t'; }
+bool is_separator(char c) {
+  return c == ',' || c == ';' || c == ' ' || c == '\t';
+}
 
 std::string_view trim(std::string_view line) {
   while (!line.empty() && (line.back() == '\r' || line.back() == '\n' || is_separator(line.back()))) {
@@ -114,12 +117,18 @@ Result<RecognisedLine> labelled(const std::vector<std::string_view>& toks) {
 
 std::string_view text_layout_name(TextLayout layout) noexcept {
   switch (layout) {
-    case TextLayout::kXyz: return "ax,ay,az";
-    case TextLayout::kTimeXyz: return "t,ax,ay,az";
-    case TextLayout::kSixAxis: return "ax,ay,az,gx,gy,gz";
-    case TextLayout::kTimeSixAxis: return "t,ax,ay,az,gx,gy,gz";
-    case TextLayout::kI2cdevlibAg: return "i2cdevlib a/g";
-    case TextLayout::kLabelled: return "labelled ax:/ay:/az:";
+    case TextLayout::kXyz:
+      return "ax,ay,az";
+    case TextLayout::kTimeXyz:
+      return "t,ax,ay,az";
+    case TextLayout::kSixAxis:
+      return "ax,ay,az,gx,gy,gz";
+    case TextLayout::kTimeSixAxis:
+      return "t,ax,ay,az,gx,gy,gz";
+    case TextLayout::kI2cdevlibAg:
+      return "i2cdevlib a/g";
+    case TextLayout::kLabelled:
+      return "labelled ax:/ay:/az:";
   }
   return "unknown";
 }
@@ -175,8 +184,7 @@ std::optional<std::string> text_units_hint(const std::array<double, 3>& a, const
       }
       return std::nullopt;
     case TextUnits::kCounts:
-      if (format.counts_per_g > 0.0 && m > 30.0 &&
-          (m / format.counts_per_g > 2.0 || m / format.counts_per_g < 0.5)) {
+      if (format.counts_per_g > 0.0 && m > 30.0 && (m / format.counts_per_g > 2.0 || m / format.counts_per_g < 0.5)) {
         return counts_hint() + " (configured " + std::to_string(static_cast<long>(format.counts_per_g)) + ")";
       }
       if (m <= 30.0 && m > 0.0) {
@@ -232,9 +240,15 @@ double text_counts_per_g(const TextFormat& format) {
 Result<std::array<std::int32_t, 3>> text_accel_to_fixed(const TextLine& line, const TextFormat& format) {
   double scale = 1.0;
   switch (format.units) {
-    case TextUnits::kCounts: scale = 1.0; break;
-    case TextUnits::kG: scale = kTextFixedCountsPerG; break;
-    case TextUnits::kMps2: scale = kTextFixedCountsPerG / kStandardGravityMps2; break;
+    case TextUnits::kCounts:
+      scale = 1.0;
+      break;
+    case TextUnits::kG:
+      scale = kTextFixedCountsPerG;
+      break;
+    case TextUnits::kMps2:
+      scale = kTextFixedCountsPerG / kStandardGravityMps2;
+      break;
   }
   std::array<std::int32_t, 3> out{};
   for (std::size_t k = 0; k < 3; ++k) {
@@ -251,9 +265,14 @@ std::optional<std::uint64_t> text_time_to_us(const TextLine& line, const TextFor
   if (!line.t || *line.t < 0.0) return std::nullopt;
   double us = *line.t;
   switch (format.time_units) {
-    case TextTimeUnits::kSeconds: us *= 1e6; break;
-    case TextTimeUnits::kMillis: us *= 1e3; break;
-    case TextTimeUnits::kMicros: break;
+    case TextTimeUnits::kSeconds:
+      us *= 1e6;
+      break;
+    case TextTimeUnits::kMillis:
+      us *= 1e3;
+      break;
+    case TextTimeUnits::kMicros:
+      break;
   }
   if (us > 1.8e19) return std::nullopt;
   return static_cast<std::uint64_t>(std::llround(us));

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Implements the fd plumbing shared by the fd-backed transports (see fd_io.hpp).
 #include "fd_io.hpp"
 
@@ -11,16 +12,15 @@
 namespace calib::drivers::detail {
 
 bool errno_means_gone(int err) noexcept {
-  return err == EIO || err == ENODEV || err == ENXIO || err == EPIPE || err == ECONNRESET ||
-         err == EBADF || err == ENOTCONN;
+  return err == EIO || err == ENODEV || err == ENXIO || err == EPIPE || err == ECONNRESET || err == EBADF ||
+         err == ENOTCONN;
 }
 
 std::string errno_text(const char* what, int err) {
   return std::string(what) + ": " + std::strerror(err);
 }
 
-Result<std::size_t> fd_read(int fd, std::span<std::uint8_t> out, bool eof_is_gone,
-                            const std::string& name) {
+Result<std::size_t> fd_read(int fd, std::span<std::uint8_t> out, bool eof_is_gone, const std::string& name) {
   if (fd < 0) return fail(ErrorCode::kState, name + ": not open");
   for (;;) {
     const ssize_t n = ::read(fd, out.data(), out.size());
@@ -37,8 +37,7 @@ Result<std::size_t> fd_read(int fd, std::span<std::uint8_t> out, bool eof_is_gon
   }
 }
 
-Result<void> fd_write_all(int fd, std::span<const std::uint8_t> bytes, int timeout_ms,
-                          const std::string& name) {
+Result<void> fd_write_all(int fd, std::span<const std::uint8_t> bytes, int timeout_ms, const std::string& name) {
   if (fd < 0) return fail(ErrorCode::kState, name + ": not open");
   using Clock = std::chrono::steady_clock;
   const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
@@ -57,8 +56,7 @@ Result<void> fd_write_all(int fd, std::span<const std::uint8_t> bytes, int timeo
     }
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
     if (left.count() <= 0) {
-      return fail(ErrorCode::kTimeout, name + ": write deadline passed after " +
-                                           std::to_string(done) + " of " +
+      return fail(ErrorCode::kTimeout, name + ": write deadline passed after " + std::to_string(done) + " of " +
                                            std::to_string(bytes.size()) + " bytes");
     }
     pollfd pfd{fd, POLLOUT, 0};

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Transport over an adopted, already-open fd (socketpair, pipe): used by tests and by
 // callers that obtained the fd elsewhere. EOF means the peer is gone.
 #include <fcntl.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // HID report framing as a PacketLink (see hid_transport.hpp). Problem: HID moves fixed
 // 64-byte reports, the wire protocol is a byte stream. Outbound bytes are packed into as
 // many reports as needed (hid_pack_report); inbound reports are validated and unpacked

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // hidapi (hidraw backend) report I/O and enumeration. Problem: hidapi reports failure only
 // as -1 plus a wide-string message; on hidraw a read of -1 after the device node vanished
 // is the unplug signal. Survives: no hidraw devices (empty enumeration), open failures
@@ -85,8 +86,8 @@ Result<std::vector<HidDeviceInfo>> enumerate_hid(std::uint16_t vendor_id, std::u
   std::vector<HidDeviceInfo> out;
   hid_device_info* list = hid_enumerate(vendor_id, product_id);
   for (hid_device_info* d = list; d != nullptr; d = d->next) {
-    out.push_back({d->path != nullptr ? d->path : "", d->vendor_id, d->product_id,
-                   narrow(d->serial_number), narrow(d->product_string)});
+    out.push_back({d->path != nullptr ? d->path : "", d->vendor_id, d->product_id, narrow(d->serial_number),
+                   narrow(d->product_string)});
   }
   hid_free_enumeration(list);
   return out;

@@ -1,9 +1,12 @@
+// SPDX-License-Identifier: MIT
 // Byte-stream Transport over a PacketLink (see packet_transport.hpp). Problem: libusb and
 // hidapi deliver data by callback or blocking call, not through a pollable fd. Survives: the
 // link reporting the device gone (bytes already buffered are still delivered, then
 // kDeviceGone), a consumer that falls behind (the buffer is bounded; excess bytes are
 // dropped and a 0x00 delimiter inserted so the decoder rejects only the torn frame),
 // open/close cycles (the pump thread is joined and the eventfd closed on every close()).
+#include "calib/drivers/packet_transport.hpp"
+
 #include <sys/eventfd.h>
 #include <unistd.h>
 
@@ -15,8 +18,6 @@
 #include <optional>
 #include <thread>
 #include <vector>
-
-#include "calib/drivers/packet_transport.hpp"
 
 namespace calib::drivers {
 namespace {
@@ -110,9 +111,7 @@ class PacketTransport final : public Transport {
       }
       std::lock_guard lock(mutex_);
       if (!n) {
-        gone_ = n.error().code == ErrorCode::kDeviceGone
-                    ? n.error()
-                    : Error{ErrorCode::kDeviceGone, n.error().message};
+        gone_ = n.error().code == ErrorCode::kDeviceGone ? n.error() : Error{ErrorCode::kDeviceGone, n.error().message};
         signal();
         return;
       }
@@ -145,8 +144,7 @@ class PacketTransport final : public Transport {
 
 }  // namespace
 
-std::unique_ptr<Transport> make_packet_transport(std::unique_ptr<PacketLink> link,
-                                                 std::size_t buffer_bytes) {
+std::unique_ptr<Transport> make_packet_transport(std::unique_ptr<PacketLink> link, std::size_t buffer_bytes) {
   return std::make_unique<PacketTransport>(std::move(link), buffer_bytes);
 }
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Serial transport over termios. Problem: a tty comes up in cooked mode with echo, line
 // editing and whatever baud the last user left; the wire protocol needs a raw, 8N1,
 // non-blocking byte pipe with low latency. Failures survived: the path is a symlink to a
@@ -84,8 +85,7 @@ class SerialTransport final : public Transport {
     if (fd < 0) {
       const int err = errno;
       if (err == EBUSY)
-        return fail(ErrorCode::kBusy,
-                    name_ + ": port already in use (opened exclusively by another program)");
+        return fail(ErrorCode::kBusy, name_ + ": port already in use (opened exclusively by another program)");
       const ErrorCode code = err == ENOENT                     ? ErrorCode::kNotFound
                              : (err == EACCES || err == EPERM) ? ErrorCode::kPermission
                                                                : ErrorCode::kIo;

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // libusb-1.0 bulk link (see usb_transport.hpp). Problem: bulk IN data only arrives while
 // the host has a transfer pending, and libusb reports completion through callbacks run
 // from libusb_handle_events on whatever thread calls it. Here receive() (the pump thread)
@@ -22,16 +23,25 @@ namespace calib::drivers {
 Error usb_error(int code, const std::string& what) {
   const std::string msg = what + ": " + libusb_error_name(code);
   switch (code) {
-    case LIBUSB_ERROR_NO_DEVICE: return {ErrorCode::kDeviceGone, msg};
-    case LIBUSB_ERROR_NOT_FOUND: return {ErrorCode::kNotFound, msg};
-    case LIBUSB_ERROR_ACCESS: return {ErrorCode::kPermission, msg};
-    case LIBUSB_ERROR_BUSY: return {ErrorCode::kBusy, msg};
-    case LIBUSB_ERROR_TIMEOUT: return {ErrorCode::kTimeout, msg};
-    case LIBUSB_ERROR_NOT_SUPPORTED: return {ErrorCode::kUnsupported, msg};
-    case LIBUSB_ERROR_INVALID_PARAM: return {ErrorCode::kInvalidArgument, msg};
+    case LIBUSB_ERROR_NO_DEVICE:
+      return {ErrorCode::kDeviceGone, msg};
+    case LIBUSB_ERROR_NOT_FOUND:
+      return {ErrorCode::kNotFound, msg};
+    case LIBUSB_ERROR_ACCESS:
+      return {ErrorCode::kPermission, msg};
+    case LIBUSB_ERROR_BUSY:
+      return {ErrorCode::kBusy, msg};
+    case LIBUSB_ERROR_TIMEOUT:
+      return {ErrorCode::kTimeout, msg};
+    case LIBUSB_ERROR_NOT_SUPPORTED:
+      return {ErrorCode::kUnsupported, msg};
+    case LIBUSB_ERROR_INVALID_PARAM:
+      return {ErrorCode::kInvalidArgument, msg};
     case LIBUSB_ERROR_PIPE:
-    case LIBUSB_ERROR_OVERFLOW: return {ErrorCode::kProtocol, msg};
-    default: return {ErrorCode::kIo, msg};
+    case LIBUSB_ERROR_OVERFLOW:
+      return {ErrorCode::kProtocol, msg};
+    default:
+      return {ErrorCode::kIo, msg};
   }
 }
 
@@ -212,7 +222,8 @@ class UsbBulkLink final : public PacketLink {
           }
         }
         return;
-      case LIBUSB_TRANSFER_CANCELLED: return;
+      case LIBUSB_TRANSFER_CANCELLED:
+        return;
       case LIBUSB_TRANSFER_NO_DEVICE:
         self->gone_ = Error{ErrorCode::kDeviceGone, self->description() + ": device unplugged"};
         return;
@@ -256,8 +267,8 @@ Result<std::vector<UsbDeviceInfo>> enumerate_usb(std::uint16_t vendor_id, std::u
     if (libusb_get_device_descriptor(list[i], &desc) != 0) continue;
     if (vendor_id != 0 && desc.idVendor != vendor_id) continue;
     if (product_id != 0 && desc.idProduct != product_id) continue;
-    UsbDeviceInfo info{desc.idVendor, desc.idProduct, libusb_get_bus_number(list[i]),
-                       libusb_get_device_address(list[i]), {}};
+    UsbDeviceInfo info{
+        desc.idVendor, desc.idProduct, libusb_get_bus_number(list[i]), libusb_get_device_address(list[i]), {}};
     libusb_device_handle* h = nullptr;
     if (libusb_open(list[i], &h) == 0) {
       info.serial = read_serial(h, desc);

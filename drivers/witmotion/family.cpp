@@ -5,9 +5,10 @@
 // then, as a query only, a read of the version register (FF AA 27 2E 00), harmless to the
 // other families' devices, whose 0x5F reply identifies the device. No USB ids: the bridges
 // (CH340, CP210x) are generic.
+#include "calib/drivers/family.hpp"
+
 #include <array>
 
-#include "calib/drivers/family.hpp"
 #include "witmotion/packets.hpp"
 #include "witmotion/probe.hpp"
 #include "witmotion/witmotion_device.hpp"
@@ -53,8 +54,12 @@ const FamilyDescriptor kFamily{
     .name = "witmotion",
     .summary = "WitMotion WT901/JY901/HWT905-class serial IMU (0x55 packets, FF AA registers)",
     .options = kOptions,
-    .probe = {.listen_match = &listen_match, .listen_ms = 600, .query = &query, .reply_match = &reply_match,
-              .query_ms = 500, .resend_ms = 200},
+    .probe = {.listen_match = &listen_match,
+              .listen_ms = 600,
+              .query = &query,
+              .reply_match = &reply_match,
+              .query_ms = 500,
+              .resend_ms = 200},
     .open = &open,
 };
 

@@ -82,10 +82,18 @@ Result<std::array<std::uint16_t, 4>> decode_register_read(const Packet& p) {
 std::array<std::uint8_t, 5> write_register(std::uint8_t reg, std::uint16_t value) noexcept {
   return {0xFF, 0xAA, reg, static_cast<std::uint8_t>(value), static_cast<std::uint8_t>(value >> 8)};
 }
-std::array<std::uint8_t, 5> read_register(std::uint8_t reg) noexcept { return write_register(kRegReadAddr, reg); }
-std::array<std::uint8_t, 5> unlock() noexcept { return write_register(kRegKey, kUnlockKey); }
-std::array<std::uint8_t, 5> save() noexcept { return write_register(kRegSave, 0x0000); }
-std::array<std::uint8_t, 5> restart() noexcept { return write_register(kRegSave, 0x00FF); }
+std::array<std::uint8_t, 5> read_register(std::uint8_t reg) noexcept {
+  return write_register(kRegReadAddr, reg);
+}
+std::array<std::uint8_t, 5> unlock() noexcept {
+  return write_register(kRegKey, kUnlockKey);
+}
+std::array<std::uint8_t, 5> save() noexcept {
+  return write_register(kRegSave, 0x0000);
+}
+std::array<std::uint8_t, 5> restart() noexcept {
+  return write_register(kRegSave, 0x00FF);
+}
 
 std::vector<std::uint8_t> offset_write_sequence(const std::array<std::int16_t, 3>& offsets) {
   std::vector<std::uint8_t> out;
@@ -99,8 +107,8 @@ std::vector<std::uint8_t> offset_write_sequence(const std::array<std::int16_t, 3
 }
 
 namespace {
-constexpr std::array<std::pair<std::uint8_t, double>, 10> kRates{{
-    {1, 0.2}, {2, 0.5}, {3, 1.0}, {4, 2.0}, {5, 5.0}, {6, 10.0}, {7, 20.0}, {8, 50.0}, {9, 100.0}, {0x0B, 200.0}}};
+constexpr std::array<std::pair<std::uint8_t, double>, 10> kRates{
+    {{1, 0.2}, {2, 0.5}, {3, 1.0}, {4, 2.0}, {5, 5.0}, {6, 10.0}, {7, 20.0}, {8, 50.0}, {9, 100.0}, {0x0B, 200.0}}};
 }  // namespace
 
 std::optional<std::uint8_t> rate_code(double hz) noexcept {

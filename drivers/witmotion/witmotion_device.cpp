@@ -15,6 +15,8 @@
 // (AXOFFSET at +N and −N for kUnitSamples packets each, then restored; the writes follow an
 // unlock, as the device ignores them otherwise and sends no ACK), the bias becomes the three
 // offset registers, written with unlock + save, and the registers are read back.
+#include "witmotion/witmotion_device.hpp"
+
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -25,7 +27,6 @@
 
 #include "calib/drivers/streaming_device.hpp"
 #include "witmotion/packets.hpp"
-#include "witmotion/witmotion_device.hpp"
 
 namespace calib::drivers::witmotion {
 namespace {
@@ -79,7 +80,8 @@ class WitMotionDevice final : public StreamingDevice {
 
   Result<CalibrationState> write_calibration(const Calibration& value, std::uint32_t generation) override {
     (void)generation;  // the device keeps none
-    if (streaming()) return fail(ErrorCode::kBusy, "stage: stop the stream first (the unit measurement moves the output)");
+    if (streaming())
+      return fail(ErrorCode::kBusy, "stage: stop the stream first (the unit measurement moves the output)");
     double unit = lsb_counts();
     if (!(unit > 0.0)) {
       auto measured = measure_unit();
@@ -108,9 +110,9 @@ class WitMotionDevice final : public StreamingDevice {
   }
 
  private:
-  static constexpr std::int16_t kUnitStep = 400;     // register LSB moved each way
-  static constexpr std::uint64_t kUnitSamples = 8;   // packets averaged per step
-  static constexpr int kSettleMs = 150;              // packets in flight after a write are skipped
+  static constexpr std::int16_t kUnitStep = 400;    // register LSB moved each way
+  static constexpr std::uint64_t kUnitSamples = 8;  // packets averaged per step
+  static constexpr int kSettleMs = 150;             // packets in flight after a write are skipped
 
   double lsb_counts() {
     std::lock_guard lock(mutex_);
@@ -150,8 +152,10 @@ class WitMotionDevice final : public StreamingDevice {
     std::unique_lock lock(mutex_);
     sum_x_ = 0.0;
     n_x_ = 0;
-    const int wait_ms = 3000 + static_cast<int>(kUnitSamples) * 1000 / std::max<int>(1, static_cast<int>(caps_.rate_hz));
-    if (!reply_cv_.wait_for(lock, std::chrono::milliseconds(wait_ms), [this] { return n_x_ >= kUnitSamples || gone(); }) ||
+    const int wait_ms =
+        3000 + static_cast<int>(kUnitSamples) * 1000 / std::max<int>(1, static_cast<int>(caps_.rate_hz));
+    if (!reply_cv_.wait_for(lock, std::chrono::milliseconds(wait_ms),
+                            [this] { return n_x_ >= kUnitSamples || gone(); }) ||
         gone()) {
       return fail(ErrorCode::kTimeout, "no accel packets while measuring");
     }
@@ -177,7 +181,8 @@ class WitMotionDevice final : public StreamingDevice {
       auto w = transport().write(cmd, options_.reply_ms);
       lock.lock();
       if (!w) return std::unexpected(w.error());
-      const auto slice = std::min(end, std::chrono::steady_clock::now() + std::chrono::milliseconds(options_.reply_ms / 3));
+      const auto slice =
+          std::min(end, std::chrono::steady_clock::now() + std::chrono::milliseconds(options_.reply_ms / 3));
       reply_cv_.wait_until(lock, slice, [this] { return reply_.has_value() || gone(); });
       if (gone()) return std::unexpected(gone_error());
     }

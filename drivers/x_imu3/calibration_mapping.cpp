@@ -16,7 +16,8 @@ Calibration calibration_from_settings(const AccelCalibration& cal, double counts
   c.model = "m9";
   for (std::size_t r = 0; r < 3; ++r) {
     for (std::size_t col = 0; col < 3; ++col) {
-      c.matrix[3 * r + col] = kStandardGravityMps2 * cal.misalignment[3 * r + col] * cal.sensitivity[col] / counts_per_g;
+      c.matrix[3 * r + col] =
+          kStandardGravityMps2 * cal.misalignment[3 * r + col] * cal.sensitivity[col] / counts_per_g;
     }
     c.bias[r] = cal.offset_g[r] * counts_per_g;
   }

@@ -47,7 +47,8 @@ Result<CommandResponse> parse_response(std::span<const std::uint8_t> message) {
 }
 
 Result<nlohmann::json> match_response(const CommandResponse& r, std::string_view key) {
-  if (r.key != key) return fail(ErrorCode::kNotFound, "x-imu3: response to \"" + r.key + "\", not \"" + std::string(key) + "\"");
+  if (r.key != key)
+    return fail(ErrorCode::kNotFound, "x-imu3: response to \"" + r.key + "\", not \"" + std::string(key) + "\"");
   if (r.error) return fail(ErrorCode::kNak, "x-imu3: " + r.key + ": " + *r.error);
   return r.value;
 }
@@ -55,8 +56,8 @@ Result<nlohmann::json> match_response(const CommandResponse& r, std::string_view
 Result<PingReply> parse_ping(const CommandResponse& r) {
   if (r.key != "ping" || !r.value.is_object()) return fail(ErrorCode::kProtocol, "x-imu3: not a ping reply");
   PingReply p;
-  for (auto [field, out] : {std::pair{"interface", &p.interface}, std::pair{"name", &p.name},
-                            std::pair{"sn", &p.serial}}) {
+  for (auto [field, out] :
+       {std::pair{"interface", &p.interface}, std::pair{"name", &p.name}, std::pair{"sn", &p.serial}}) {
     if (!r.value.contains(field) || !r.value[field].is_string()) {
       return fail(ErrorCode::kProtocol, std::string("x-imu3: ping reply without \"") + field + "\"");
     }
@@ -100,8 +101,8 @@ Result<std::array<double, 3>> uncalibrate(const std::array<double, 3>& a, const 
   for (std::size_t r = 0; r < 3; ++r) {
     for (std::size_t c = 0; c < 3; ++c) k[3 * r + c] = cal.misalignment[3 * r + c] * cal.sensitivity[c];
   }
-  const double det = k[0] * (k[4] * k[8] - k[5] * k[7]) - k[1] * (k[3] * k[8] - k[5] * k[6]) +
-                     k[2] * (k[3] * k[7] - k[4] * k[6]);
+  const double det =
+      k[0] * (k[4] * k[8] - k[5] * k[7]) - k[1] * (k[3] * k[8] - k[5] * k[6]) + k[2] * (k[3] * k[7] - k[4] * k[6]);
   if (!(std::abs(det) > 1e-9) || !std::isfinite(det)) {
     return fail(ErrorCode::kNumerical, "x-imu3: calibration matrix M·diag(s) is singular");
   }

@@ -39,19 +39,36 @@ std::vector<std::string_view> split_commas(std::string_view s, std::size_t max_f
 
 std::optional<std::vector<std::size_t>> allowed_arg_counts(char id) noexcept {
   switch (id) {
-    case 'I': return std::vector<std::size_t>{6};
-    case 'T': case 'Y': case 'O': return std::vector<std::size_t>{1};
-    case 'H': case 'M': case 'A': return std::vector<std::size_t>{3};
-    case 'Q': case 'U': return std::vector<std::size_t>{4};
-    case 'R': return std::vector<std::size_t>{9};
-    case 'L': case 'E': return std::vector<std::size_t>{7, 3};  // manual/2024 logs: 7; API 2026: 3
-    case 'B': return std::vector<std::size_t>{3, 4};
-    case 'W': return std::vector<std::size_t>{2};
-    default: return std::nullopt;
+    case 'I':
+      return std::vector<std::size_t>{6};
+    case 'T':
+    case 'Y':
+    case 'O':
+      return std::vector<std::size_t>{1};
+    case 'H':
+    case 'M':
+    case 'A':
+      return std::vector<std::size_t>{3};
+    case 'Q':
+    case 'U':
+      return std::vector<std::size_t>{4};
+    case 'R':
+      return std::vector<std::size_t>{9};
+    case 'L':
+    case 'E':
+      return std::vector<std::size_t>{7, 3};  // manual/2024 logs: 7; API 2026: 3
+    case 'B':
+      return std::vector<std::size_t>{3, 4};
+    case 'W':
+      return std::vector<std::size_t>{2};
+    default:
+      return std::nullopt;
   }
 }
 
-bool is_string_message(char id) noexcept { return id == 'N' || id == 'F' || id == 'S' || id == 'C'; }
+bool is_string_message(char id) noexcept {
+  return id == 'N' || id == 'F' || id == 'S' || id == 'C';
+}
 
 Result<DataMessage> parse_ascii_data(std::span<const std::uint8_t> message) {
   const std::string_view s = as_text(message);
@@ -101,7 +118,8 @@ Result<DataMessage> parse_binary_data(std::span<const std::uint8_t> message) {
   }
   if ((b.size() - kBinaryHeader) % 4 != 0) return fail(ErrorCode::kProtocol, "x-imu3: binary length not 9 + 4n");
   for (std::size_t at = kBinaryHeader; at < b.size(); at += 4) {
-    const std::uint32_t bits = b[at] | (b[at + 1] << 8) | (b[at + 2] << 16) | (static_cast<std::uint32_t>(b[at + 3]) << 24);
+    const std::uint32_t bits =
+        b[at] | (b[at + 1] << 8) | (b[at + 2] << 16) | (static_cast<std::uint32_t>(b[at + 3]) << 24);
     const float v = std::bit_cast<float>(bits);
     if (!std::isfinite(v)) return fail(ErrorCode::kProtocol, "x-imu3: non-finite argument");
     m.args.push_back(static_cast<double>(v));
@@ -114,9 +132,12 @@ Result<DataMessage> parse_binary_data(std::span<const std::uint8_t> message) {
 
 Result<DataMessage> parse_data(std::span<const std::uint8_t> message) {
   switch (message_kind(message)) {
-    case MessageKind::kAscii: return parse_ascii_data(message);
-    case MessageKind::kBinary: return parse_binary_data(message);
-    default: return fail(ErrorCode::kProtocol, "x-imu3: not a data message");
+    case MessageKind::kAscii:
+      return parse_ascii_data(message);
+    case MessageKind::kBinary:
+      return parse_binary_data(message);
+    default:
+      return fail(ErrorCode::kProtocol, "x-imu3: not a data message");
   }
 }
 

@@ -24,10 +24,10 @@ inline constexpr char kNotification = 'N';
 inline constexpr char kError = 'F';
 
 struct DataMessage {
-  char id = 0;                 // the ASCII letter ('I' for Inertial, whatever the encoding)
+  char id = 0;  // the ASCII letter ('I' for Inertial, whatever the encoding)
   std::uint64_t timestamp_us = 0;
-  std::vector<double> args;    // numeric messages
-  std::string text;            // notification / error / serial accessory
+  std::vector<double> args;  // numeric messages
+  std::string text;          // notification / error / serial accessory
 };
 
 struct InertialSample {

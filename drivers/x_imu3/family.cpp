@@ -5,10 +5,11 @@
 // default 50 Hz Inertial stream decides within ~0.2 s); then, as a query only, the ping
 // ({"ping":null}\n, a JSON line the other families' devices ignore), whose reply carries the
 // serial number. No USB ids: x-io's are not published in the sources we hold.
+#include "calib/drivers/family.hpp"
+
 #include <algorithm>
 #include <array>
 
-#include "calib/drivers/family.hpp"
 #include "x_imu3/probe.hpp"
 #include "x_imu3/ximu3_device.hpp"
 
@@ -35,7 +36,9 @@ std::size_t query(std::span<std::uint8_t> out) {
   return cmd.size();
 }
 
-bool reply_match(std::span<const std::uint8_t> received) { return classify(received).ping.has_value(); }
+bool reply_match(std::span<const std::uint8_t> received) {
+  return classify(received).ping.has_value();
+}
 
 Result<std::unique_ptr<Device>> open(std::unique_ptr<Transport> transport, const FamilyOptions& options) {
   XImu3Options o;
@@ -54,8 +57,12 @@ const FamilyDescriptor kFamily{
     .name = "x-imu3",
     .summary = "x-io x-IMU3 (USB CDC / serial; JSON commands, binary or ASCII data messages)",
     .options = ximu3::kOptions,
-    .probe = {.listen_match = &ximu3::listen_match, .listen_ms = 600, .query = &ximu3::query,
-              .reply_match = &ximu3::reply_match, .query_ms = 600, .resend_ms = 200},
+    .probe = {.listen_match = &ximu3::listen_match,
+              .listen_ms = 600,
+              .query = &ximu3::query,
+              .reply_match = &ximu3::reply_match,
+              .query_ms = 600,
+              .resend_ms = 200},
     .open = &ximu3::open,
 };
 }  // namespace calib::drivers::x_imu3

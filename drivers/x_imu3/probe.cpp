@@ -6,7 +6,9 @@
 
 namespace calib::drivers::ximu3 {
 
-std::vector<std::uint8_t> ping_command() { return encode_command("ping"); }
+std::vector<std::uint8_t> ping_command() {
+  return encode_command("ping");
+}
 
 ProbeResult Probe::feed(std::span<const std::uint8_t> bytes) {
   if (result_.verdict != ProbeVerdict::kNeedMore) return result_;

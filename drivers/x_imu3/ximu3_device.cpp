@@ -9,6 +9,8 @@
 // number is the device timestamp in sample periods (400 Hz / inertial divisor), so messages
 // lost on the way show as sequence gaps. Malformed messages are counted as rejected.
 // Identification at open: ping (serial number), the three calibration keys, the divisor.
+#include "x_imu3/ximu3_device.hpp"
+
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -19,7 +21,6 @@
 #include "x_imu3/data_messages.hpp"
 #include "x_imu3/framing.hpp"
 #include "x_imu3/probe.hpp"
-#include "x_imu3/ximu3_device.hpp"
 
 namespace calib::drivers::ximu3 {
 namespace {

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Byte-stream fault injection (see faults.hpp).
 #include "faults.hpp"
 

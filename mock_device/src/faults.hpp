@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Fault injection on the device→host byte stream, per encoded frame: drop the frame
 // (--drop-rate, per frame), insert a burst of random garbage before it (--garbage-rate,
 // per frame, 1–64 bytes that may contain 0x00 delimiters), and flip one random bit in
@@ -27,9 +28,7 @@ struct FaultCounters {
 class FaultInjector {
  public:
   FaultInjector(FaultConfig config, std::uint64_t seed) : config_(config), rng_(seed) {}
-  bool active() const noexcept {
-    return config_.corrupt_rate > 0 || config_.garbage_rate > 0 || config_.drop_rate > 0;
-  }
+  bool active() const noexcept { return config_.corrupt_rate > 0 || config_.garbage_rate > 0 || config_.drop_rate > 0; }
   // Appends `frame` (one encoded frame incl. delimiter) to out, with faults applied.
   void apply(std::span<const std::uint8_t> frame, std::vector<std::uint8_t>& out);
   const FaultCounters& counters() const noexcept { return counters_; }

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Device-side request handler (see firmware.hpp).
 #include "firmware.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Device side of the wire protocol (proto/wire): the request handler a firmware runs.
 //
 // Problem: every host request must get exactly one reply (the listed reply or a NAK with
@@ -26,8 +27,8 @@ inline constexpr std::uint32_t kSlot1Addr = NorFlash::kSectorSize;
 inline constexpr std::size_t kFlashBytes = 2 * NorFlash::kSectorSize;
 
 struct FirmwareConfig {
-  proto::DeviceInfo info;      // rate_hz = the power-on rate
-  bool nak_writes = false;     // refuse CAL_STAGE / CAL_COMMIT / CAL_REVERT with kWriteRefused
+  proto::DeviceInfo info;   // rate_hz = the power-on rate
+  bool nak_writes = false;  // refuse CAL_STAGE / CAL_COMMIT / CAL_REVERT with kWriteRefused
   // One calibration step that misbehaves (--fail-cal-step), for the host's failure paths:
   // kReadback: CAL_READ_STAGED reports a record that differs from the staged one;
   // kCommit: CAL_COMMIT answers NAK flash_error without touching flash;

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // mock_device entry point: parse the options, run the simulation (see mock_app.hpp).
 #include <exception>
 #include <iostream>

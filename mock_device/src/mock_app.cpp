@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The mock_device process and its poll loop (see mock_app.hpp).
 #include "mock_app.hpp"
 
@@ -27,8 +28,7 @@ constexpr const char* kModel = "MOCK-IMU1";
 constexpr std::int64_t kStatsPeriodNs = 1'000'000'000;
 
 std::int64_t now_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
       .count();
 }
 
@@ -113,8 +113,10 @@ struct App {
     j["frames_sent"] = frames;
     j["samples_sent"] = samples;
     j["flash_ops_last_update"] = last_update;
-    j["faults_injected"] = {{"corrupted_bytes", corrupted}, {"garbage_bursts", garbage},
-                            {"dropped_frames", dropped}, {"refused_writes", refused}};
+    j["faults_injected"] = {{"corrupted_bytes", corrupted},
+                            {"garbage_bursts", garbage},
+                            {"dropped_frames", dropped},
+                            {"refused_writes", refused}};
     j["devices"] = std::move(arr);
     if (replay) j["replay_bytes_sent"] = replay->bytes_sent();
     write_json_atomically(o.stats_out, j);
@@ -135,8 +137,8 @@ struct App {
       auto t = read_truth_file(o.truth_in);
       if (!t) return std::unexpected(t.error());
       if (static_cast<int>(t->size()) != o.fixture) {
-        return fail(ErrorCode::kInvalidArgument, "--truth has " + std::to_string(t->size()) +
-                                                     " devices, --fixture " + std::to_string(o.fixture));
+        return fail(ErrorCode::kInvalidArgument,
+                    "--truth has " + std::to_string(t->size()) + " devices, --fixture " + std::to_string(o.fixture));
       }
       truths = std::move(*t);
     }
@@ -168,12 +170,12 @@ struct App {
       c.firmware.info = make_info(o, c.truth.serial);
       c.firmware.nak_writes = faulty && o.nak_writes;
       using FailStep = FirmwareConfig::FailStep;
-      const FailStep step = o.fail_cal_step == "readback" ? FailStep::kReadback
-                            : o.fail_cal_step == "commit" ? FailStep::kCommit
+      const FailStep step = o.fail_cal_step == "readback"  ? FailStep::kReadback
+                            : o.fail_cal_step == "commit"  ? FailStep::kCommit
                             : o.fail_cal_step == "confirm" ? FailStep::kConfirm
-                            : o.fail_cal_step == "output" ? FailStep::kOutput
-                            : o.fail_cal_step == "apply" ? FailStep::kApply
-                                                          : FailStep::kNone;
+                            : o.fail_cal_step == "output"  ? FailStep::kOutput
+                            : o.fail_cal_step == "apply"   ? FailStep::kApply
+                                                           : FailStep::kNone;
       c.firmware.fail_step = faulty ? step : FailStep::kNone;
       if (faulty) c.faults = {o.corrupt_rate, o.garbage_rate, o.drop_rate};
       c.fault_seed = device_seed(o.seed, i) ^ 0x6661756C74ULL;
@@ -196,13 +198,13 @@ struct App {
       auto pty = PtyEndpoint::create(o.pty.empty() ? std::filesystem::path{}
                                                    : std::filesystem::path(indexed(o.pty, i, o.fixture)));
       if (!pty) return std::unexpected(pty.error());
-      devices.push_back(std::make_unique<SimDevice>(std::move(c), std::move(flash), std::move(*pty), *rig,
-                                                    now_ns() - epoch_ns));
+      devices.push_back(
+          std::make_unique<SimDevice>(std::move(c), std::move(flash), std::move(*pty), *rig, now_ns() - epoch_ns));
     }
     if (!o.record.empty()) {
       const auto& t = devices[0]->truth();
-      auto r = TrafficRecorder::open(o.record, std::string(kModel) + " serial=" + t.serial, kFirmwareVersion,
-                                     o.scenario);
+      auto r =
+          TrafficRecorder::open(o.record, std::string(kModel) + " serial=" + t.serial, kFirmwareVersion, o.scenario);
       if (!r) return std::unexpected(r.error());
       recorder = std::move(*r);
       devices[0]->set_recorder(recorder.get(), now_ns() - epoch_ns);
@@ -264,7 +266,8 @@ struct App {
       }
       if (rig_server) {
         for (std::size_t i = rig_first; i < fds.size(); ++i) {
-          if (fds[i].revents & (POLLIN | POLLHUP | POLLERR)) rig_server->on_readable(fds[i].fd, *rig, rig_time(now_ns()));
+          if (fds[i].revents & (POLLIN | POLLHUP | POLLERR))
+            rig_server->on_readable(fds[i].fd, *rig, rig_time(now_ns()));
         }
       }
       if (truth_changed) write_truth();

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The mock_device process: builds the devices (or the replayer), the rig and its socket
 // from the options, writes the truth, then runs one single-threaded poll loop that
 // services ptys, the rig socket and sample deadlines until SIGINT/SIGTERM.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // White noise source and density→σ conversion (see noise.hpp).
 #include "noise.hpp"
 

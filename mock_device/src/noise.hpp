@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // White sensor noise. A density ρ (µg/√Hz) at output data rate f gives a per-sample
 // standard deviation σ = ρ·√(f/2) (noise bandwidth = Nyquist), in counts σ·counts_per_g.
 #pragma once

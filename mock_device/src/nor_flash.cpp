@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Simulated NOR flash with power-cut / torn-operation injection (see nor_flash.hpp).
 #include "nor_flash.hpp"
 
@@ -20,9 +21,12 @@ Result<TornMode> parse_torn_mode(std::string_view text) {
 
 std::string_view torn_mode_name(TornMode mode) noexcept {
   switch (mode) {
-    case TornMode::kNone: return "none";
-    case TornMode::kOneBit: return "one-bit";
-    case TornMode::kAllButOneBit: return "all-but-one-bit";
+    case TornMode::kNone:
+      return "none";
+    case TornMode::kOneBit:
+      return "one-bit";
+    case TornMode::kAllButOneBit:
+      return "all-but-one-bit";
   }
   return "?";
 }
@@ -34,8 +38,7 @@ NorFlash::~NorFlash() {
   if (fd_ >= 0) ::close(fd_);
 }
 
-Result<std::unique_ptr<NorFlash>> NorFlash::open_file(const std::filesystem::path& path,
-                                                      std::size_t size_bytes,
+Result<std::unique_ptr<NorFlash>> NorFlash::open_file(const std::filesystem::path& path, std::size_t size_bytes,
                                                       std::uint32_t program_unit) {
   auto flash = std::make_unique<NorFlash>(size_bytes, program_unit);
   const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
@@ -46,14 +49,12 @@ Result<std::unique_ptr<NorFlash>> NorFlash::open_file(const std::filesystem::pat
   if (st.st_size == 0) {
     flash->write_through(0, static_cast<std::uint32_t>(size_bytes));  // new file: erased state
   } else if (static_cast<std::size_t>(st.st_size) != size_bytes) {
-    return fail(ErrorCode::kInvalidArgument,
-                path.string() + ": flash image has " + std::to_string(st.st_size) +
-                    " bytes, expected " + std::to_string(size_bytes));
+    return fail(ErrorCode::kInvalidArgument, path.string() + ": flash image has " + std::to_string(st.st_size) +
+                                                 " bytes, expected " + std::to_string(size_bytes));
   } else {
     std::size_t got = 0;
     while (got < size_bytes) {
-      const ssize_t n = ::pread(fd, flash->image_.data() + got, size_bytes - got,
-                                static_cast<off_t>(got));
+      const ssize_t n = ::pread(fd, flash->image_.data() + got, size_bytes - got, static_cast<off_t>(got));
       if (n <= 0) return fail(ErrorCode::kIo, "read " + path.string());
       got += static_cast<std::size_t>(n);
     }
@@ -76,9 +77,7 @@ cal_flash NorFlash::c_flash() noexcept {
   f.program = [](void* ctx, std::uint32_t a, const std::uint8_t* d, std::uint32_t n) {
     return static_cast<NorFlash*>(ctx)->program(a, d, n);
   };
-  f.erase_sector = [](void* ctx, std::uint32_t a) {
-    return static_cast<NorFlash*>(ctx)->erase_sector(a);
-  };
+  f.erase_sector = [](void* ctx, std::uint32_t a) { return static_cast<NorFlash*>(ctx)->erase_sector(a); };
   f.sector_size = kSectorSize;
   f.program_unit = unit_;
   return f;
@@ -149,8 +148,7 @@ void NorFlash::write_through(std::uint32_t addr, std::uint32_t len) noexcept {
   if (fd_ < 0) return;
   std::uint32_t done = 0;
   while (done < len) {
-    const ssize_t n = ::pwrite(fd_, image_.data() + addr + done, len - done,
-                               static_cast<off_t>(addr + done));
+    const ssize_t n = ::pwrite(fd_, image_.data() + addr + done, len - done, static_cast<off_t>(addr + done));
     if (n <= 0) {
       io_failed_ = true;  // reported as a failed operation by program()/erase_sector()
       return;

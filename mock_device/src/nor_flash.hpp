@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Simulated NOR flash: the medium the firmware calibration store (cal_store.c) runs on.
 //
 // Models what real NOR does and what a power cut does to it: erase sets a 4 KiB sector to
@@ -38,8 +39,7 @@ class NorFlash {
   NorFlash& operator=(const NorFlash&) = delete;
 
   // Opens (or creates, erased) a flash image file of size_bytes.
-  static Result<std::unique_ptr<NorFlash>> open_file(const std::filesystem::path& path,
-                                                     std::size_t size_bytes,
+  static Result<std::unique_ptr<NorFlash>> open_file(const std::filesystem::path& path, std::size_t size_bytes,
                                                      std::uint32_t program_unit);
 
   // The op_number-th program/erase operation (1-based, counted over the object's life)

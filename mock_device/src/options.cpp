@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // CLI11 definition and validation of the mock_device options (see options.hpp).
 #include "options.hpp"
 
@@ -27,7 +28,8 @@ Result<Options> parse_options(int argc, char** argv, int& exit_status) {
   app.add_option("--fail-cal-step", o.fail_cal_step, "make one calibration step fail")
       ->check(CLI::IsMember({"none", "readback", "commit", "confirm", "output", "apply"}));
   app.add_option("--power-cut-at-op", o.power_cut_at_op, "end abruptly at the N-th flash program/erase op");
-  app.add_option("--torn", o.torn, "how the cut op is torn")->check(CLI::IsMember({"none", "one-bit", "all-but-one-bit"}));
+  app.add_option("--torn", o.torn, "how the cut op is torn")
+      ->check(CLI::IsMember({"none", "one-bit", "all-but-one-bit"}));
   app.add_option("--stats-out", o.stats_out, "write statistics JSON");
   app.add_option("--fixture", o.fixture, "N devices on one fixture")->check(CLI::Range(1, 16));
   app.add_option("--fault-device", o.fault_device, "restrict the fault flags to device I");
@@ -35,15 +37,19 @@ Result<Options> parse_options(int argc, char** argv, int& exit_status) {
   app.add_option("--record", o.record, "record device 0's traffic to FILE");
   app.add_option("--scenario", o.scenario, "scenario text for the --record header");
   app.add_option("--range-g", o.range_g, "accelerometer full scale, ±g")->check(CLI::Range(1.0, 64.0));
-  app.add_option("--counts-per-g", o.counts_per_g, "nominal sensitivity (default 32768/range)")->check(CLI::Range(0.0, 1e7));
+  app.add_option("--counts-per-g", o.counts_per_g, "nominal sensitivity (default 32768/range)")
+      ->check(CLI::Range(0.0, 1e7));
   app.add_flag("--gyro", o.gyro, "add a gyro channel");
   app.add_flag("--temperature", o.temperature, "add a temperature channel and temperature coefficients");
   app.add_option("--temp-start-c", o.temp_start_c, "temperature at start, °C");
   app.add_option("--temp-drift-c-per-min", o.temp_drift_c_per_min, "temperature drift, °C/min");
   app.add_flag("--quadratic", o.quadratic, "add per-axis quadratic terms to the truth");
-  app.add_option("--housing-rotation-deg", o.housing_rotation_deg, "sensor-to-housing rotation angle")->check(CLI::Range(0.0, 180.0));
-  app.add_option("--mounting-rotation-deg", o.mounting_rotation_deg, "fixture mode: mounting rotation angle")->check(CLI::Range(0.0, 180.0));
-  app.add_option("--tilt-error-deg", o.tilt_error_deg, "initial rig placement tilt error")->check(CLI::Range(0.0, 45.0));
+  app.add_option("--housing-rotation-deg", o.housing_rotation_deg, "sensor-to-housing rotation angle")
+      ->check(CLI::Range(0.0, 180.0));
+  app.add_option("--mounting-rotation-deg", o.mounting_rotation_deg, "fixture mode: mounting rotation angle")
+      ->check(CLI::Range(0.0, 180.0));
+  app.add_option("--tilt-error-deg", o.tilt_error_deg, "initial rig placement tilt error")
+      ->check(CLI::Range(0.0, 45.0));
   app.add_option("--tremor-mps2", o.tremor_mps2, "initial background tremor RMS")->check(CLI::Range(0.0, 50.0));
   app.add_option("--g", o.g_mps2, "local gravity, m/s²")->check(CLI::Range(9.7, 9.9));
   app.add_option("--family", o.family, "protocol spoken on the pty (default calibd-wire)")

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Command-line options of mock_device (every option is documented in docs/mock-device.md).
 #pragma once
 
@@ -10,25 +11,25 @@
 namespace calib::mock {
 
 struct Options {
-  std::string pty;            // symlink path (fixture: PATH0..PATH{N-1})
-  std::string rig;            // rig Unix socket
+  std::string pty;  // symlink path (fixture: PATH0..PATH{N-1})
+  std::string rig;  // rig Unix socket
   std::uint64_t seed = 1;
-  std::string truth_in;       // --truth FILE
-  std::string truth_out;      // --truth-out FILE
+  std::string truth_in;   // --truth FILE
+  std::string truth_out;  // --truth-out FILE
   std::uint32_t rate_hz = 100;
   double noise_ug_rthz = 150.0;
-  std::string flash;          // flash image (fixture: FILE0..)
+  std::string flash;  // flash image (fixture: FILE0..)
   std::uint32_t program_unit = 16;
   double corrupt_rate = 0.0;
   double garbage_rate = 0.0;
   double drop_rate = 0.0;
   bool nak_writes = false;
   std::string fail_cal_step = "none";  // none, readback, commit, confirm, output, apply
-  std::uint64_t power_cut_at_op = 0;  // 0: never
+  std::uint64_t power_cut_at_op = 0;   // 0: never
   std::string torn = "none";
   std::string stats_out;
   int fixture = 1;
-  int fault_device = -1;      // -1: every device
+  int fault_device = -1;  // -1: every device
   std::string replay;
   std::string record;
   std::string scenario = "interactive session";
@@ -46,9 +47,9 @@ struct Options {
   double g_mps2 = 9.80665;
   // Third-party device simulators (docs/devices/): the protocol spoken on the pty.
   std::string family = "calibd-wire";
-  int imus = 1;                        // MAVLink boards: IMU instances
-  double lost_reply_rate = 0.0;        // families: replies/echoes swallowed
-  std::uint64_t reset_at_write = 0;    // families: reset at the N-th write (0: never)
+  int imus = 1;                                // MAVLink boards: IMU instances
+  double lost_reply_rate = 0.0;                // families: replies/echoes swallowed
+  std::uint64_t reset_at_write = 0;            // families: reset at the N-th write (0: never)
   double witmotion_offset_lsb_counts = 2.048;  // WitMotion: counts per offset-register LSB
 };
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Pseudo-terminal endpoint (see pty_endpoint.hpp).
 #include "pty_endpoint.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Serial endpoint of a simulated device: a pseudo-terminal in raw mode whose slave path
 // is published as a symlink (--pty PATH), removed again on destruction.
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Replay of recorded traffic on a pty (see replay_device.hpp).
 #include "replay_device.hpp"
 

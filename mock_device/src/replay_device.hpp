@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Replays recorded traffic (traffic_log.hpp) as a device on a pty.
 //
 // Device→host chunks are released in order; each waits until the host has sent at least
@@ -30,11 +31,11 @@ class ReplayDevice {
 
   TrafficLog log_;
   std::unique_ptr<PtyEndpoint> pty_;
-  std::size_t next_ = 0;                 // next chunk to consider
-  std::uint64_t host_bytes_seen_ = 0;    // from the new host
+  std::size_t next_ = 0;                   // next chunk to consider
+  std::uint64_t host_bytes_seen_ = 0;      // from the new host
   std::uint64_t host_bytes_recorded_ = 0;  // h2d bytes in chunks before next_
-  std::uint64_t sync_t_us_ = 0;          // recorded time of the last h2d chunk passed
-  std::int64_t sync_ns_;                 // when that sync point was reached live
+  std::uint64_t sync_t_us_ = 0;            // recorded time of the last h2d chunk passed
+  std::int64_t sync_ns_;                   // when that sync point was reached live
   std::vector<std::uint8_t> pending_;
   std::uint64_t bytes_sent_ = 0;
 };

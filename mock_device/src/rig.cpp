@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Rig motion model (see rig.hpp).
 #include "rig.hpp"
 
@@ -36,10 +37,14 @@ Result<Eigen::Vector3d> pose_gravity(std::string_view name) {
   }
   const double sign = name[0] == '+' ? 1.0 : -1.0;
   switch (name[1]) {
-    case 'x': return Eigen::Vector3d(sign, 0, 0);
-    case 'y': return Eigen::Vector3d(0, sign, 0);
-    case 'z': return Eigen::Vector3d(0, 0, sign);
-    default: return fail(ErrorCode::kInvalidArgument, "pose must be one of +x -x +y -y +z -z");
+    case 'x':
+      return Eigen::Vector3d(sign, 0, 0);
+    case 'y':
+      return Eigen::Vector3d(0, sign, 0);
+    case 'z':
+      return Eigen::Vector3d(0, 0, sign);
+    default:
+      return fail(ErrorCode::kInvalidArgument, "pose must be one of +x -x +y -y +z -z");
   }
 }
 
@@ -49,8 +54,7 @@ Rig::Rig(std::uint64_t seed, double g_mps2) : g_mps2_(g_mps2), rng_(seed ^ 0x526
   for (auto& term : tremor_terms_) term = {freq(rng_), phase(rng_), 0.0};
 }
 
-Result<void> Rig::move(double t_s, const Eigen::Vector3d& gravity, double duration_s,
-                       double move_tremor_mps2) {
+Result<void> Rig::move(double t_s, const Eigen::Vector3d& gravity, double duration_s, double move_tremor_mps2) {
   if (!gravity.allFinite() || gravity.norm() < 1e-9) {
     return fail(ErrorCode::kInvalidArgument, "gravity must be a finite non-zero vector");
   }

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Rig (positioner) motion model: the orientation of the fixture relative to the world and
 // the specific force and angular rate it imposes on the sensors mounted on it.
 //
@@ -44,8 +45,7 @@ class Rig {
   Rig(std::uint64_t seed, double g_mps2);
 
   // Starts a move at time t_s towards the gravity direction (need not be unit length).
-  Result<void> move(double t_s, const Eigen::Vector3d& gravity, double duration_s,
-                    double move_tremor_mps2);
+  Result<void> move(double t_s, const Eigen::Vector3d& gravity, double duration_s, double move_tremor_mps2);
   void set_tilt_error_deg(double deg) { tilt_error_deg_ = deg; }
   void set_tremor_mps2(double mps2) { tremor_mps2_ = mps2; }
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Rig control socket server and request handler (see rig_server.hpp).
 #include "rig_server.hpp"
 
@@ -15,9 +16,13 @@ namespace {
 
 constexpr std::size_t kMaxLine = 4096;
 
-nlohmann::json error_reply(const std::string& msg) { return {{"ok", false}, {"error", msg}}; }
+nlohmann::json error_reply(const std::string& msg) {
+  return {{"ok", false}, {"error", msg}};
+}
 
-nlohmann::json vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+nlohmann::json vec(const Eigen::Vector3d& v) {
+  return {v.x(), v.y(), v.z()};
+}
 
 bool get_number(const nlohmann::json& req, const char* key, double& out, std::string& err) {
   if (!req.contains(key)) return true;
@@ -43,10 +48,13 @@ nlohmann::json handle_rig_request(Rig& rig, double t_s, std::string_view line) {
   std::string err;
   if (cmd == "status") {
     const RigStatus st = rig.status(t_s);
-    return {{"ok", true},           {"settled", st.settled},
-            {"moving", st.moving},  {"gravity", vec(st.gravity)},
+    return {{"ok", true},
+            {"settled", st.settled},
+            {"moving", st.moving},
+            {"gravity", vec(st.gravity)},
             {"actual_gravity", vec(st.actual_gravity)},
-            {"g_mps2", rig.g_mps2()}, {"tremor_mps2", st.tremor_mps2},
+            {"g_mps2", rig.g_mps2()},
+            {"tremor_mps2", st.tremor_mps2},
             {"tilt_error_deg", st.tilt_error_deg}};
   }
   if (cmd == "move") {
@@ -99,7 +107,8 @@ Result<std::unique_ptr<RigServer>> RigServer::listen(const std::filesystem::path
   std::unique_ptr<RigServer> s(new RigServer());
   sockaddr_un addr{};
   addr.sun_family = AF_UNIX;
-  if (path.string().size() >= sizeof addr.sun_path) return fail(ErrorCode::kInvalidArgument, "rig socket path too long");
+  if (path.string().size() >= sizeof addr.sun_path)
+    return fail(ErrorCode::kInvalidArgument, "rig socket path too long");
   std::strncpy(addr.sun_path, path.c_str(), sizeof addr.sun_path - 1);
   s->listen_fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
   if (s->listen_fd_ < 0) return fail(ErrorCode::kIo, std::string("socket: ") + std::strerror(errno));

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Rig control socket (protocol: proto/rig/README.md): newline-delimited JSON requests
 // over a Unix stream socket, one JSON reply line per request.
 //
@@ -9,10 +10,9 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "calib/result.hpp"
 #include "rig.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Quantisation, saturation and noise of the simulated sensor (see sensor.hpp).
 #include "sensor.hpp"
 
@@ -19,8 +20,8 @@ RawReading Sensor::read(const Eigen::Vector3d& a_mps2, const Eigen::Vector3d& om
   const Eigen::Vector3d u = expected_counts(truth_, matrix_inverse_, a_mps2, temp_c) + noise_.draw(truth_.noise_counts);
   for (int i = 0; i < 3; ++i) {
     out.accel[static_cast<std::size_t>(i)] = quantise_saturate(u[i], config_.range_g, config_.counts_per_g);
-    const double gyro_counts = omega_dps[i] * config_.gyro_counts_per_dps +
-                               noise_.gaussian(0.05 * config_.gyro_counts_per_dps);
+    const double gyro_counts =
+        omega_dps[i] * config_.gyro_counts_per_dps + noise_.gaussian(0.05 * config_.gyro_counts_per_dps);
     out.gyro[static_cast<std::size_t>(i)] =
         quantise_saturate(gyro_counts, config_.gyro_range_dps, config_.gyro_counts_per_dps);
   }

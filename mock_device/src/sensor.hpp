@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The sensor's output stage: specific force → raw counts through the truth model, plus
 // white noise, rounded to integer counts and saturated at the accelerometer range
 // (two's-complement style: [−range·c, range·c − 1]). Optional gyro (counts of

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Simulated IMU: request handling, sample pacing and output queue (see sim_device.hpp).
 #include "sim_device.hpp"
 
@@ -19,8 +20,8 @@ std::int32_t to_micro_mps2(float a_mps2) {
 
 }  // namespace
 
-SimDevice::SimDevice(SimDeviceConfig config, std::unique_ptr<NorFlash> flash,
-                     std::unique_ptr<PtyEndpoint> pty, const Rig& rig, std::int64_t now_ns)
+SimDevice::SimDevice(SimDeviceConfig config, std::unique_ptr<NorFlash> flash, std::unique_ptr<PtyEndpoint> pty,
+                     const Rig& rig, std::int64_t now_ns)
     : config_(std::move(config)),
       flash_(std::move(flash)),
       pty_(std::move(pty)),
@@ -145,8 +146,8 @@ void SimDevice::emit_batch(std::uint64_t first_index, std::uint32_t count) {
   const auto n = proto::encode_samples(batch, payload);
   if (!n) return;
   proto::EncodedFrame frame{};
-  const auto m = proto::encode_frame(proto::MsgType::kSamples, firmware_.next_tx_seq(),
-                                     std::span(payload.data(), *n), frame);
+  const auto m =
+      proto::encode_frame(proto::MsgType::kSamples, firmware_.next_tx_seq(), std::span(payload.data(), *n), frame);
   if (m) queue_frame(std::span(frame.data(), *m), true);
 }
 

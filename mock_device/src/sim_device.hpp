@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // One simulated IMU: firmware (request handler + flash store) + sensor + sample streamer
 // behind a pty, driven by the shared rig. The streamer paces samples by the monotonic
 // clock: sample k of a stream is taken at stream_start + k·period and sent in batches
@@ -9,9 +10,8 @@
 
 #include <cstdint>
 #include <memory>
-#include <vector>
-
 #include <nlohmann/json.hpp>
+#include <vector>
 
 #include "faults.hpp"
 #include "firmware.hpp"
@@ -41,8 +41,8 @@ struct SimDeviceConfig {
 
 class SimDevice {
  public:
-  SimDevice(SimDeviceConfig config, std::unique_ptr<NorFlash> flash,
-            std::unique_ptr<PtyEndpoint> pty, const Rig& rig, std::int64_t now_ns);
+  SimDevice(SimDeviceConfig config, std::unique_ptr<NorFlash> flash, std::unique_ptr<PtyEndpoint> pty, const Rig& rig,
+            std::int64_t now_ns);
 
   int fd() const noexcept { return pty_->fd(); }
   const PtyEndpoint& pty() const noexcept { return *pty_; }

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Atomic JSON file writer (see stats_writer.hpp).
 #include "stats_writer.hpp"
 

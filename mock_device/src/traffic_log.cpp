@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Traffic log reader and recorder (see traffic_log.hpp).
 #include "traffic_log.hpp"
 
@@ -79,8 +80,7 @@ Result<TrafficLog> read_traffic_log(const std::filesystem::path& path) {
 }
 
 Result<std::unique_ptr<TrafficRecorder>> TrafficRecorder::open(const std::filesystem::path& path,
-                                                               const std::string& device,
-                                                               const std::string& firmware,
+                                                               const std::string& device, const std::string& firmware,
                                                                const std::string& scenario) {
   auto rec = std::make_unique<TrafficRecorder>();
   rec->out_.open(path, std::ios::trunc);

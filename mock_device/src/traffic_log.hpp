@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Recorded device traffic (both directions, timestamped), format v1
 // (docs/mock-device.md "Traffic log format"):
 //   # calibd-traffic v1
@@ -39,10 +40,8 @@ Result<TrafficLog> read_traffic_log(const std::filesystem::path& path);
 
 class TrafficRecorder {
  public:
-  static Result<std::unique_ptr<TrafficRecorder>> open(const std::filesystem::path& path,
-                                                       const std::string& device,
-                                                       const std::string& firmware,
-                                                       const std::string& scenario);
+  static Result<std::unique_ptr<TrafficRecorder>> open(const std::filesystem::path& path, const std::string& device,
+                                                       const std::string& firmware, const std::string& scenario);
   void add(std::uint64_t t_us, Direction dir, const std::uint8_t* data, std::size_t len);
 
  private:

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Truth generation, forward model and JSON form (see truth_model.hpp).
 #include "truth_model.hpp"
 
@@ -20,7 +21,9 @@ Eigen::Matrix3d random_rotation(std::mt19937_64& rng, double angle_deg) {
   return Eigen::AngleAxisd(angle_deg * std::numbers::pi / 180.0, axis).toRotationMatrix();
 }
 
-nlohmann::json vec_json(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+nlohmann::json vec_json(const Eigen::Vector3d& v) {
+  return {v.x(), v.y(), v.z()};
+}
 
 nlohmann::json mat_json(const Eigen::Matrix3d& m) {
   nlohmann::json rows = nlohmann::json::array();

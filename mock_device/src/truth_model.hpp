@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The true (hidden) calibration of a simulated accelerometer, and the forward model from
 // specific force to expected raw output. Canonical form (DESIGN.md §3):
 //   ũ = u − b(T),  b(T) = b + b_tc·(T − T0)                          counts
@@ -9,10 +10,9 @@
 #include <Eigen/Dense>
 #include <cstdint>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
-
-#include <nlohmann/json.hpp>
 
 #include "calib/result.hpp"
 
@@ -21,26 +21,26 @@ namespace calib::mock {
 inline constexpr double kStandardGravity = 9.80665;
 
 struct TruthParams {
-  Eigen::Matrix3d matrix = Eigen::Matrix3d::Identity();  // K, m/s² per count
-  Eigen::Vector3d bias = Eigen::Vector3d::Zero();        // counts
-  Eigen::Vector3d noise_counts = Eigen::Vector3d::Zero(); // per-sample σ, counts
+  Eigen::Matrix3d matrix = Eigen::Matrix3d::Identity();    // K, m/s² per count
+  Eigen::Vector3d bias = Eigen::Vector3d::Zero();          // counts
+  Eigen::Vector3d noise_counts = Eigen::Vector3d::Zero();  // per-sample σ, counts
   double g_mps2 = kStandardGravity;
   std::string serial;
   std::optional<Eigen::Vector3d> quadratic;  // 1/count
   std::optional<Eigen::Vector3d> bias_tc;    // counts/°C
   std::optional<Eigen::Vector3d> scale_tc;   // 1/°C
   double ref_temp_c = 25.0;
-  std::optional<Eigen::Matrix3d> rotation;   // housing rotation included in K
+  std::optional<Eigen::Matrix3d> rotation;                 // housing rotation included in K
   Eigen::Matrix3d mounting = Eigen::Matrix3d::Identity();  // device→fixture (fixture mode)
 };
 
 // What to draw when generating a truth from a seed.
 struct TruthOptions {
   double counts_per_g = 2048.0;
-  double max_scale_error = 0.05;       // ±5 %
-  double max_misalignment_deg = 1.0;   // ±1°
-  double housing_rotation_deg = 0.0;   // 0: none
-  double max_offset_g = 0.080;         // ±80 mg
+  double max_scale_error = 0.05;      // ±5 %
+  double max_misalignment_deg = 1.0;  // ±1°
+  double housing_rotation_deg = 0.0;  // 0: none
+  double max_offset_g = 0.080;        // ±80 mg
   bool quadratic = false;
   double max_quadratic_per_count = 2e-7;
   bool temperature = false;
@@ -53,8 +53,7 @@ struct TruthOptions {
 TruthParams generate_truth(std::uint64_t seed, const TruthOptions& options, std::string serial);
 
 // Expected (noise-free, unquantised) raw output for specific force a (device frame).
-Eigen::Vector3d expected_counts(const TruthParams& truth, const Eigen::Vector3d& a_mps2,
-                                double temp_c);
+Eigen::Vector3d expected_counts(const TruthParams& truth, const Eigen::Vector3d& a_mps2, double temp_c);
 // Same, with K⁻¹ precomputed (the per-sample path of the sensor).
 Eigen::Vector3d expected_counts(const TruthParams& truth, const Eigen::Matrix3d& matrix_inverse,
                                 const Eigen::Vector3d& a_mps2, double temp_c);

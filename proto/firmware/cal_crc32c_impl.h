@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The two CRC-32C implementations behind cal_crc32c(), exposed so tests can prove they
  * agree. Production code calls cal_crc32c() (calib/proto/cal_record.h), which dispatches. */
 #ifndef CALIB_PROTO_CAL_CRC32C_IMPL_H

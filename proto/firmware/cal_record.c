@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Calibration record codec: the 128 bytes that live in a flash slot and travel in
  * CAL_STAGE / CAL_INFO payloads (layout: calib/proto/cal_record.h and
  * proto/wire/calibration-record.md).
@@ -145,12 +146,10 @@ int cal_record_parse(const uint8_t in[CAL_RECORD_SIZE], cal_record* out) {
       return CAL_RECORD_BAD_VALUE;
     }
   }
-  if (!get_f32s_finite(in + kOffMatrix, r.matrix, 9) ||
-      !get_f32s_finite(in + kOffBias, r.bias, 3) ||
-      !get_f32s_finite(in + kOffQuadratic, r.quadratic, 3) ||
-      !get_f32s_finite(in + kOffBiasTc, r.bias_tc, 3) ||
-      !get_f32s_finite(in + kOffScaleTc, r.scale_tc, 3) ||
-      !get_f32_finite(in + kOffRefTemp, &r.ref_temp_c) || !get_f32_finite(in + kOffG, &r.g_mps2)) {
+  if (!get_f32s_finite(in + kOffMatrix, r.matrix, 9) || !get_f32s_finite(in + kOffBias, r.bias, 3) ||
+      !get_f32s_finite(in + kOffQuadratic, r.quadratic, 3) || !get_f32s_finite(in + kOffBiasTc, r.bias_tc, 3) ||
+      !get_f32s_finite(in + kOffScaleTc, r.scale_tc, 3) || !get_f32_finite(in + kOffRefTemp, &r.ref_temp_c) ||
+      !get_f32_finite(in + kOffG, &r.g_mps2)) {
     return CAL_RECORD_BAD_VALUE;
   }
   r.calibrated_unix_s = get_u64(in + kOffUnixS);
@@ -158,8 +157,7 @@ int cal_record_parse(const uint8_t in[CAL_RECORD_SIZE], cal_record* out) {
   return CAL_RECORD_OK;
 }
 
-void cal_record_apply(const cal_record* rec, const int32_t raw[3], float temp_c,
-                      float out_mps2[3]) {
+void cal_record_apply(const cal_record* rec, const int32_t raw[3], float temp_c, float out_mps2[3]) {
   const int temperature = (rec->flags & CAL_FLAG_TEMPERATURE) != 0;
   const int quadratic = (rec->flags & CAL_FLAG_QUADRATIC) != 0;
   const float dt = temperature ? temp_c - rec->ref_temp_c : 0.0F;
@@ -171,7 +169,6 @@ void cal_record_apply(const cal_record* rec, const int32_t raw[3], float temp_c,
     v[i] = scale * (quadratic ? u + rec->quadratic[i] * u * u : u);
   }
   for (int r = 0; r < 3; ++r) {
-    out_mps2[r] =
-        rec->matrix[3 * r] * v[0] + rec->matrix[3 * r + 1] * v[1] + rec->matrix[3 * r + 2] * v[2];
+    out_mps2[r] = rec->matrix[3 * r] * v[0] + rec->matrix[3 * r + 1] * v[1] + rec->matrix[3 * r + 2] * v[2];
   }
 }

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Two-slot NOR flash calibration store (see cal_store.h and proto/wire/flash-storage.md).
  *
  * Survives: a power cut before, during (torn) or after every erase and program
@@ -13,7 +14,9 @@ static uint32_t align_up(uint32_t value, uint32_t unit) {
   return (value + unit - 1u) / unit * unit;
 }
 
-static int is_power_of_two(uint32_t v) { return v != 0u && (v & (v - 1u)) == 0u; }
+static int is_power_of_two(uint32_t v) {
+  return v != 0u && (v & (v - 1u)) == 0u;
+}
 
 uint32_t cal_store_marker_offset(uint32_t program_unit) {
   return align_up(CAL_RECORD_SIZE, program_unit);
@@ -31,10 +34,8 @@ static void marker_bytes(uint8_t out[4]) {
   out[3] = (uint8_t)((m >> 24) & 0xFFu);
 }
 
-int cal_store_init(cal_store* store, const cal_flash* flash, uint32_t slot0_addr,
-                   uint32_t slot1_addr) {
-  if (store == NULL || flash == NULL || flash->read == NULL || flash->program == NULL ||
-      flash->erase_sector == NULL) {
+int cal_store_init(cal_store* store, const cal_flash* flash, uint32_t slot0_addr, uint32_t slot1_addr) {
+  if (store == NULL || flash == NULL || flash->read == NULL || flash->program == NULL || flash->erase_sector == NULL) {
     return CAL_STORE_ERR_CONFIG;
   }
   const uint32_t unit = flash->program_unit;
@@ -129,8 +130,7 @@ int cal_store_update(cal_store* store, const cal_record* rec) {
 
   /* The record must be one load() would accept, or we would write a slot that
    * can never become valid (and report success). */
-  uint8_t image[CAL_STORE_MAX_PROGRAM_UNIT > CAL_RECORD_SIZE ? CAL_STORE_MAX_PROGRAM_UNIT
-                                                             : CAL_RECORD_SIZE];
+  uint8_t image[CAL_STORE_MAX_PROGRAM_UNIT > CAL_RECORD_SIZE ? CAL_STORE_MAX_PROGRAM_UNIT : CAL_RECORD_SIZE];
   const uint32_t record_len = cal_store_marker_offset(unit);
   fill_bytes(image, 0xFFu, (uint32_t)sizeof image);
   cal_record_serialize(rec, image);
@@ -189,13 +189,21 @@ int cal_store_revert(cal_store* store, uint32_t generation) {
 
 const char* cal_store_status_name(int status) {
   switch (status) {
-    case CAL_STORE_OK: return "ok";
-    case CAL_STORE_EMPTY: return "empty";
-    case CAL_STORE_ERR_CONFIG: return "config";
-    case CAL_STORE_ERR_IO: return "io";
-    case CAL_STORE_ERR_VERIFY: return "verify";
-    case CAL_STORE_ERR_GENERATION: return "generation";
-    case CAL_STORE_ERR_RECORD: return "record";
-    default: return "unknown";
+    case CAL_STORE_OK:
+      return "ok";
+    case CAL_STORE_EMPTY:
+      return "empty";
+    case CAL_STORE_ERR_CONFIG:
+      return "config";
+    case CAL_STORE_ERR_IO:
+      return "io";
+    case CAL_STORE_ERR_VERIFY:
+      return "verify";
+    case CAL_STORE_ERR_GENERATION:
+      return "generation";
+    case CAL_STORE_ERR_RECORD:
+      return "record";
+    default:
+      return "unknown";
   }
 }

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Two-slot, power-loss-safe calibration storage on NOR flash.
  *
  * Problem: a device must keep a usable calibration record across power cuts that can
@@ -76,8 +77,7 @@ enum cal_store_status {
 uint32_t cal_store_marker_offset(uint32_t program_unit);
 
 /* Validates the geometry and fills *store. */
-int cal_store_init(cal_store* store, const cal_flash* flash, uint32_t slot0_addr,
-                   uint32_t slot1_addr);
+int cal_store_init(cal_store* store, const cal_flash* flash, uint32_t slot0_addr, uint32_t slot1_addr);
 
 /* Boot: finds the highest valid generation. Returns CAL_STORE_OK (state->record set),
  * CAL_STORE_EMPTY, or CAL_STORE_ERR_IO. Reads only. */

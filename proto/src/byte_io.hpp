@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Little-endian byte writer/reader over fixed buffers, used by the payload codecs.
 // The reader never reads past its span: an overrun sets a sticky failure flag and yields
 // zeros, so a parser checks ok() once at the end instead of after every field.

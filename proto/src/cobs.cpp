@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // COBS encoder and decoder (see calib/proto/cobs.hpp).
 //
 // Decoding survives any input: a 0x00 inside the block sequence, a code byte that points
@@ -13,8 +14,7 @@
 namespace calib::proto {
 namespace detail {
 
-std::size_t cobs_encode_core(const std::uint8_t* in, std::size_t n, std::uint8_t* out,
-                             std::size_t out_cap) noexcept {
+std::size_t cobs_encode_core(const std::uint8_t* in, std::size_t n, std::uint8_t* out, std::size_t out_cap) noexcept {
   if (out_cap < cobs_max_encoded_size(n)) {
     return kCobsFailed;
   }
@@ -39,8 +39,7 @@ std::size_t cobs_encode_core(const std::uint8_t* in, std::size_t n, std::uint8_t
   return w;
 }
 
-std::size_t cobs_decode_core(const std::uint8_t* in, std::size_t n, std::uint8_t* out,
-                             std::size_t out_cap) noexcept {
+std::size_t cobs_decode_core(const std::uint8_t* in, std::size_t n, std::uint8_t* out, std::size_t out_cap) noexcept {
   // One vectorised scan for 0x00 up front (the stream decoder never passes any, since it
   // splits on them), so the block loop below is a plain copy.
   if (n != 0 && std::memchr(in, 0, n) != nullptr) {

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Frame encoder and the streaming decoder's per-frame step (see calib/proto/wire.hpp).
 //
 // A receiver sees partial reads, garbage after hotplug or at a wrong baud rate, frames torn
@@ -36,12 +37,10 @@ std::uint32_t get_u32_le(const std::uint8_t* p) noexcept {
 
 }  // namespace
 
-Result<std::size_t> encode_frame(MsgType type, std::uint16_t seq,
-                                 std::span<const std::uint8_t> payload,
+Result<std::size_t> encode_frame(MsgType type, std::uint16_t seq, std::span<const std::uint8_t> payload,
                                  std::span<std::uint8_t> out) {
   if (payload.size() > kMaxPayload) {
-    return fail(ErrorCode::kInvalidArgument, "encode_frame: payload of " +
-                                                 std::to_string(payload.size()) +
+    return fail(ErrorCode::kInvalidArgument, "encode_frame: payload of " + std::to_string(payload.size()) +
                                                  " bytes exceeds " + std::to_string(kMaxPayload));
   }
   std::array<std::uint8_t, kMaxDecodedFrame> raw{};
@@ -56,9 +55,8 @@ Result<std::size_t> encode_frame(MsgType type, std::uint16_t seq,
   const std::size_t decoded = body + kCrcSize;
   const std::size_t need = cobs_max_encoded_size(decoded) + 1;
   if (out.size() < need) {
-    return fail(ErrorCode::kInvalidArgument, "encode_frame: output buffer of " +
-                                                 std::to_string(out.size()) + " bytes, need " +
-                                                 std::to_string(need));
+    return fail(ErrorCode::kInvalidArgument, "encode_frame: output buffer of " + std::to_string(out.size()) +
+                                                 " bytes, need " + std::to_string(need));
   }
   const std::size_t n = detail::cobs_encode_core(raw.data(), decoded, out.data(), out.size() - 1);
   out[n] = 0;
@@ -79,8 +77,7 @@ bool FrameDecoder::finish_frame(FrameView& view) noexcept {
   }
   const std::size_t decoded = detail::cobs_decode_in_place(buf_.data(), n, kMaxDecodedFrame);
   if (decoded == detail::kCobsFailed || decoded < kHeaderSize + kCrcSize ||
-      get_u32_le(buf_.data() + decoded - kCrcSize) !=
-          cal_crc32c(0, buf_.data(), decoded - kCrcSize) ||
+      get_u32_le(buf_.data() + decoded - kCrcSize) != cal_crc32c(0, buf_.data(), decoded - kCrcSize) ||
       buf_[0] != kProtocolVersion) {
     ++stats_.frames_rejected;
     stats_.bytes_discarded += n;
@@ -90,8 +87,7 @@ bool FrameDecoder::finish_frame(FrameView& view) noexcept {
   view.header.version = buf_[0];
   view.header.type = static_cast<MsgType>(buf_[1]);
   view.header.seq = static_cast<std::uint16_t>(buf_[2] | (buf_[3] << 8));
-  view.payload =
-      std::span<const std::uint8_t>(buf_.data() + kHeaderSize, decoded - kHeaderSize - kCrcSize);
+  view.payload = std::span<const std::uint8_t>(buf_.data() + kHeaderSize, decoded - kHeaderSize - kCrcSize);
   return true;
 }
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Reading and writing golden .hex frame files (see calib/proto/golden.hpp). This is the one
 // file of the proto folder that does I/O; it is a separate library (calib_proto_golden) so
 // the codec itself stays pure.
@@ -37,15 +38,13 @@ Result<std::vector<std::uint8_t>> parse_hex_text(std::string_view text) {
     for (char c : line) {
       if (c == ' ' || c == '\t' || c == '\r') {
         if (high >= 0) {
-          return fail(ErrorCode::kInvalidArgument,
-                      "hex line " + std::to_string(line_no) + ": odd digit count");
+          return fail(ErrorCode::kInvalidArgument, "hex line " + std::to_string(line_no) + ": odd digit count");
         }
         continue;
       }
       const int v = hex_value(c);
       if (v < 0) {
-        return fail(ErrorCode::kInvalidArgument,
-                    "hex line " + std::to_string(line_no) + ": bad character");
+        return fail(ErrorCode::kInvalidArgument, "hex line " + std::to_string(line_no) + ": bad character");
       }
       if (high < 0) {
         high = v;
@@ -55,8 +54,7 @@ Result<std::vector<std::uint8_t>> parse_hex_text(std::string_view text) {
       }
     }
     if (high >= 0) {
-      return fail(ErrorCode::kInvalidArgument,
-                  "hex line " + std::to_string(line_no) + ": odd digit count");
+      return fail(ErrorCode::kInvalidArgument, "hex line " + std::to_string(line_no) + ": odd digit count");
     }
   }
   return bytes;
@@ -76,8 +74,7 @@ Result<std::vector<std::uint8_t>> load_golden(std::string_view name) {
   return load_hex_file(golden_dir() / (std::string(name) + ".hex"));
 }
 
-std::string format_hex_file(std::span<const std::string> comment_lines,
-                            std::span<const std::uint8_t> bytes) {
+std::string format_hex_file(std::span<const std::string> comment_lines, std::span<const std::uint8_t> bytes) {
   static constexpr char kDigits[] = "0123456789abcdef";
   std::string out;
   for (const auto& line : comment_lines) {

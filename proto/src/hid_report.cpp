@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // HID report packing and unpacking (see calib/proto/hid_report.hpp and proto/wire/hid.md).
 //
 // A receiver may get short reads, reports from another interface or report id, a length
@@ -34,12 +35,10 @@ std::vector<HidReport> hid_pack_stream(std::span<const std::uint8_t> stream) {
 
 Result<std::span<const std::uint8_t>> hid_unpack_report(std::span<const std::uint8_t> report) {
   if (report.size() != kHidReportSize) {
-    return fail(ErrorCode::kProtocol,
-                "hid: report of " + std::to_string(report.size()) + " bytes, expected 64");
+    return fail(ErrorCode::kProtocol, "hid: report of " + std::to_string(report.size()) + " bytes, expected 64");
   }
   if (report[0] != kHidReportId) {
-    return fail(ErrorCode::kProtocol,
-                "hid: report id " + std::to_string(report[0]) + ", expected 1");
+    return fail(ErrorCode::kProtocol, "hid: report id " + std::to_string(report[0]) + ", expected 1");
   }
   const std::size_t len = report[1];
   if (len == 0 || len > kHidMaxData) {

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Calibration payload codecs: CAL_STAGE (one serialized record) and CAL_INFO.
 //
 // CAL_INFO layout (little-endian): active_slot u8 (0xFF: none) | flags u8 (bit 0: a record
@@ -26,8 +27,7 @@ Result<cal_record> parse_record_bytes(std::span<const std::uint8_t> bytes) {
     case CAL_RECORD_BAD_CRC:
       return fail(ErrorCode::kCorrupt, "calibration record: CRC-32C mismatch");
     default:
-      return fail(ErrorCode::kCorrupt,
-                  "calibration record: invalid value (model, flags, reserved or non-finite)");
+      return fail(ErrorCode::kCorrupt, "calibration record: invalid value (model, flags, reserved or non-finite)");
   }
 }
 
@@ -61,10 +61,9 @@ std::size_t encode_cal_info(const CalInfo& info, PayloadBuffer& out) {
 }
 
 Result<CalInfo> parse_cal_info(std::span<const std::uint8_t> payload) {
-  if (payload.size() != kCalInfoHeaderSize &&
-      payload.size() != kCalInfoHeaderSize + CAL_RECORD_SIZE) {
-    return fail(ErrorCode::kProtocol, "cal_info: payload of " + std::to_string(payload.size()) +
-                                          " bytes, expected 8 or 136");
+  if (payload.size() != kCalInfoHeaderSize && payload.size() != kCalInfoHeaderSize + CAL_RECORD_SIZE) {
+    return fail(ErrorCode::kProtocol,
+                "cal_info: payload of " + std::to_string(payload.size()) + " bytes, expected 8 or 136");
   }
   detail::ByteReader r(payload);
   CalInfo info;

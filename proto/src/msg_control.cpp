@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Small fixed-size payload codecs: u32 arguments (SET_RATE rate_hz, CAL_COMMIT and
 // CAL_CONFIRM generation), SET_OUTPUT_MODE, ACK and NAK.
 //
@@ -12,12 +13,10 @@
 namespace calib::proto {
 namespace {
 
-Result<void> expect_size(std::span<const std::uint8_t> payload, std::size_t size,
-                         std::string_view what) {
+Result<void> expect_size(std::span<const std::uint8_t> payload, std::size_t size, std::string_view what) {
   if (payload.size() != size) {
-    return fail(ErrorCode::kProtocol, std::string(what) + ": payload of " +
-                                          std::to_string(payload.size()) + " bytes, expected " +
-                                          std::to_string(size));
+    return fail(ErrorCode::kProtocol, std::string(what) + ": payload of " + std::to_string(payload.size()) +
+                                          " bytes, expected " + std::to_string(size));
   }
   return {};
 }

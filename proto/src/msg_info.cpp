@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // DeviceInfo payload codec (reply to GET_INFO).
 //
 // Layout (little-endian): vendor, model, serial, firmware as char[24] each, NUL-padded
@@ -62,8 +63,7 @@ std::size_t encode_info(const DeviceInfo& info, PayloadBuffer& out) {
 
 Result<DeviceInfo> parse_info(std::span<const std::uint8_t> payload) {
   if (payload.size() < kInfoFixedSize) {
-    return fail(ErrorCode::kProtocol,
-                "info: payload of " + std::to_string(payload.size()) + " bytes is too short");
+    return fail(ErrorCode::kProtocol, "info: payload of " + std::to_string(payload.size()) + " bytes is too short");
   }
   detail::ByteReader r(payload);
   DeviceInfo info;
@@ -85,13 +85,11 @@ Result<DeviceInfo> parse_info(std::span<const std::uint8_t> payload) {
   const std::size_t n_rates = r.u8();
   const std::uint8_t reserved = r.u8();
   if (n_rates > kMaxRates) {
-    return fail(ErrorCode::kProtocol,
-                "info: " + std::to_string(n_rates) + " rates exceed the maximum of 16");
+    return fail(ErrorCode::kProtocol, "info: " + std::to_string(n_rates) + " rates exceed the maximum of 16");
   }
   if (payload.size() != kInfoFixedSize + 4 * n_rates) {
-    return fail(ErrorCode::kProtocol, "info: payload of " + std::to_string(payload.size()) +
-                                          " bytes does not match " + std::to_string(n_rates) +
-                                          " rates");
+    return fail(ErrorCode::kProtocol, "info: payload of " + std::to_string(payload.size()) + " bytes does not match " +
+                                          std::to_string(n_rates) + " rates");
   }
   if (reserved != 0) {
     return fail(ErrorCode::kProtocol, "info: reserved byte is not zero");

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Sample batch payload codec (SAMPLES, device → host while streaming).
 //
 // Layout (little-endian): first_seq u32 | t0_us u64 | period_ns u32 | flags u8 | count u8 |
@@ -30,9 +31,8 @@ Result<std::size_t> encode_samples(const SampleBatch& batch, PayloadBuffer& out)
     return fail(ErrorCode::kInvalidArgument, "encode_samples: unknown flag bits");
   }
   if (batch.count == 0 || batch.count > max_samples_per_batch(batch.flags)) {
-    return fail(ErrorCode::kInvalidArgument,
-                "encode_samples: count " + std::to_string(batch.count) + " outside 1.." +
-                    std::to_string(max_samples_per_batch(batch.flags)));
+    return fail(ErrorCode::kInvalidArgument, "encode_samples: count " + std::to_string(batch.count) + " outside 1.." +
+                                                 std::to_string(max_samples_per_batch(batch.flags)));
   }
   detail::ByteWriter w(out);
   w.put_u32(batch.first_seq);

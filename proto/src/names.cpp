@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Stable names of message types and NAK codes, as they appear in logs, traces and the spec.
 #include "calib/proto/wire.hpp"
 

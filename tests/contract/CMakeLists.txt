@@ -7,16 +7,14 @@ calib_add_gtest(contract_varlink LABEL contract
     interface_contract_test.cpp
     framing_contract_test.cpp
     security_contract_test.cpp
-    ${PROJECT_SOURCE_DIR}/tools/calibctl/varlink_client.cpp
-  LIBS calib_control
+  LIBS calib_control calib_client
   TIMEOUT 120)
 target_include_directories(contract_varlink PRIVATE ${PROJECT_SOURCE_DIR}/tools/calibctl)
 
 calib_add_gtest(contract_calibctl LABEL contract
   SOURCES
     calibctl_contract_test.cpp
-    ${PROJECT_SOURCE_DIR}/tools/calibctl/varlink_client.cpp
-  LIBS calib_control
+  LIBS calib_control calib_client
   TIMEOUT 120)
 target_include_directories(contract_calibctl PRIVATE ${PROJECT_SOURCE_DIR}/tools/calibctl)
 add_dependencies(contract_calibctl calibctl)
@@ -25,9 +23,8 @@ add_dependencies(contract_calibctl calibctl)
 calib_add_gtest(contract_calibd LABEL contract
   SOURCES
     calibd_contract_test.cpp
-    ${PROJECT_SOURCE_DIR}/tools/calibctl/varlink_client.cpp
     ${PROJECT_SOURCE_DIR}/tools/calibctl/daemon_rig.cpp
-  LIBS calib_control
+  LIBS calib_control calib_client
   TIMEOUT 180)
 target_include_directories(contract_calibd PRIVATE ${PROJECT_SOURCE_DIR}/tools/calibctl)
 add_dependencies(contract_calibd calibd mock_device)

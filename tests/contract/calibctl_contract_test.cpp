@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Contract: calibctl's daemon commands speak io.calibd correctly and print the JSON shapes
 // that bars and rigs depend on. The real calibctl binary runs against an in-process
 // server whose io.calibd handlers are scripted test doubles, and a fake rig socket that
@@ -101,10 +102,20 @@ class FakeRig {
 };
 
 json device_json() {
-  return {{"id", "calibd-wire:M1"},  {"serial", "M1"},  {"family", "calibd-wire"}, {"vendor", "calibd"},
-          {"model", "mock"},         {"firmware", "1"}, {"transport", "serial:/dev/pts/9"},
+  return {{"id", "calibd-wire:M1"},
+          {"serial", "M1"},
+          {"family", "calibd-wire"},
+          {"vendor", "calibd"},
+          {"model", "mock"},
+          {"firmware", "1"},
+          {"transport", "serial:/dev/pts/9"},
           {"state", "streaming"},
-          {"stats", {{"samples_received", 100}, {"sequence_gaps", 1}, {"ring_overruns", 0}, {"frames_rejected", 2}, {"bytes_discarded", 3}}},
+          {"stats",
+           {{"samples_received", 100},
+            {"sequence_gaps", 1},
+            {"ring_overruns", 0},
+            {"frames_rejected", 2},
+            {"bytes_discarded", 3}}},
           {"session", nullptr}};
 }
 
@@ -137,34 +148,49 @@ class FakeCalibd : public ::testing::Test {
         return;
       }
       r->reply({{"device", device_json()},
-                {"calibration", {{"generation", 4}, {"model", "m9"}, {"matrix", solve_result()["matrix"]}, {"bias", {1, 2, 3}}}}});
+                {"calibration",
+                 {{"generation", 4}, {"model", "m9"}, {"matrix", solve_result()["matrix"]}, {"bias", {1, 2, 3}}}}});
     });
-    s.add_method("io.calibd.WriteCalibration", [this](const VarlinkCall& c, std::shared_ptr<VarlinkReply> r) {
-      std::lock_guard lock(mutex_);
-      write_params_ = c.parameters;
-      r->reply({{"generation", 5}, {"previous_generation", 4}, {"verified", true}});
-    }, /*admin=*/true);
+    s.add_method(
+        "io.calibd.WriteCalibration",
+        [this](const VarlinkCall& c, std::shared_ptr<VarlinkReply> r) {
+          std::lock_guard lock(mutex_);
+          write_params_ = c.parameters;
+          r->reply({{"generation", 5}, {"previous_generation", 4}, {"verified", true}});
+        },
+        /*admin=*/true);
     s.add_method("io.calibd.Export", [](const VarlinkCall& c, std::shared_ptr<VarlinkReply> r) {
       r->reply({{"format", c.parameters.value("format", "")}, {"content", "pose,x\n0,1\n"}});
     });
     s.add_method("io.calibd.StartSession", [this](const VarlinkCall& c, std::shared_ptr<VarlinkReply> r) {
       std::lock_guard lock(mutex_);
       start_params_ = c.parameters;
-      r->reply({{"session", "s1"}, {"pose_count", 2},
-                {"poses", {{{"gravity", {0, 0, 1}}, {"label", "+Z up"}}, {{"gravity", {1, 0, 0}}, {"label", "+X up"}}}}});
+      r->reply(
+          {{"session", "s1"},
+           {"pose_count", 2},
+           {"poses", {{{"gravity", {0, 0, 1}}, {"label", "+Z up"}}, {{"gravity", {1, 0, 0}}, {"label", "+X up"}}}}});
     });
     s.add_method("io.calibd.Subscribe", [this](const VarlinkCall&, std::shared_ptr<VarlinkReply> r) {
       subscriber_ = r;
       emit("state", "starting", {});
       prompt(0);
       // Polls the rig's record: a pose completes once calibctl has moved the rig there.
-      auto t = server_.loop().add_timer(std::chrono::milliseconds(10), [this] { tick(); }, true);
+      auto t = server_.loop().add_timer(
+          std::chrono::milliseconds(10), [this] { tick(); }, true);
       if (t) timer_ = *t;
     });
     s.add_method("io.calibd.GetResult", [](const VarlinkCall&, std::shared_ptr<VarlinkReply> r) {
-      r->reply({{"session", "s1"}, {"state", "done"}, {"wall_s", 1.5},
-                {"devices", {{{"id", "calibd-wire:M1"}, {"serial", "M1"}, {"result", solve_result()}, {"written", true},
-                              {"verified", true}, {"generation", 5}, {"error", nullptr}}}}});
+      r->reply({{"session", "s1"},
+                {"state", "done"},
+                {"wall_s", 1.5},
+                {"devices",
+                 {{{"id", "calibd-wire:M1"},
+                   {"serial", "M1"},
+                   {"result", solve_result()},
+                   {"written", true},
+                   {"verified", true},
+                   {"generation", 5},
+                   {"error", nullptr}}}}});
     });
     ASSERT_TRUE(server_.start());
   }
@@ -181,9 +207,15 @@ class FakeCalibd : public ::testing::Test {
   void prompt(int index) {
     const json target = index == 0 ? json{0, 0, 1} : json{1, 0, 0};
     emit("prompt", "waiting_still",
-         {{"prompt", {{"pose_index", index}, {"pose_count", 2}, {"target_gravity", target}, {"label", index == 0 ? "+Z up" : "+X up"},
-                      {"picture", index == 0 ? "+z" : "+x"}, {"pending", index == 0 ? json{0, 1} : json{1}},
-                      {"stillness", 0.0}, {"progress", 0.0}}}});
+         {{"prompt",
+           {{"pose_index", index},
+            {"pose_count", 2},
+            {"target_gravity", target},
+            {"label", index == 0 ? "+Z up" : "+X up"},
+            {"picture", index == 0 ? "+z" : "+x"},
+            {"pending", index == 0 ? json{0, 1} : json{1}},
+            {"stillness", 0.0},
+            {"progress", 0.0}}}});
   }
   void tick() {
     const auto moves = rig_->moves();
@@ -196,8 +228,8 @@ class FakeCalibd : public ::testing::Test {
       return;
     }
     server_.loop().cancel_timer(timer_);
-    json outcome{{"id", "calibd-wire:M1"}, {"serial", "M1"}, {"result", solve_result()}, {"written", true},
-                 {"verified", true}, {"generation", 5}, {"error", nullptr}};
+    json outcome{{"id", "calibd-wire:M1"}, {"serial", "M1"},  {"result", solve_result()}, {"written", true},
+                 {"verified", true},       {"generation", 5}, {"error", nullptr}};
     emit("device_done", "done", {{"device", "calibd-wire:M1"}, {"outcome", outcome}});
     emit("finished", "done", {});
   }
@@ -237,15 +269,18 @@ TEST_F(FakeCalibd, DeviceInfoJsonHasIdSerialCalibration) {
 }
 
 TEST_F(FakeCalibd, CalibrateWithRigDrivesEveryPromptAndPrintsTheFinalObject) {
-  auto r = run("calibrate calibd-wire:M1 --plan 6 --model m9 --method autocal --g 9.81 --collect-s 1.5 --write --yes --json "
-               "--rig unix:" + (server_.dir() / "rig.sock").string() + " --socket " + server_.socket_path());
+  auto r =
+      run("calibrate calibd-wire:M1 --plan 6 --model m9 --method autocal --g 9.81 --collect-s 1.5 --write --yes --json "
+          "--rig unix:" +
+          (server_.dir() / "rig.sock").string() + " --socket " + server_.socket_path());
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const json out = json::parse(r.out);
   EXPECT_EQ(out.at("session"), "s1");
   EXPECT_TRUE(out.at("wall_s").is_number());
   ASSERT_EQ(out.at("devices").size(), 1u);
   const json& d = out["devices"][0];
-  for (const char* k : {"id", "serial", "result", "written", "verified", "generation", "error"}) EXPECT_TRUE(d.contains(k)) << k;
+  for (const char* k : {"id", "serial", "result", "written", "verified", "generation", "error"})
+    EXPECT_TRUE(d.contains(k)) << k;
   EXPECT_EQ(d["result"]["model"], "m9");
   EXPECT_EQ(d["generation"], 5);
   EXPECT_TRUE(d["error"].is_null());

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Contract: the real calibd binary, with one mock_device over a pty, answers every
 // io.calibd method it is asked with replies, errors and events that conform to
 // proto/control/io.calibd.varlink (types, required fields, enum values, declared errors),
@@ -88,8 +89,9 @@ class RealCalibd : public ::testing::Test {
         std::vector<std::string>{kBin + "/mock_device/mock_device", "--pty", d + "/imu0", "--rig", d + "/rig.sock",
                                  "--seed", "7", "--flash", d + "/flash.bin"},
         d + "/mock.log");
-    ASSERT_TRUE(wait_for([&] { return std::filesystem::exists(d + "/imu0") && std::filesystem::exists(d + "/rig.sock"); },
-                         std::chrono::seconds(10)))
+    ASSERT_TRUE(
+        wait_for([&] { return std::filesystem::exists(d + "/imu0") && std::filesystem::exists(d + "/rig.sock"); },
+                 std::chrono::seconds(10)))
         << file_text(d + "/mock.log");
     socket_ = d + "/run/calibd.sock";
     daemon_ = std::make_unique<Process>(
@@ -101,20 +103,24 @@ class RealCalibd : public ::testing::Test {
     auto c = calibctl::VarlinkClient::connect(socket_);
     ASSERT_TRUE(c) << c.error().message;
     client_ = std::make_unique<calibctl::VarlinkClient>(std::move(*c));
-    ASSERT_TRUE(wait_for([&] {
-      auto r = client_->call("io.calibd.ListDevices", json::object(), 5000);
-      if (r && r->error.empty() && !r->parameters["devices"].empty()) {
-        device_id_ = r->parameters["devices"][0].value("id", "");
-        return true;
-      }
-      return false;
-    }, std::chrono::seconds(15))) << file_text(d + "/calibd.log");
+    ASSERT_TRUE(wait_for(
+        [&] {
+          auto r = client_->call("io.calibd.ListDevices", json::object(), 5000);
+          if (r && r->error.empty() && !r->parameters["devices"].empty()) {
+            device_id_ = r->parameters["devices"][0].value("id", "");
+            return true;
+          }
+          return false;
+        },
+        std::chrono::seconds(15)))
+        << file_text(d + "/calibd.log");
   }
   void TearDown() override {
     client_.reset();
     if (daemon_) {
       const int status = daemon_->stop();
-      EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "calibd did not exit cleanly on SIGTERM: " << status;
+      EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0)
+          << "calibd did not exit cleanly on SIGTERM: " << status;
     }
     mock_.reset();
     std::filesystem::remove_all(dir_);
@@ -163,9 +169,11 @@ TEST_F(RealCalibd, DeviceMethodsConform) {
 TEST_F(RealCalibd, ErrorsAreDeclaredAndTyped) {
   EXPECT_EQ(checked_call("DescribeDevice", {{"id", "no-such-device"}}).error, "io.calibd.DeviceNotFound");
   EXPECT_EQ(checked_call("GetResult", {{"session", "no-such-session"}}).error, "io.calibd.SessionNotFound");
-  EXPECT_EQ(checked_call("StartSession", {{"devices", {device_id_}}, {"plan", "7"}}).error, "io.calibd.InvalidParameter");
+  EXPECT_EQ(checked_call("StartSession", {{"devices", {device_id_}}, {"plan", "7"}}).error,
+            "io.calibd.InvalidParameter");
   EXPECT_EQ(checked_call("StartSession", {{"devices", {"no-such-device"}}}).error, "io.calibd.DeviceNotFound");
-  EXPECT_EQ(checked_call("Export", {{"session", "no-such-session"}, {"format", "csv"}}).error, "io.calibd.SessionNotFound");
+  EXPECT_EQ(checked_call("Export", {{"session", "no-such-session"}, {"format", "csv"}}).error,
+            "io.calibd.SessionNotFound");
   auto r = client_->call("io.calibd.NoSuchMethod", json::object(), 5000);
   ASSERT_TRUE(r);
   EXPECT_EQ(r->error, "org.varlink.service.MethodNotFound");
@@ -174,8 +182,9 @@ TEST_F(RealCalibd, ErrorsAreDeclaredAndTyped) {
 TEST_F(RealCalibd, SixPoseSessionStreamsConformingGapFreeEvents) {
   auto rig = calibctl::RigClient::connect((dir_ / "rig.sock").string());
   ASSERT_TRUE(rig) << rig.error().message;
-  auto started = checked_call("StartSession", {{"devices", {device_id_}}, {"plan", "6"}, {"model", "m6"},
-                                               {"method", "six-position"}, {"collect_s", 0.5}});
+  auto started = checked_call(
+      "StartSession",
+      {{"devices", {device_id_}}, {"plan", "6"}, {"model", "m12"}, {"method", "six-position"}, {"collect_s", 0.5}});
   ASSERT_TRUE(started.error.empty()) << started.error << " " << started.parameters.dump();
   const std::string session = started.parameters.at("session");
   auto events = calibctl::VarlinkClient::connect(socket_);
@@ -211,7 +220,7 @@ TEST_F(RealCalibd, SixPoseSessionStreamsConformingGapFreeEvents) {
   EXPECT_TRUE(types.contains("device_done"));
   auto result = checked_call("GetResult", {{"session", session}});
   ASSERT_TRUE(result.error.empty());
-  EXPECT_EQ(result.parameters["state"], "done");
+  EXPECT_EQ(result.parameters["state"], "done") << result.parameters.dump();
   ASSERT_EQ(result.parameters["devices"].size(), 1u);
   EXPECT_TRUE(result.parameters["devices"][0]["result"].is_object());
   for (const char* fmt : {"json", "yaml", "csv"}) {

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Contract: the server's framing and flow rules. Malformed, unterminated and oversize
 // messages get a typed error or a disconnect, never a crash; pipelined calls are answered
 // in order; "more" streams set "continues"; "oneway" calls get no reply; a client that
@@ -105,7 +106,10 @@ TEST_F(Framing, MessageSplitAcrossWritesAndSeveralInOneWrite) {
 TEST_F(Framing, PipelinedCallsAreAnsweredInOrderAndOnewayGetsNoReply) {
   RawSocket raw(server_.socket_path());
   std::string batch;
-  auto add = [&batch](const json& call) { batch += call.dump(); batch.push_back('\0'); };
+  auto add = [&batch](const json& call) {
+    batch += call.dump();
+    batch.push_back('\0');
+  };
   add({{"method", "test.echo.Slow"}, {"parameters", {{"delay_ms", 80}, {"value", "a"}}}});
   add({{"method", "test.echo.Echo"}, {"parameters", {{"value", "b"}}}});
   add({{"method", "test.echo.Echo"}, {"parameters", {{"value", "oneway"}}}, {"oneway", true}});
@@ -181,7 +185,8 @@ TEST_F(Framing, ManyPipelinedCallsBeyondTheReadLimitAreAllAnsweredInOrder) {
   std::string batch;
   constexpr int kCalls = 300;  // well over max_pipelined_calls (64): reading pauses and resumes
   for (int i = 0; i < kCalls; ++i) {
-    batch += json{{"method", i % 7 == 0 ? "test.echo.Thread" : "test.echo.Echo"}, {"parameters", {{"value", i}}}}.dump();
+    batch +=
+        json{{"method", i % 7 == 0 ? "test.echo.Thread" : "test.echo.Echo"}, {"parameters", {{"value", i}}}}.dump();
     batch.push_back('\0');
   }
   raw.write_all(batch);

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // A strict reader for the varlink interface definition language, enough to check that
 // proto/control/*.varlink is well formed: every member parses, every named type is
 // defined, names follow varlink's rules. Produces the members for contract assertions.
@@ -5,13 +6,12 @@
 
 #include <cctype>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <regex>
 #include <set>
 #include <stdexcept>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 namespace calib::contract {
 
@@ -101,7 +101,9 @@ class IdlParser {
   std::string interface_name() {
     skip();
     const std::size_t start = pos_;
-    while (pos_ < s_.size() && (std::isalnum(static_cast<unsigned char>(s_[pos_])) || s_[pos_] == '.' || s_[pos_] == '-')) ++pos_;
+    while (pos_ < s_.size() &&
+           (std::isalnum(static_cast<unsigned char>(s_[pos_])) || s_[pos_] == '.' || s_[pos_] == '-'))
+      ++pos_;
     std::string name = s_.substr(start, pos_ - start);
     check_name(name, "^[a-z]([-]*[a-z0-9])*(\\.[a-z0-9]([-]*[a-z0-9])*)+$");
     return name;
@@ -111,8 +113,8 @@ class IdlParser {
   }
   void parse_typedef(const std::string& name) {
     Body b = struct_or_enum();
-    const bool fresh = b.is_enum ? out_.enums.emplace(name, b.values).second
-                                 : out_.structs.emplace(name, b.fields).second;
+    const bool fresh =
+        b.is_enum ? out_.enums.emplace(name, b.values).second : out_.structs.emplace(name, b.fields).second;
     if (!fresh || out_.structs.contains(name) + out_.enums.contains(name) > 1) dup(name);
   }
   std::vector<IdlField> fields_of(const Body& b) {
@@ -122,7 +124,10 @@ class IdlParser {
   Body struct_or_enum() {
     expect("(");
     Body b;
-    if (peek(")")) { ++pos_; return b; }
+    if (peek(")")) {
+      ++pos_;
+      return b;
+    }
     std::set<std::string> seen;
     for (;;) {
       const std::string name = word();
@@ -137,17 +142,29 @@ class IdlParser {
         b.is_enum = true;
         b.values.push_back(name);
       }
-      if (peek(",")) { ++pos_; continue; }
+      if (peek(",")) {
+        ++pos_;
+        continue;
+      }
       expect(")");
       return b;
     }
   }
   std::string type() {
     std::string prefix;
-    if (peek("?")) { ++pos_; prefix = "?"; }
+    if (peek("?")) {
+      ++pos_;
+      prefix = "?";
+    }
     if (peek("?")) throw error("double '?'");
-    if (peek("[]")) { pos_ += 2; return prefix + "[]" + type(); }
-    if (peek("[string]")) { pos_ += 8; return prefix + "[string]" + type(); }
+    if (peek("[]")) {
+      pos_ += 2;
+      return prefix + "[]" + type();
+    }
+    if (peek("[string]")) {
+      pos_ += 8;
+      return prefix + "[string]" + type();
+    }
     if (peek("(")) {
       Body b = struct_or_enum();
       return prefix + (b.is_enum ? "enum" : "struct");

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Contract: proto/control/io.calibd.varlink is well-formed varlink IDL, declares what
 // calibd promises (methods, typed errors, event fields), and the server serves exactly
 // that text through org.varlink.service.
@@ -19,7 +20,9 @@ std::string read_file(const std::string& path) {
 
 const std::string kIdlPath = std::string(CALIB_SOURCE_DIR) + "/proto/control/io.calibd.varlink";
 
-IdlInterface parsed() { return IdlParser(read_file(kIdlPath)).parse(); }
+IdlInterface parsed() {
+  return IdlParser(read_file(kIdlPath)).parse();
+}
 
 std::set<std::string> field_names(const std::vector<IdlField>& fields) {
   std::set<std::string> out;
@@ -50,24 +53,23 @@ TEST(InterfaceFile, CheckerRejectsBrokenIdl) {
 
 TEST(InterfaceFile, DeclaresEveryMethodOfTheControlPlane) {
   const auto idl = parsed();
-  for (const char* m : {"ListDevices", "DescribeDevice", "StartSession", "Subscribe", "ConfirmPose",
-                        "SkipPose", "RedoPose", "Abort", "GetResult", "WriteCalibration",
-                        "ReadCalibration", "Export", "ListSessions"}) {
+  for (const char* m :
+       {"ListDevices", "DescribeDevice", "StartSession", "Subscribe", "ConfirmPose", "SkipPose", "RedoPose", "Abort",
+        "GetResult", "WriteCalibration", "ReadCalibration", "Export", "ListSessions"}) {
     EXPECT_TRUE(idl.methods.contains(m)) << m;
   }
   const auto& start = idl.methods.at("StartSession").first;
   const auto names = field_names(start);
-  for (const char* f : {"devices", "plan", "poses", "model", "method", "g_mps2", "thresholds",
-                        "collect_s", "write", "verify"}) {
+  for (const char* f :
+       {"devices", "plan", "poses", "model", "method", "g_mps2", "thresholds", "collect_s", "write", "verify"}) {
     EXPECT_TRUE(names.contains(f)) << "StartSession." << f;
   }
 }
 
 TEST(InterfaceFile, DeclaresTypedErrors) {
   const auto idl = parsed();
-  for (const char* e : {"DeviceNotFound", "SessionNotFound", "InvalidParameter", "PermissionDenied",
-                        "DeviceBusy", "WriteFailed", "VerifyFailed", "MessageTooLarge",
-                        "ProtocolError", "InternalError"}) {
+  for (const char* e : {"DeviceNotFound", "SessionNotFound", "InvalidParameter", "PermissionDenied", "DeviceBusy",
+                        "WriteFailed", "VerifyFailed", "MessageTooLarge", "ProtocolError", "InternalError"}) {
     EXPECT_TRUE(idl.errors.contains(e)) << e;
   }
 }
@@ -172,7 +174,11 @@ namespace {
 
 TEST(InterfaceValidator, AcceptsConformingAndRejectsBrokenValues) {
   const auto idl = parsed();
-  json stats{{"samples_received", 1}, {"sequence_gaps", 0}, {"ring_overruns", 0}, {"frames_rejected", 0}, {"bytes_discarded", 0}};
+  json stats{{"samples_received", 1},
+             {"sequence_gaps", 0},
+             {"ring_overruns", 0},
+             {"frames_rejected", 0},
+             {"bytes_discarded", 0}};
   EXPECT_EQ(validate_json(idl, stats, "DeviceStats"), "");
   stats["sequence_gaps"] = 0.5;
   EXPECT_NE(validate_json(idl, stats, "DeviceStats"), "");

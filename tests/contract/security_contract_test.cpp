@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Contract: the socket's permissions, SO_PEERCRED and the admin rule. Admin methods from a
 // non-admin peer get io.calibd.PermissionDenied; a live socket is never stolen; a stale one
 // is replaced.
@@ -63,7 +64,7 @@ TEST(Security, AdminGroupMembershipGrantsAdmin) {
 TEST(Security, SocketIs0660InA0750Directory) {
   TestServer server;
   ASSERT_TRUE(server.start());
-  struct stat st{};
+  struct stat st {};
   ASSERT_EQ(::stat(server.socket_path().c_str(), &st), 0);
   EXPECT_TRUE(S_ISSOCK(st.st_mode));
   EXPECT_EQ(st.st_mode & 0777, 0660u);

@@ -1,8 +1,10 @@
+// SPDX-License-Identifier: MIT
 // Test harness for the contract tests: an EventLoop on its own thread serving a
 // VarlinkServer with the real io.calibd interface text plus a small test interface
 // (test.echo) whose methods exercise the server's framing, ordering and streaming.
 #pragma once
 
+#include <gtest/gtest.h>
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <unistd.h>
@@ -17,10 +19,8 @@
 #include <string>
 #include <thread>
 
-#include <gtest/gtest.h>
-
 #include "calib/runtime/event_loop.hpp"
-#include "varlink_client.hpp"
+#include "calib/client/varlink_client.hpp"
 #include "varlink_idl.hpp"
 #include "varlink_server.hpp"
 
@@ -41,13 +41,15 @@ class TestServer {
     // The server creates the socket's own directory (0750) inside the temp dir.
     options.socket_path = (dir_ / "run" / "calibd.sock").string();
     server_ = std::make_unique<control::VarlinkServer>(loop_, std::move(options));
-    server_->add_interface(std::string(control::kCalibdInterfaceName),
-                           std::string(control::calibd_interface_idl()));
+    server_->add_interface(std::string(control::kCalibdInterfaceName), std::string(control::calibd_interface_idl()));
     server_->add_interface("test.echo", "interface test.echo\nmethod Echo(value: ?object) -> ()\n");
     register_test_methods();
   }
 
-  ~TestServer() { stop(); std::filesystem::remove_all(dir_); }
+  ~TestServer() {
+    stop();
+    std::filesystem::remove_all(dir_);
+  }
 
   Result<void> start() {
     auto ok = server_->start();
@@ -89,12 +91,15 @@ class TestServer {
     using control::VarlinkCall;
     using control::VarlinkReply;
     server_->add_method("test.echo.Echo", [](const VarlinkCall& call, std::shared_ptr<VarlinkReply> r) {
-      r->reply({{"value", call.parameters.value("value", json())}, {"uid", call.peer.uid},
-                {"admin", call.peer_is_admin}});
+      r->reply(
+          {{"value", call.parameters.value("value", json())}, {"uid", call.peer.uid}, {"admin", call.peer_is_admin}});
     });
-    server_->add_method("test.echo.Admin", [](const VarlinkCall&, std::shared_ptr<VarlinkReply> r) {
-      r->reply({{"done", true}});
-    }, /*admin=*/true);
+    server_->add_method(
+        "test.echo.Admin",
+        [](const VarlinkCall&, std::shared_ptr<VarlinkReply> r) {
+          r->reply({{"done", true}});
+        },
+        /*admin=*/true);
     server_->add_method("test.echo.Throw", [](const VarlinkCall&, std::shared_ptr<VarlinkReply>) {
       throw std::runtime_error("handler bug");
     });
@@ -102,8 +107,7 @@ class TestServer {
     server_->add_method("test.echo.Slow", [this](const VarlinkCall& call, std::shared_ptr<VarlinkReply> r) {
       const int delay_ms = call.parameters.value("delay_ms", 10);
       json value = call.parameters.value("value", json());
-      (void)loop_.add_timer(std::chrono::milliseconds(delay_ms),
-                            [r, value] { r->reply({{"value", value}}); });
+      (void)loop_.add_timer(std::chrono::milliseconds(delay_ms), [r, value] { r->reply({{"value", value}}); });
     });
     // Answers from another thread: the reply must be forwarded to the loop thread.
     server_->add_method("test.echo.Thread", [](const VarlinkCall& call, std::shared_ptr<VarlinkReply> r) {
@@ -118,21 +122,27 @@ class TestServer {
       const int count = call.parameters.value("count", 3);
       auto sent = std::make_shared<int>(0);
       auto id = std::make_shared<runtime::TimerId>(0);
-      auto t = loop_.add_timer(std::chrono::milliseconds(2), [this, r, count, sent, id] {
-        ++*sent;
-        const bool last = *sent >= count || !r->more();
-        r->reply({{"index", *sent - 1}}, !last);
-        if (last) loop_.cancel_timer(*id);
-      }, /*repeat=*/true);
+      auto t = loop_.add_timer(
+          std::chrono::milliseconds(2),
+          [this, r, count, sent, id] {
+            ++*sent;
+            const bool last = *sent >= count || !r->more();
+            r->reply({{"index", *sent - 1}}, !last);
+            if (last) loop_.cancel_timer(*id);
+          },
+          /*repeat=*/true);
       if (t) *id = *t;
     });
     // Streams ~64 KiB events every millisecond until the client goes away.
     server_->add_method("test.echo.Flood", [this](const VarlinkCall&, std::shared_ptr<VarlinkReply> r) {
       auto id = std::make_shared<runtime::TimerId>(0);
       const std::string blob(64 * 1024, 'x');
-      auto t = loop_.add_timer(std::chrono::milliseconds(1), [r, blob] {
-        if (r->open()) r->reply({{"blob", blob}}, true);
-      }, /*repeat=*/true);
+      auto t = loop_.add_timer(
+          std::chrono::milliseconds(1),
+          [r, blob] {
+            if (r->open()) r->reply({{"blob", blob}}, true);
+          },
+          /*repeat=*/true);
       if (t) *id = *t;
       r->on_close([this, id] {
         loop_.cancel_timer(*id);
@@ -165,7 +175,9 @@ class RawSocket {
     timeval tv{2, 0};
     ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
   }
-  ~RawSocket() { if (fd_ >= 0) ::close(fd_); }
+  ~RawSocket() {
+    if (fd_ >= 0) ::close(fd_);
+  }
   void write_all(std::string_view bytes) {
     std::size_t off = 0;
     while (off < bytes.size()) {
@@ -180,7 +192,10 @@ class RawSocket {
     char buf[4096];
     for (;;) {
       const ssize_t n = ::recv(fd_, buf, sizeof buf, 0);
-      if (n > 0) { out.append(buf, static_cast<std::size_t>(n)); continue; }
+      if (n > 0) {
+        out.append(buf, static_cast<std::size_t>(n));
+        continue;
+      }
       eof = (n == 0) || (n < 0 && errno == ECONNRESET);
       return out;
     }

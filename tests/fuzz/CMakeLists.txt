@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # Fuzzing of the wire codec.
 #  * wire_fuzz_smoke (label fuzz): the fuzz entry over 200 000 deterministic random and
 #    mutated inputs under the normal compiler — always built with the tests.

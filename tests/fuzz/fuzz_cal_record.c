@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* libFuzzer target: the C calibration record parser and CRC-32C (proto/firmware), which
  * build with clang -fsanitize=fuzzer here. Properties: no crash or UB on any 128 bytes; an
  * accepted record serializes back to the same bytes; the SSE4.2 and table CRCs agree.
@@ -9,8 +10,7 @@
 #include "calib/proto/cal_record.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  if (cal_crc32c_hw_available() &&
-      cal_crc32c_hw(0, data, size) != cal_crc32c_table(0, data, size)) {
+  if (cal_crc32c_hw_available() && cal_crc32c_hw(0, data, size) != cal_crc32c_table(0, data, size)) {
     abort();
   }
   if (size < CAL_RECORD_SIZE) {

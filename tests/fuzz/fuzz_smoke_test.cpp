@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Deterministic "fuzz smoke": the libFuzzer entry function over 200 000 inputs — random
 // bytes and mutations (bit flips, insertions, deletions, splices, truncations) of the golden
 // frames in all three modes — under the normal compiler, so CI without clang still runs it.
@@ -24,8 +25,7 @@ std::vector<std::vector<std::uint8_t>> golden_frames() {
   return out;
 }
 
-void mutate(std::vector<std::uint8_t>& v, const std::vector<std::vector<std::uint8_t>>& corpus,
-            std::mt19937_64& rng) {
+void mutate(std::vector<std::uint8_t>& v, const std::vector<std::vector<std::uint8_t>>& corpus, std::mt19937_64& rng) {
   const int steps = 1 + static_cast<int>(rng() % 4);
   for (int s = 0; s < steps; ++s) {
     switch (rng() % 6) {
@@ -36,16 +36,14 @@ void mutate(std::vector<std::uint8_t>& v, const std::vector<std::vector<std::uin
         if (!v.empty()) v[rng() % v.size()] = static_cast<std::uint8_t>(rng());
         break;
       case 2:
-        v.insert(v.begin() + static_cast<std::ptrdiff_t>(rng() % (v.size() + 1)),
-                 static_cast<std::uint8_t>(rng()));
+        v.insert(v.begin() + static_cast<std::ptrdiff_t>(rng() % (v.size() + 1)), static_cast<std::uint8_t>(rng()));
         break;
       case 3:
         if (!v.empty()) v.erase(v.begin() + static_cast<std::ptrdiff_t>(rng() % v.size()));
         break;
       case 4: {
         const auto& other = corpus[rng() % corpus.size()];
-        v.insert(v.begin() + static_cast<std::ptrdiff_t>(rng() % (v.size() + 1)), other.begin(),
-                 other.end());
+        v.insert(v.begin() + static_cast<std::ptrdiff_t>(rng() % (v.size() + 1)), other.begin(), other.end());
         break;
       }
       default:
@@ -78,11 +76,9 @@ TEST(FuzzSmoke, TwoHundredThousandInputs) {
       }
       if (mode == 1) {  // as HID reports
         std::vector<std::uint8_t> reports;
-        for (const auto& r : hid_pack_stream(data))
-          reports.insert(reports.end(), r.begin(), r.end());
+        for (const auto& r : hid_pack_stream(data)) reports.insert(reports.end(), r.begin(), r.end());
         data = std::move(reports);
-      } else if (mode ==
-                 2) {  // a raw payload: type byte, then a golden frame's decoded payload region
+      } else if (mode == 2) {  // a raw payload: type byte, then a golden frame's decoded payload region
         data.insert(data.begin(), static_cast<std::uint8_t>(rng() % 0x80));
       } else {
         data.insert(data.begin(), static_cast<std::uint8_t>(rng()));  // split point
@@ -96,9 +92,8 @@ TEST(FuzzSmoke, TwoHundredThousandInputs) {
     total.violations += o.violations;
     ASSERT_EQ(o.violations, 0U) << "input " << i;
   }
-  std::printf(
-      "fuzz smoke: 200000 inputs, %zu frames accepted, %zu payloads parsed, %zu violations\n",
-      total.frames, total.parsed, total.violations);
+  std::printf("fuzz smoke: 200000 inputs, %zu frames accepted, %zu payloads parsed, %zu violations\n", total.frames,
+              total.parsed, total.violations);
   EXPECT_GT(total.frames, 10000U) << "the mutator must reach the parsers";
   EXPECT_GT(total.parsed, 10000U);
 }

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // libFuzzer target: the wire frame decoder, HID reassembly and every payload parser.
 // Build: see tests/fuzz/CMakeLists.txt (CALIB_BUILD_FUZZ=ON with a suitable clang).
 #include <cstdlib>

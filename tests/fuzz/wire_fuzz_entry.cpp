@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Fuzz entry for the wire codec (see wire_fuzz_entry.hpp). Every accepted frame's payload
 // goes to the parser its type names; any accepted payload must be canonical (re-encode to
 // the same bytes) and the frame must survive encode → decode unchanged.
@@ -36,8 +37,7 @@ std::size_t check_payload(MsgType type, std::span<const std::uint8_t> p, FuzzOut
       break;
     }
     case MsgType::kCalStage:
-      if (auto v = parse_cal_record(p))
-        ok = true, canonical = same(buf, encode_cal_record(*v, buf), p);
+      if (auto v = parse_cal_record(p)) ok = true, canonical = same(buf, encode_cal_record(*v, buf), p);
       break;
     case MsgType::kCalInfo:
       if (auto v = parse_cal_info(p)) ok = true, canonical = same(buf, encode_cal_info(*v, buf), p);
@@ -48,8 +48,7 @@ std::size_t check_payload(MsgType type, std::span<const std::uint8_t> p, FuzzOut
       if (auto v = parse_u32(p)) ok = true, canonical = same(buf, encode_u32(*v, buf), p);
       break;
     case MsgType::kSetOutputMode:
-      if (auto v = parse_output_mode(p))
-        ok = true, canonical = same(buf, encode_output_mode(*v, buf), p);
+      if (auto v = parse_output_mode(p)) ok = true, canonical = same(buf, encode_output_mode(*v, buf), p);
       break;
     case MsgType::kAck:
       if (auto v = parse_ack(p)) ok = true, canonical = same(buf, encode_ack(*v, buf), p);
@@ -111,8 +110,7 @@ FuzzOutcome run_one(const std::uint8_t* data, std::size_t size) {
     case 1: {
       FrameDecoder dec;
       for (std::size_t off = 0; off < rest.size(); off += kHidReportSize) {
-        (void)hid_feed_report(rest.subspan(off, std::min(kHidReportSize, rest.size() - off)), dec,
-                              sink);
+        (void)hid_feed_report(rest.subspan(off, std::min(kHidReportSize, rest.size() - off)), dec, sink);
       }
       break;
     }

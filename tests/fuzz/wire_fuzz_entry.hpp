@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // One fuzz input through the host-side wire codec: the entry function shared by the
 // libFuzzer target (fuzz_wire) and the deterministic fuzz-smoke gtest.
 #pragma once

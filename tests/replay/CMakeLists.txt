@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # Replay tests (label replay): the solver on real recordings in tests/fixtures/real.
 calib_add_gtest(solver_replay_tests LABEL replay
   SOURCES replay_real_test.cpp

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Replay of real recordings (tests/fixtures/real, see its README for provenance): static
 // detection and calibration compared with the reference numbers, with tolerances.
 //  * Xsens MTi (imu_tk's data): 38 still poses matching imu_tk's intervals; m9 autocal/mle reach
@@ -8,11 +9,11 @@
 //  Both recordings carry a per-pose error floor above their white noise: accepted with the
 //  warning residual_above_noise and σ_p in the result.
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
 #include <array>
 #include <cstdio>
 #include <fstream>
-#include <sys/wait.h>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -83,7 +84,8 @@ TEST(ReplayXsens, AutocalAndMleBeatImuTk) {
     // imu_tk on interval means: 1/K = (414.419, 412.032, 414.621), b = (33123.8, 33275.2, 32364.5).
     const std::array<double, 3> inv_k{414.419, 412.032, 414.621}, b{33123.8, 33275.2, 32364.5};
     for (int j = 0; j < 3; ++j) {
-      EXPECT_NEAR(1.0 / r->scale_factors(j), inv_k[static_cast<std::size_t>(j)], 0.001 * inv_k[static_cast<std::size_t>(j)]);
+      EXPECT_NEAR(1.0 / r->scale_factors(j), inv_k[static_cast<std::size_t>(j)],
+                  0.001 * inv_k[static_cast<std::size_t>(j)]);
       EXPECT_NEAR(r->bias(j), b[static_cast<std::size_t>(j)], 1.5);
     }
     // Real data: residuals exceed the white-noise prediction; the REML floor (≈ 0.1 mg) explains
@@ -197,8 +199,8 @@ TEST(ReplayCli, CalibctlSolveTextDefaultGravityIsLabelled) {
 }
 
 TEST(ReplayCli, CalibctlCompareCoversEveryValidPair) {
-  const auto run = run_calibctl("compare --units counts --g 9.81744 --format json " + kFixtures +
-                                "xsens-mti/xsens_mti.csv");
+  const auto run =
+      run_calibctl("compare --units counts --g 9.81744 --format json " + kFixtures + "xsens-mti/xsens_mti.csv");
   EXPECT_EQ(run.status, 0);
   const auto j = nlohmann::json::parse(run.out, nullptr, false);
   ASSERT_FALSE(j.is_discarded());

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Sub-command registration for calibctl. Each group lives in its own file; a command's
 // callback stores its process exit status in `exit_code` (0 success, 1 failure, 2 usage).
 #pragma once

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // `calibctl calibrate`: starts a session, follows its events, shows the operator what to
 // do (or drives a rig with --rig), and prints the outcome (table, or one JSON object).
 //
@@ -5,6 +6,7 @@
 // order, so a stream occupies it), the other sends StartSession / Abort / GetResult.
 // Ctrl-C asks the daemon to abort the session and waits for its end; a second Ctrl-C
 // leaves at once (the session keeps running in the daemon: see `calibctl watch`).
+#include <fmt/format.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -13,8 +15,6 @@
 #include <csignal>
 #include <cstdio>
 #include <iostream>
-
-#include <fmt/format.h>
 
 #include "daemon_common.hpp"
 #include "daemon_rig.hpp"
@@ -29,7 +29,9 @@ using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
 std::atomic<int> g_interrupts{0};
-void on_sigint(int) { g_interrupts.fetch_add(1); }
+void on_sigint(int) {
+  g_interrupts.fetch_add(1);
+}
 
 constexpr int kPollMs = 250;
 constexpr double kRigMinMoveS = 0.2;
@@ -106,7 +108,9 @@ class RigDriver {
     commanded_total_s_ += duration;
     current_ = target_;
     have_target_ = true;
-    if (verbose) std::fprintf(stdout, "  rig: moved to [%+.3f %+.3f %+.3f] in %.2f s\n", target_[0], target_[1], target_[2], *settled);
+    if (verbose)
+      std::fprintf(stdout, "  rig: moved to [%+.3f %+.3f %+.3f] in %.2f s\n", target_[0], target_[1], target_[2],
+                   *settled);
     return {};
   }
 
@@ -161,10 +165,9 @@ int run_calibrate(const CalibrateArgs& args) {
     }
   }
   if (args.write) {
-    const auto consent = confirm_write(args.yes, ::isatty(STDIN_FILENO) != 0,
-                                       fmt::format("Write the accepted calibration to the flash of {} device(s)?",
-                                                   args.devices.size()),
-                                       ask_tty);
+    const auto consent = confirm_write(
+        args.yes, ::isatty(STDIN_FILENO) != 0,
+        fmt::format("Write the accepted calibration to the flash of {} device(s)?", args.devices.size()), ask_tty);
     if (consent == WriteConsent::kNoTty) {
       std::fprintf(stderr, "calibctl: --write needs confirmation: pass --yes when not on a terminal\n");
       return kExitUsage;
@@ -246,7 +249,7 @@ int run_calibrate(const CalibrateArgs& args) {
            {"wall_s", wall.is_number() ? wall.get<double>() : local_wall_s},
            {"devices", json::array()}};
   if (rig) {
-    out["rig_move_s"] = rig->move_total_s();            // measured: move command → settled
+    out["rig_move_s"] = rig->move_total_s();  // measured: move command → settled
     out["rig_commanded_move_s"] = rig->commanded_total_s();
     out["rig_moves"] = rig->moves();
   }

@@ -1,6 +1,8 @@
+// SPDX-License-Identifier: MIT
 // calibctl's daemon commands: registration of devices, calibrate, device-info, write,
 // watch, result, export, and the short request/reply ones. calibrate and watch live in
 // daemon_calibrate.cpp / daemon_watch.cpp.
+#include <fmt/format.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -8,8 +10,6 @@
 #include <iostream>
 #include <memory>
 #include <sstream>
-
-#include <fmt/format.h>
 
 #include "commands.hpp"
 #include "daemon_common.hpp"
@@ -21,7 +21,9 @@ namespace {
 
 using nlohmann::json;
 
-void print_json(const json& j) { std::printf("%s\n", j.dump(2).c_str()); }
+void print_json(const json& j) {
+  std::printf("%s\n", j.dump(2).c_str());
+}
 
 int cmd_devices(const std::string& socket, bool as_json) {
   auto client = connect_daemon(socket);
@@ -62,7 +64,8 @@ int cmd_device_info(const std::string& socket, const std::string& device, bool a
     return kExitOk;
   }
   std::printf("device %s  serial %s  family %s  state %s\n", out["id"].get<std::string>().c_str(),
-              out["serial"].get<std::string>().c_str(), dev.value("family", "?").c_str(), dev.value("state", "?").c_str());
+              out["serial"].get<std::string>().c_str(), dev.value("family", "?").c_str(),
+              dev.value("state", "?").c_str());
   std::printf("  vendor %s  model %s  firmware %s  transport %s\n", dev.value("vendor", "?").c_str(),
               dev.value("model", "?").c_str(), dev.value("firmware", "?").c_str(), dev.value("transport", "?").c_str());
   if (cal.is_object()) {
@@ -84,8 +87,8 @@ std::string read_line_from_tty(const std::string& question) {
   return line;
 }
 
-int cmd_write(const std::string& socket, const std::string& device, const std::string& file, bool yes,
-              bool no_verify, bool as_json) {
+int cmd_write(const std::string& socket, const std::string& device, const std::string& file, bool yes, bool no_verify,
+              bool as_json) {
   std::ifstream in(file);
   if (!in) {
     std::fprintf(stderr, "calibctl: cannot read %s\n", file.c_str());
@@ -100,10 +103,10 @@ int cmd_write(const std::string& socket, const std::string& device, const std::s
     std::fprintf(stderr, "calibctl: %s is not a solve result (needs \"matrix\" and \"bias\")\n", file.c_str());
     return kExitUsage;
   }
-  const auto consent = confirm_write(yes, ::isatty(STDIN_FILENO) != 0,
-                                     fmt::format("Write this {} calibration to the flash of {}?",
-                                                 cal.value("model", "?"), device),
-                                     read_line_from_tty);
+  const auto consent =
+      confirm_write(yes, ::isatty(STDIN_FILENO) != 0,
+                    fmt::format("Write this {} calibration to the flash of {}?", cal.value("model", "?"), device),
+                    read_line_from_tty);
   if (consent == WriteConsent::kNoTty) {
     std::fprintf(stderr, "calibctl: refusing to write flash without confirmation: pass --yes\n");
     return kExitUsage;
@@ -168,7 +171,8 @@ int cmd_export(const std::string& socket, const std::string& session, const std:
 }
 
 void add_socket_option(CLI::App* cmd, std::string& socket) {
-  cmd->add_option("--socket", socket, "calibd socket (default $XDG_RUNTIME_DIR/calibd/calibd.sock, else /run/calibd/calibd.sock)");
+  cmd->add_option("--socket", socket,
+                  "calibd socket (default $XDG_RUNTIME_DIR/calibd/calibd.sock, else /run/calibd/calibd.sock)");
 }
 
 }  // namespace

@@ -1,8 +1,9 @@
+// SPDX-License-Identifier: MIT
 // calibctl ↔ calibd plumbing shared by the daemon commands: connect, call, and readable
 // messages for the typed errors of proto/control/io.calibd.varlink.
-#include <cstdio>
-
 #include "daemon_common.hpp"
+
+#include <cstdio>
 
 namespace calib::calibctl {
 

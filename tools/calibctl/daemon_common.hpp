@@ -1,16 +1,16 @@
+// SPDX-License-Identifier: MIT
 // Shared pieces of calibctl's daemon commands: connecting to calibd, turning a varlink
 // error reply into a message, and the arguments of the long-running commands
 // (calibrate, watch) that live in their own files.
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "calib/result.hpp"
-#include "varlink_client.hpp"
+#include "calib/client/varlink_client.hpp"
 
 namespace calib::calibctl {
 
@@ -44,8 +44,8 @@ struct CalibrateArgs {
   bool write = false;
   bool yes = false;
   bool no_verify = false;
-  std::string rig;             // "unix:PATH" or empty
-  double rig_speed_dps = 90.0; // rig rotation speed used to choose move durations
+  std::string rig;              // "unix:PATH" or empty
+  double rig_speed_dps = 90.0;  // rig rotation speed used to choose move durations
   bool json = false;
 };
 int run_calibrate(const CalibrateArgs& args);

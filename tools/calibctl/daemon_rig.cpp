@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Rig (positioner) client: newline-delimited JSON request/reply over a Unix socket with
 // deadlines. Survives partial reads and EINTR; a rig that hangs up, stalls or answers
 // {"ok": false} is reported as an error, never waited on forever.
@@ -45,8 +46,7 @@ Result<RigClient> RigClient::connect(const std::string& socket_path) {
   return RigClient(fd);
 }
 
-RigClient::RigClient(RigClient&& other) noexcept
-    : fd_(std::exchange(other.fd_, -1)), in_(std::move(other.in_)) {}
+RigClient::RigClient(RigClient&& other) noexcept : fd_(std::exchange(other.fd_, -1)), in_(std::move(other.in_)) {}
 
 RigClient::~RigClient() {
   if (fd_ >= 0) ::close(fd_);
@@ -70,7 +70,8 @@ Result<nlohmann::json> RigClient::request(const nlohmann::json& command, int tim
       std::string text = in_.substr(0, nl);
       in_.erase(0, nl + 1);
       auto reply = nlohmann::json::parse(text, nullptr, false);
-      if (reply.is_discarded() || !reply.is_object()) return fail(ErrorCode::kProtocol, "rig sent malformed reply: " + text);
+      if (reply.is_discarded() || !reply.is_object())
+        return fail(ErrorCode::kProtocol, "rig sent malformed reply: " + text);
       if (!reply.value("ok", false)) {
         return fail(ErrorCode::kNak, "rig refused " + command.value("cmd", std::string("?")) + ": " +
                                          (reply.contains("error") ? reply["error"].dump() : text));
@@ -94,8 +95,8 @@ Result<nlohmann::json> RigClient::request(const nlohmann::json& command, int tim
   }
 }
 
-Result<double> RigClient::move_and_settle(const std::array<double, 3>& gravity_up, double duration_s,
-                                          int poll_ms, int timeout_ms) {
+Result<double> RigClient::move_and_settle(const std::array<double, 3>& gravity_up, double duration_s, int poll_ms,
+                                          int timeout_ms) {
   const auto t0 = Clock::now();
   auto moved = request({{"cmd", "move"}, {"gravity", gravity_up}, {"duration_s", duration_s}});
   if (!moved) return std::unexpected(moved.error());

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // calibctl as an automated rig driver: a client of the rig (positioner) protocol of
 // proto/rig/README.md — newline-delimited JSON over a Unix socket:
 //   {"cmd":"move","gravity":[x,y,z],"duration_s":d}  → {"ok":true,...}
@@ -6,9 +7,8 @@
 #pragma once
 
 #include <array>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "calib/result.hpp"
 
@@ -26,8 +26,8 @@ class RigClient {
   Result<nlohmann::json> request(const nlohmann::json& command, int timeout_ms = 5000);
   // Commands the move, then polls status every poll_ms until settled (or timeout).
   // Returns the seconds from the move command until settled.
-  Result<double> move_and_settle(const std::array<double, 3>& gravity_up, double duration_s,
-                                 int poll_ms = 20, int timeout_ms = 60000);
+  Result<double> move_and_settle(const std::array<double, 3>& gravity_up, double duration_s, int poll_ms = 20,
+                                 int timeout_ms = 60000);
 
  private:
   explicit RigClient(int fd) : fd_(fd) {}

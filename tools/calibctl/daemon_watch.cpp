@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // `calibctl watch [SESSION]`: follows a session's event stream (the newest running
 // session when none is given) until it finishes; human lines or one JSON event per line.
 #include <unistd.h>

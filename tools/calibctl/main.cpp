@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // calibctl: the operator and scripting client of calibd, plus offline solver tools.
 #include <cstdio>
 #include <exception>

@@ -1,10 +1,12 @@
+// SPDX-License-Identifier: MIT
 // Offline commands, no daemon needed:
 //   calibctl solve FILE.csv    one model × method → JSON (docs/solver-json.md) or a text table
 //   calibctl compare FILE.csv  every valid model × method on the same poses (paper-style table)
 // Exit status: 0 solved and accepted (compare: ran), 1 error or rejected, 2 usage.
+#include <fmt/format.h>
+
 #include <chrono>
 #include <cstdio>
-#include <fmt/format.h>
 #include <memory>
 
 #include "calib/solver/result_json.hpp"
@@ -92,16 +94,18 @@ int run_compare(const OfflineArgs& a) {
   text += fmt::format("{:<5} {:<13} {:<9} {:>10} {:>10} {:>8} {:>8} {:>9} {:>10} {:>7}  {:<38} {}\n", "model", "method",
                       "verdict", "rms m/s2", "lopo m/s2", "floor mg", "pred mg", "scale 1s", "bias 1s", "time ms",
                       "orientation knowledge", "equipment");
-  for (solver::Model model : {solver::Model::kM6, solver::Model::kM9, solver::Model::kM12, solver::Model::kM9q,
-                              solver::Model::kM12q}) {
+  for (solver::Model model :
+       {solver::Model::kM6, solver::Model::kM9, solver::Model::kM12, solver::Model::kM9q, solver::Model::kM12q}) {
     for (const MethodInfo& mi : kMethodInfo) {
       if (!solver::pair_is_valid(model, mi.method, a.temperature)) continue;
       solver::SolveOptions opt = in->options;
       opt.model = model;
       opt.method = mi.method;
       auto r = solver::solve(in->poses, opt);
-      nlohmann::json row = {{"model", solver::model_name(model)}, {"method", solver::method_name(mi.method)},
-                            {"orientation_knowledge", mi.orientation}, {"equipment", mi.equipment}};
+      nlohmann::json row = {{"model", solver::model_name(model)},
+                            {"method", solver::method_name(mi.method)},
+                            {"orientation_knowledge", mi.orientation},
+                            {"equipment", mi.equipment}};
       if (!r) {
         row["error"] = {{"code", error_code_name(r.error().code)}, {"message", r.error().message}};
         text += fmt::format("{:<5} {:<13} {:<9} {}\n", solver::model_name(model), solver::method_name(mi.method),
@@ -129,11 +133,11 @@ int run_compare(const OfflineArgs& a) {
       row["misalignment_deg"] = rj["misalignment_deg"];
       row["misalignment_deg_std"] = rj["misalignment_deg_std"];
       rows.push_back(row);
-      text += fmt::format("{:<5} {:<13} {:<9} {:>10.3e} {:>10.3e} {:>8.3g} {:>8.3g} {:>9.2e} {:>10.3g} {:>7.2f}  {:<38} {}\n",
-                          solver::model_name(model), solver::method_name(mi.method),
-                          r->accepted ? "accepted" : "rejected", r->rms_norm_error_after, r->lopo_rms_mps2,
-                          r->error_floor_mg, r->predicted_error_mg, scale_rel, bias_sd, 1e3 * r->solve_time_s,
-                          mi.orientation, mi.equipment);
+      text += fmt::format(
+          "{:<5} {:<13} {:<9} {:>10.3e} {:>10.3e} {:>8.3g} {:>8.3g} {:>9.2e} {:>10.3g} {:>7.2f}  {:<38} {}\n",
+          solver::model_name(model), solver::method_name(mi.method), r->accepted ? "accepted" : "rejected",
+          r->rms_norm_error_after, r->lopo_rms_mps2, r->error_floor_mg, r->predicted_error_mg, scale_rel, bias_sd,
+          1e3 * r->solve_time_s, mi.orientation, mi.equipment);
       text += "      scale factors";
       for (int j = 0; j < 3; ++j) text += fmt::format(" {:.6g}±{:.2g}", r->scale_factors(j), r->scale_factors_std(j));
       text += "  non-orthogonality xy xz yz deg";

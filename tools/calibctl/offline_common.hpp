@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Shared pieces of the offline commands (solve, compare): reading a recording into pose
 // windows with the options the user gave, and the solver options derived from the units.
 #pragma once
@@ -38,9 +39,9 @@ struct PreparedInput {
   solver::DetectionReport detection;
   solver::SolveOptions options;  // model/method left at defaults
   solver_io::CsvInfo csv;
-  std::string units;             // counts, mps2 or g (resolved)
-  std::string units_source;      // option, header or inferred
-  std::string units_note;        // one sentence saying how the units were chosen
+  std::string units;         // counts, mps2 or g (resolved)
+  std::string units_source;  // option, header or inferred
+  std::string units_note;    // one sentence saying how the units were chosen
   double read_s = 0.0;
   double detect_s = 0.0;
 };

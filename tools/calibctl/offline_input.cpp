@@ -1,12 +1,14 @@
+// SPDX-License-Identifier: MIT
 // Offline input: CSV recording → static intervals → pose windows, plus the solver options
 // implied by --units/--g/--latitude/--height/--nominal/--range/--tolerance-mg (nominal scale
 // 1 unit/g for g, 9.80665 for m/s²; counts have a quantisation step of 1).
 // Units are never a silent default: --units, else the unit the header states, else inferred
 // from the still poses' median |u − nominal offset| (≈ 1 → g, ≈ 9.8 → m/s², otherwise counts),
 // and the choice is reported (text: the "input:" lines; JSON: units_source, units_note).
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <chrono>
-#include <fmt/format.h>
 
 #include "calib/solver/gravity.hpp"
 #include "offline_common.hpp"
@@ -89,9 +91,9 @@ void resolve_units(const OfflineArgs& a, PreparedInput& in) {
       in.units = "counts";
     }
     if (in.units_note.empty())
-      in.units_note = fmt::format("{} (inferred: median |u| of the still poses is {:.4g}{}; give --units to override)",
-                                  in.units, m,
-                                  in.units == "counts" ? ", neither about 1 (g) nor about 9.8 (m/s²)" : "");
+      in.units_note =
+          fmt::format("{} (inferred: median |u| of the still poses is {:.4g}{}; give --units to override)", in.units, m,
+                      in.units == "counts" ? ", neither about 1 (g) nor about 9.8 (m/s²)" : "");
   }
   solver::SolveOptions& o = in.options;
   if (in.units == "g") o.nominal_units_per_g = 1.0;
@@ -141,8 +143,9 @@ Result<PreparedInput> prepare_input(const OfflineArgs& a) {
 
 nlohmann::json detection_json(const PreparedInput& in) {
   const auto& d = in.detection;
-  const std::string sep = in.csv.separator == '\t' ? "tab" : in.csv.separator == ' ' ? "whitespace"
-                                                                                     : std::string(1, in.csv.separator);
+  const std::string sep = in.csv.separator == '\t'  ? "tab"
+                          : in.csv.separator == ' ' ? "whitespace"
+                                                    : std::string(1, in.csv.separator);
   return {{"still_poses", in.poses.size()},
           {"noise_variance", d.noise_variance},
           {"threshold", d.threshold},
@@ -169,8 +172,9 @@ std::string format_input_text(const PreparedInput& in) {
   const auto& d = in.detection;
   const auto& c = in.csv;
   std::string s;
-  const std::string sep = c.separator == '\t' ? "tab" : c.separator == ' ' ? "whitespace"
-                                                                           : fmt::format("'{}'", c.separator);
+  const std::string sep = c.separator == '\t'  ? "tab"
+                          : c.separator == ' ' ? "whitespace"
+                                               : fmt::format("'{}'", c.separator);
   s += fmt::format("input: {} separated, {}{}; time {}\n", sep,
                    c.has_header ? fmt::format("header on line {}", c.header_line) : std::string("no header"),
                    c.metadata_lines > 0 ? fmt::format(" after {} metadata line(s)", c.metadata_lines) : "",
@@ -178,13 +182,15 @@ std::string format_input_text(const PreparedInput& in) {
                    : c.time_unit_source == "header" ? fmt::format("in {} (from the header)", c.time_unit)
                                                     : fmt::format("in {} (inferred from the spacing)", c.time_unit));
   s += fmt::format("input: units {}\n", in.units_note);
-  s += fmt::format("input: {} rows, {} distinct samples{}, {:.4g} Hz (median spacing {:.3g} ms, typical {:.3g} ms), "
-                   "{} gap(s)\n",
-                   d.rows, d.distinct,
-                   d.repeat_factor > 1.0 ? fmt::format(" (rows repeat {:.2f}x: the logger outruns the sensor; "
-                                                       "repeats collapsed)", d.repeat_factor)
-                                         : "",
-                   d.update_rate_hz, 1e3 * d.median_dt_s, 1e3 * d.mean_dt_s, d.gaps);
+  s += fmt::format(
+      "input: {} rows, {} distinct samples{}, {:.4g} Hz (median spacing {:.3g} ms, typical {:.3g} ms), "
+      "{} gap(s)\n",
+      d.rows, d.distinct,
+      d.repeat_factor > 1.0 ? fmt::format(" (rows repeat {:.2f}x: the logger outruns the sensor; "
+                                          "repeats collapsed)",
+                                          d.repeat_factor)
+                            : "",
+      d.update_rate_hz, 1e3 * d.median_dt_s, 1e3 * d.mean_dt_s, d.gaps);
   return s;
 }
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Text form of a calibration result for `calibctl solve --format text`: how the input was read,
 // parameters ± 1σ with the Cramér–Rao 1σ bound beside them, derived figures ± 1σ, per-pose
 // residuals and studentised z, error floor, predicted error, verdict, reasons and warnings.
@@ -47,17 +48,18 @@ std::string format_result_text(const solver::CalibrationResult& r, const Prepare
   for (std::size_t i = 0; i < r.poses.size(); ++i)
     s += fmt::format("{:>4} {:>9.2f} {:>9.2f} {:>6} {:>12.5f} {:>7.2f}{}\n", i, in.poses[i].t_start_s,
                      in.poses[i].t_end_s, r.poses[i].n, r.poses[i].residual_mps2, r.poses[i].z,
-                     r.poses[i].outlier                      ? "  outlier (robust loss)"
-                     : r.poses[i].z > r.outlier_z_bound      ? "  OUTLIER"
-                                                             : "");
+                     r.poses[i].outlier                 ? "  outlier (robust loss)"
+                     : r.poses[i].z > r.outlier_z_bound ? "  OUTLIER"
+                                                        : "");
   s += fmt::format("RMS(|a|-g): before {:.5g}  after {:.5g}  leave-one-pose-out {:.5g}  predicted {:.3g} m/s²\n",
                    r.rms_norm_error_before, r.rms_norm_error_after, r.lopo_rms_mps2, r.predicted_rms_mps2);
   s += fmt::format("condition {:.3g}  chi2 scale {:.3g}  redundancy {}  iterations {}\n", r.condition_number,
                    r.chi2_scale, r.redundancy, r.iterations);
-  s += fmt::format("error floor sigma_p {:.3g} mg per pose{}  predicted output error {:.3g} mg (1 sigma, worst "
-                   "direction)  tolerance {:.3g} mg\n",
-                   r.error_floor_mg, r.error_floor_significant ? " (above the white noise)" : "",
-                   r.predicted_error_mg, r.tolerance_mg);
+  s += fmt::format(
+      "error floor sigma_p {:.3g} mg per pose{}  predicted output error {:.3g} mg (1 sigma, worst "
+      "direction)  tolerance {:.3g} mg\n",
+      r.error_floor_mg, r.error_floor_significant ? " (above the white noise)" : "", r.predicted_error_mg,
+      r.tolerance_mg);
   s += fmt::format("verdict: {}\n", r.accepted ? "ACCEPTED" : "REJECTED");
   for (const auto& x : r.reasons) s += fmt::format("  reason {}: {}\n", x.code, x.detail);
   for (const auto& x : r.warnings) s += fmt::format("  warning {}: {}\n", x.code, x.detail);

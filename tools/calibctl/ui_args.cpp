@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // calibctl argument interpretation (see ui_args.hpp).
 #include "ui_args.hpp"
 
@@ -14,7 +15,8 @@ Result<nlohmann::json> make_pose(const nlohmann::json& gravity, std::string labe
   }
   double v[3];
   for (std::size_t i = 0; i < 3; ++i) {
-    if (!gravity[i].is_number()) return fail(ErrorCode::kInvalidArgument, "pose " + std::to_string(index + 1) + ": non-numeric gravity");
+    if (!gravity[i].is_number())
+      return fail(ErrorCode::kInvalidArgument, "pose " + std::to_string(index + 1) + ": non-numeric gravity");
     v[i] = gravity[i].get<double>();
   }
   const double n = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
@@ -36,7 +38,8 @@ Result<nlohmann::json> parse_plan_text(const std::string& content) {
     if (!list->is_array()) return fail(ErrorCode::kInvalidArgument, "plan file: expected an array of poses");
     for (std::size_t i = 0; i < list->size(); ++i) {
       const auto& p = (*list)[i];
-      if (!p.is_object()) return fail(ErrorCode::kInvalidArgument, "plan file: pose " + std::to_string(i + 1) + " is not an object");
+      if (!p.is_object())
+        return fail(ErrorCode::kInvalidArgument, "plan file: pose " + std::to_string(i + 1) + " is not an object");
       auto pose = make_pose(p.value("gravity", nlohmann::json()), p.value("label", std::string()), i);
       if (!pose) return std::unexpected(pose.error());
       poses.push_back(std::move(*pose));
@@ -86,7 +89,7 @@ WriteConsent confirm_write(bool yes_flag, bool stdin_is_tty, const std::string& 
   std::string answer = ask(question + " [y/N] ");
   while (!answer.empty() && std::isspace(static_cast<unsigned char>(answer.back()))) answer.pop_back();
   return (answer == "y" || answer == "Y" || answer == "yes" || answer == "YES") ? WriteConsent::kGranted
-                                                                                 : WriteConsent::kDeclined;
+                                                                                : WriteConsent::kDeclined;
 }
 
 }  // namespace calib::calibctl

@@ -1,12 +1,12 @@
+// SPDX-License-Identifier: MIT
 // Argument interpretation for calibctl's daemon commands, kept pure so it is testable:
 // --plan (a standard plan name or a FILE of poses), --rig unix:PATH, and the write
 // confirmation rule (--yes, or an interactive "y" on a tty; never without a tty).
 #pragma once
 
 #include <functional>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "calib/result.hpp"
 

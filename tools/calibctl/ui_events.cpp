@@ -1,9 +1,10 @@
+// SPDX-License-Identifier: MIT
 // Human-mode event presentation (see ui_events.hpp).
 #include "ui_events.hpp"
 
-#include <cmath>
-
 #include <fmt/format.h>
+
+#include <cmath>
 
 #include "ui_render.hpp"
 
@@ -22,12 +23,15 @@ Vec3 vec3_of(const json& j) {
   return v;
 }
 
-int quarter(double f) { return std::isfinite(f) ? static_cast<int>(std::floor(std::clamp(f, 0.0, 1.0) * 4.0)) : 0; }
+int quarter(double f) {
+  return std::isfinite(f) ? static_cast<int>(std::floor(std::clamp(f, 0.0, 1.0) * 4.0)) : 0;
+}
 
 }  // namespace
 
 std::string describe_retry_reason(const std::string& reason) {
-  if (reason == "moved_during_collection") return "the fixture moved while collecting: hold it still (collection restarts)";
+  if (reason == "moved_during_collection")
+    return "the fixture moved while collecting: hold it still (collection restarts)";
   if (reason == "off_plan") return "this orientation is not one of the pending poses";
   if (reason == "already_done") return "this pose is already done: turn to another one";
   if (reason == "not_still_timeout") return "no still, matching pose in time";
@@ -78,9 +82,10 @@ void EventPrinter::on_event(const json& ev) {
     const int index = prompt.value("pose_index", -1);
     if (type == "prompt" || index != last_prompt_index_) {
       end_bar();
-      std::fprintf(out_, "\n%s", render_pose_picture(vec3_of(prompt.value("target_gravity", json())),
-                                                    prompt.value("label", "?"), index,
-                                                    prompt.value("pose_count", 0)).c_str());
+      std::fprintf(out_, "\n%s",
+                   render_pose_picture(vec3_of(prompt.value("target_gravity", json())), prompt.value("label", "?"),
+                                       index, prompt.value("pose_count", 0))
+                       .c_str());
       const json pending = prompt.value("pending", json::array());
       if (pending.size() > 1) {
         std::fprintf(out_, "  (any pending pose is accepted: %zu left)\n", pending.size());
@@ -115,7 +120,8 @@ void EventPrinter::on_event(const json& ev) {
     if (type == "solved" && o.value("result", json()).is_object()) {
       line += o["result"].value("accepted", false) ? " (accepted)" : " (rejected)";
     }
-    if (type == "written" && o.value("generation", json()).is_number()) line += ", generation " + o["generation"].dump();
+    if (type == "written" && o.value("generation", json()).is_number())
+      line += ", generation " + o["generation"].dump();
     if (type == "verified") line += o.value("verified", false) ? " ✓" : " ✗";
     if (o.value("error", json()).is_string()) line += " — " + o["error"].get<std::string>();
     print_line(line);

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Human-mode presentation of a session's event stream (calibrate and watch): a picture
 // per new prompt, a stillness / collection bar redrawn in place on a tty (plain, rate-
 // limited lines otherwise), readable retry reasons, per-device outcomes.
@@ -5,9 +6,8 @@
 
 #include <cstdio>
 #include <map>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 namespace calib::calibctl {
 
@@ -31,7 +31,7 @@ class EventPrinter {
   bool tty_;
   bool bar_open_ = false;
   int last_prompt_index_ = -1;
-  int last_plain_still_ = -1;     // stillness / progress quarter last printed (non-tty)
+  int last_plain_still_ = -1;  // stillness / progress quarter last printed (non-tty)
   int last_plain_progress_ = -1;
   std::string last_state_;
   std::map<std::string, nlohmann::json> outcomes_;

@@ -1,10 +1,11 @@
+// SPDX-License-Identifier: MIT
 // Human-mode rendering for calibctl (see ui_render.hpp).
 #include "ui_render.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
-
-#include <fmt/format.h>
 
 namespace calib::calibctl {
 namespace {
@@ -13,7 +14,9 @@ constexpr std::array<const char*, 3> kAxis{"X", "Y", "Z"};
 // A component smaller than this (|cos|) is not mentioned as a lean direction.
 constexpr double kLeanThreshold = 0.2;
 
-std::string signed_axis(int axis, double v) { return std::string(v >= 0 ? "+" : "-") + kAxis[static_cast<std::size_t>(axis)]; }
+std::string signed_axis(int axis, double v) {
+  return std::string(v >= 0 ? "+" : "-") + kAxis[static_cast<std::size_t>(axis)];
+}
 
 std::string pad_center(const std::string& text, int width) {
   // Width in code points (the texts here are single-width characters).
@@ -56,7 +59,8 @@ std::string render_pose_picture(const Vec3& g, std::string_view label, int pose_
   out += "  │" + pad_center(lean.empty() ? std::string("level") : "tilted toward " + lean, kInner) + "│\n";
   out += "  ╰─────────────────────╯\n";
   out += fmt::format("  up in device frame: [{:+.3f} {:+.3f} {:+.3f}]", u[0], u[1], u[2]);
-  if (!lean.empty()) out += fmt::format(", {:.0f}° from {}", tilt_deg, signed_axis(major, u[static_cast<std::size_t>(major)]));
+  if (!lean.empty())
+    out += fmt::format(", {:.0f}° from {}", tilt_deg, signed_axis(major, u[static_cast<std::size_t>(major)]));
   out += "\n";
   return out;
 }
@@ -100,7 +104,8 @@ std::string render_outcome(const nlohmann::json& outcome) {
     }
     out += "\n";
     if (r.contains("rms_norm_error_before") || r.contains("rms_norm_error_after")) {
-      out += fmt::format("  RMS(‖a‖ − g): {:.5f} → {:.5f} m/s²\n", json_num(r.value("rms_norm_error_before", nlohmann::json())),
+      out += fmt::format("  RMS(‖a‖ − g): {:.5f} → {:.5f} m/s²\n",
+                         json_num(r.value("rms_norm_error_before", nlohmann::json())),
                          json_num(r.value("rms_norm_error_after", nlohmann::json())));
     }
     const bool accepted = r.value("accepted", false);

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Text rendering for calibctl's human mode: the pose picture (a Unicode drawing of the
 // device with the up arrow for the requested gravity direction), the stillness /
 // collection progress bar, and the final table of parameters ± 1σ with the verdict.
@@ -5,10 +6,9 @@
 #pragma once
 
 #include <array>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
-
-#include <nlohmann/json.hpp>
 
 namespace calib::calibctl {
 
@@ -17,8 +17,7 @@ using Vec3 = std::array<double, 3>;
 // Gravity "up" direction in the device frame → multi-line picture: the device face that
 // must point up, the edges/corners it leans toward, and an up arrow. `label` is printed
 // under it ("+Z up", "X down, tilted 45° about Y").
-std::string render_pose_picture(const Vec3& gravity_up, std::string_view label, int pose_index,
-                                int pose_count);
+std::string render_pose_picture(const Vec3& gravity_up, std::string_view label, int pose_index, int pose_count);
 
 // "[██████░░░░]  60%": fraction clamped to [0, 1]; width in cells.
 std::string render_bar(double fraction, int width);

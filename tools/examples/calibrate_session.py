@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """Drive a whole calibd calibration session over its varlink socket, stdlib only.
 
 This is the reference for rigs and test benches that integrate with calibd without

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # Measures a rig-driven session's wall time against the still and move time its plan
 # requires: starts mock_device (pty + rig socket) and calibd in a temp dir, runs
 # `calibctl calibrate --rig ... --json`, and prints wall_s, the commanded rig move time,

@@ -7,9 +7,13 @@
 namespace calib::flash {
 namespace {
 
-bool fits_float(double v) { return std::isfinite(v) && std::abs(v) < 3.0e38; }
+bool fits_float(double v) {
+  return std::isfinite(v) && std::abs(v) < 3.0e38;
+}
 
-nlohmann::json vec3(const std::array<double, 3>& v) { return nlohmann::json::array({v[0], v[1], v[2]}); }
+nlohmann::json vec3(const std::array<double, 3>& v) {
+  return nlohmann::json::array({v[0], v[1], v[2]});
+}
 
 }  // namespace
 

@@ -8,7 +8,9 @@
 namespace calib::flash {
 namespace {
 
-std::string error_text(const Error& e) { return std::string(error_code_name(e.code)) + ": " + e.message; }
+std::string error_text(const Error& e) {
+  return std::string(error_code_name(e.code)) + ": " + e.message;
+}
 
 std::string generation_text(std::optional<std::uint32_t> g) {
   return g ? "generation " + std::to_string(*g) : std::string("the empty state (no calibration)");
@@ -20,8 +22,8 @@ std::optional<std::uint32_t> active_of(const drivers::CalibrationState& st) {
 
 CommitStep step_from_message(const std::string& message) {
   constexpr std::pair<std::string_view, CommitStep> kSteps[] = {
-      {"read:", CommitStep::kRead},         {"stage:", CommitStep::kStage},     {"readback:", CommitStep::kReadback},
-      {"commit:", CommitStep::kCommit},     {"confirm:", CommitStep::kConfirm},
+      {"read:", CommitStep::kRead},     {"stage:", CommitStep::kStage},     {"readback:", CommitStep::kReadback},
+      {"commit:", CommitStep::kCommit}, {"confirm:", CommitStep::kConfirm},
   };
   for (const auto& [prefix, step] : kSteps) {
     if (message.starts_with(prefix)) return step;
@@ -40,13 +42,20 @@ std::string strip_step(const std::string& message) {
 
 std::string_view step_name(CommitStep step) noexcept {
   switch (step) {
-    case CommitStep::kRead: return "read";
-    case CommitStep::kStage: return "stage";
-    case CommitStep::kReadback: return "readback";
-    case CommitStep::kCommit: return "commit";
-    case CommitStep::kConfirm: return "confirm";
-    case CommitStep::kOutput: return "output";
-    case CommitStep::kVerify: return "verify";
+    case CommitStep::kRead:
+      return "read";
+    case CommitStep::kStage:
+      return "stage";
+    case CommitStep::kReadback:
+      return "readback";
+    case CommitStep::kCommit:
+      return "commit";
+    case CommitStep::kConfirm:
+      return "confirm";
+    case CommitStep::kOutput:
+      return "output";
+    case CommitStep::kVerify:
+      return "verify";
   }
   return "stage";
 }
@@ -157,11 +166,11 @@ void CommitFlow::on_written(Written w) {
   }
   const auto confirmed = active_of(*w.write);
   if (confirmed != w.generation) {
-    outcome_.failure = CommitFailure{
-        CommitStep::kConfirm,
-        Error{ErrorCode::kVerifyFailed, "device reports " + generation_text(confirmed) + " after writing generation " +
-                                            std::to_string(w.generation)},
-        std::nullopt};
+    outcome_.failure =
+        CommitFailure{CommitStep::kConfirm,
+                      Error{ErrorCode::kVerifyFailed, "device reports " + generation_text(confirmed) +
+                                                          " after writing generation " + std::to_string(w.generation)},
+                      std::nullopt};
     outcome_.written_generation = w.generation;
     callbacks_.audit({outcome_.previous_generation, confirmed, failure_text(*outcome_.failure)});
     if (confirmed && confirmed != outcome_.previous_generation) {
@@ -195,8 +204,8 @@ void CommitFlow::on_output(Result<void> r) {
     return;
   }
   const auto& v = request_.verify;
-  window_ = std::make_unique<VerificationWindow>(v.rate_hz, v.verify_s, v.block_s, v.still_factor,
-                                                 v.still_ceiling_mps2);
+  window_ =
+      std::make_unique<VerificationWindow>(v.rate_hz, v.verify_s, v.block_s, v.still_factor, v.still_ceiling_mps2);
   deadline_s_ = callbacks_.now_s() + v.timeout_s;
   enter(CommitPhase::kVerifying);
 }
@@ -209,8 +218,8 @@ void CommitFlow::feed(std::span<const drivers::Sample> samples) {
       if (check->passed) {
         end_verification(std::nullopt);
       } else {
-        end_verification(CommitFailure{CommitStep::kVerify, Error{ErrorCode::kVerifyFailed, "verification failed"},
-                                       *check});
+        end_verification(
+            CommitFailure{CommitStep::kVerify, Error{ErrorCode::kVerifyFailed, "verification failed"}, *check});
       }
     }
   }
@@ -218,16 +227,17 @@ void CommitFlow::feed(std::span<const drivers::Sample> samples) {
 
 void CommitFlow::tick() {
   if (phase_ == CommitPhase::kVerifying && callbacks_.now_s() > deadline_s_) {
-    end_verification(CommitFailure{CommitStep::kVerify,
-                                   Error{ErrorCode::kTimeout, "no still calibrated output within the verification timeout"},
-                                   std::nullopt});
+    end_verification(CommitFailure{
+        CommitStep::kVerify, Error{ErrorCode::kTimeout, "no still calibrated output within the verification timeout"},
+        std::nullopt});
   }
 }
 
 void CommitFlow::target_gone() {
   if (phase_ != CommitPhase::kVerifying) return;
-  end_verification(CommitFailure{
-      CommitStep::kVerify, Error{ErrorCode::kDeviceGone, "device unplugged during the verification pose"}, std::nullopt});
+  end_verification(CommitFailure{CommitStep::kVerify,
+                                 Error{ErrorCode::kDeviceGone, "device unplugged during the verification pose"},
+                                 std::nullopt});
 }
 
 void CommitFlow::cancel(const std::string& reason) {

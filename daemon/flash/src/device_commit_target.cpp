@@ -2,7 +2,6 @@
 // CommitTarget over drivers::Device (see device_commit_target.hpp).
 #include "calib/flash/device_commit_target.hpp"
 
-
 namespace calib::flash {
 namespace {
 
@@ -16,8 +15,12 @@ Error step_first(const Error& e) {
 
 }  // namespace
 
-bool DeviceCommitTarget::can_store() const { return device_->capabilities().flash_calibration; }
-bool DeviceCommitTarget::can_apply() const { return device_->capabilities().calibrated_output; }
+bool DeviceCommitTarget::can_store() const {
+  return device_->capabilities().flash_calibration;
+}
+bool DeviceCommitTarget::can_apply() const {
+  return device_->capabilities().calibrated_output;
+}
 
 Result<drivers::CalibrationState> DeviceCommitTarget::read() {
   return device_->read_calibration();

@@ -7,7 +7,9 @@
 
 namespace calib::flash {
 namespace {
-double finite_or_zero(double v) { return std::isfinite(v) ? v : 0.0; }
+double finite_or_zero(double v) {
+  return std::isfinite(v) ? v : 0.0;
+}
 }  // namespace
 
 VerifyCheck check_verification(const Eigen::Vector3d& mean_mps2, const Eigen::Matrix3d& cov_mps2, int n,
@@ -29,8 +31,8 @@ VerifyCheck check_verification(const Eigen::Vector3d& mean_mps2, const Eigen::Ma
   }
   const double sigma_param = std::hypot(rel_scale * r.g_mps2, bias_mps2);
   const double rms_fit = finite_or_zero(r.rms_norm_error_after);
-  v.tolerance_mps2 = k * std::sqrt(var_n / std::max(1, n) + rms_fit * rms_fit + sigma_param * sigma_param) +
-                     1e-5 * r.g_mps2;
+  v.tolerance_mps2 =
+      k * std::sqrt(var_n / std::max(1, n) + rms_fit * rms_fit + sigma_param * sigma_param) + 1e-5 * r.g_mps2;
   v.passed = n > 0 && std::isfinite(v.error_mps2) && std::abs(v.error_mps2) <= v.tolerance_mps2;
   return v;
 }

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Still-window averaging of calibrated output for the verification pose.
 #include "calib/flash/verification_window.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Device pool: opener thread, ring draining and gone-detection (see device_pool.hpp).
 #include "calib/pool/device_pool.hpp"
 
@@ -26,7 +27,9 @@ DevicePool::DevicePool(runtime::EventLoop& loop, DevicePoolOptions options, Devi
   buffer_.resize(1024);
 }
 
-DevicePool::~DevicePool() { stop(); }
+DevicePool::~DevicePool() {
+  stop();
+}
 
 Result<void> DevicePool::start() {
   for (const auto& spec : options_.specs) {
@@ -58,7 +61,8 @@ Result<void> DevicePool::start() {
       if (!added) return std::unexpected(added.error());
     }
   }
-  auto timer = loop_.add_timer(std::chrono::milliseconds(options_.poll_ms), [this] { drain(); }, true);
+  auto timer = loop_.add_timer(
+      std::chrono::milliseconds(options_.poll_ms), [this] { drain(); }, true);
   if (!timer) return std::unexpected(timer.error());
   timer_ = *timer;
   opener_ = std::thread([this] { opener_main(); });
@@ -138,8 +142,8 @@ void DevicePool::opener_main() {
       o->spec = spec;
       try {
         auto parsed = drivers::parse_device_spec(spec);
-        auto dev = parsed ? drivers::open_device(*parsed) : Result<std::unique_ptr<drivers::Device>>(
-                                                                 std::unexpected(parsed.error()));
+        auto dev = parsed ? drivers::open_device(*parsed)
+                          : Result<std::unique_ptr<drivers::Device>>(std::unexpected(parsed.error()));
         if (!dev) {
           o->error = dev.error().message;
         } else {

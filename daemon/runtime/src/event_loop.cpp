@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The daemon's event loop: one epoll instance multiplexing client sockets, timers
 // (timerfd), cross-thread posts (eventfd) and SIGTERM/SIGINT (signalfd).
 //
@@ -108,15 +109,13 @@ void EventLoop::remove_fd(int fd) {
   watches_.erase(it);
 }
 
-Result<TimerId> EventLoop::add_timer(std::chrono::milliseconds delay, TimerCallback callback,
-                                     bool repeat) {
+Result<TimerId> EventLoop::add_timer(std::chrono::milliseconds delay, TimerCallback callback, bool repeat) {
   if (!valid()) return std::unexpected(init_error_);
   if (!callback) return fail(ErrorCode::kInvalidArgument, "add_timer: empty callback");
   int tfd = ::timerfd_create(CLOCK_MONOTONIC, TFD_CLOEXEC | TFD_NONBLOCK);
   if (tfd < 0) return fail(ErrorCode::kIo, errno_text("timerfd_create"));
   // A zero delay would disarm the timer: fire after 1 ns instead.
-  const auto ns = std::max<std::int64_t>(
-      std::chrono::duration_cast<std::chrono::nanoseconds>(delay).count(), 1);
+  const auto ns = std::max<std::int64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(delay).count(), 1);
   itimerspec spec{};
   spec.it_value.tv_sec = static_cast<time_t>(ns / 1'000'000'000);
   spec.it_value.tv_nsec = static_cast<long>(ns % 1'000'000'000);
@@ -154,8 +153,7 @@ void EventLoop::on_timer(TimerId id) {
   run_guarded("timer", callback);
 }
 
-Result<void> EventLoop::watch_signals(std::initializer_list<int> signals,
-                                      SignalCallback callback) {
+Result<void> EventLoop::watch_signals(std::initializer_list<int> signals, SignalCallback callback) {
   if (!valid()) return std::unexpected(init_error_);
   sigset_t mask;
   sigemptyset(&mask);

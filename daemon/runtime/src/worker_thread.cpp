@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The daemon's worker thread: runs solver and blocking device jobs, posts continuations to
 // the event loop. Catches everything a job throws.
 #include <cstdio>

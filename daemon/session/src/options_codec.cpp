@@ -19,7 +19,9 @@ constexpr unsigned kRequest = 1U << static_cast<unsigned>(OptionsSource::kReques
 constexpr unsigned kStored = 1U << static_cast<unsigned>(OptionsSource::kStored);
 constexpr unsigned kAll = kConfig | kRequest | kStored;
 
-bool allowed(unsigned sources, OptionsSource s) { return (sources & (1U << static_cast<unsigned>(s))) != 0; }
+bool allowed(unsigned sources, OptionsSource s) {
+  return (sources & (1U << static_cast<unsigned>(s))) != 0;
+}
 
 // A numeric field: where it lives, who may set it, its range (lo < v ≤ hi when open_lo).
 struct NumberField {
@@ -120,8 +122,10 @@ std::expected<SessionOptions, OptionsError> decode_options(const json& j, Sessio
       auto plan = typed<std::string>(j, "plan", "plan");
       if (!plan) return Unexpected(plan.error());
       const bool poses_given = j.contains("poses") && !j["poses"].is_null();
-      if (*plan) o.plan_name = **plan;
-      else if (poses_given) o.plan_name = "custom";
+      if (*plan)
+        o.plan_name = **plan;
+      else if (poses_given)
+        o.plan_name = "custom";
       if (*plan || poses_given || o.plan.empty()) {
         auto p = decode_plan(j, o.plan_name);
         if (!p) return Unexpected(p.error());

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Nearest-planned-direction pose classification with refusal reasons.
 #include "calib/session/pose_classifier.hpp"
 
@@ -17,8 +18,7 @@ std::string fmt_deg(double d) {
 }  // namespace
 
 Classification classify_pose(const Eigen::Vector3d& mean_units, const PosePlan& plan,
-                             const std::vector<PoseStatus>& status, double tolerance_deg,
-                             double min_norm_units) {
+                             const std::vector<PoseStatus>& status, double tolerance_deg, double min_norm_units) {
   Classification c;
   const double norm = mean_units.norm();
   if (!(norm >= min_norm_units) || plan.empty()) {
@@ -59,8 +59,8 @@ Classification classify_pose(const Eigen::Vector3d& mean_units, const PosePlan& 
                "; move to a pending pose";
   } else {
     c.kind = Classification::Kind::kOffPlan;
-    c.reason = "orientation is not on the plan: nearest pose " + std::to_string(best_any + 1) + " (" +
-               nearest.label + ") is " + fmt_deg(angle_any) + " away, tolerance " + fmt_deg(tolerance_deg);
+    c.reason = "orientation is not on the plan: nearest pose " + std::to_string(best_any + 1) + " (" + nearest.label +
+               ") is " + fmt_deg(angle_any) + " away, tolerance " + fmt_deg(tolerance_deg);
   }
   return c;
 }

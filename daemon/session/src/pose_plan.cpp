@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Builds the built-in pose plans and their labels, and parses custom plans from JSON.
 #include "calib/session/pose_plan.hpp"
 
@@ -16,7 +17,8 @@ std::string signed_axis(int axis, double sign) {
 }
 
 std::string face_label(int axis, double sign) {
-  return sign > 0 ? signed_axis(axis, sign) + " up" : std::string(1, kAxisNames[static_cast<std::size_t>(axis)]) + " down";
+  return sign > 0 ? signed_axis(axis, sign) + " up"
+                  : std::string(1, kAxisNames[static_cast<std::size_t>(axis)]) + " down";
 }
 
 PlannedPose make_pose(const Eigen::Vector3d& v, std::string hint) {
@@ -70,8 +72,8 @@ std::string label_for(const Eigen::Vector3d& up_in) {
     const int i = nonzero[0];
     const int j = nonzero[1];
     const int k = 3 - i - j;
-    return face_label(i, up[i]) + ", tilted 45° about " + kAxisNames[static_cast<std::size_t>(k)] +
-           " toward " + signed_axis(j, up[j]);
+    return face_label(i, up[i]) + ", tilted 45° about " + kAxisNames[static_cast<std::size_t>(k)] + " toward " +
+           signed_axis(j, up[j]);
   }
   if (count == 3 && equal_weights(3)) {
     return "corner " + signed_axis(0, up[0]) + signed_axis(1, up[1]) + signed_axis(2, up[2]) + " up";
@@ -91,8 +93,8 @@ Result<PosePlan> builtin_plan(int count) {
       add_faces(plan);
       // One edge per axis pair and sign pattern of the product, so cross-axis terms are
       // excited with both signs.
-      for (const auto& v : {edge(0, 1, 1, 1), edge(0, -1, 1, 1), edge(1, 1, 2, 1), edge(1, -1, 2, 1),
-                            edge(0, 1, 2, 1), edge(0, 1, 2, -1)}) {
+      for (const auto& v : {edge(0, 1, 1, 1), edge(0, -1, 1, 1), edge(1, 1, 2, 1), edge(1, -1, 2, 1), edge(0, 1, 2, 1),
+                            edge(0, 1, 2, -1)}) {
         plan.push_back(make_pose(v, "edge"));
       }
       return plan;

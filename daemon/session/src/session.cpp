@@ -46,13 +46,13 @@ void Session::start(std::optional<RestoredState> restored) {
       }
     }
     SessionEvent ev = new_event(EventType::kLog);
-    ev.message = "session restored after a daemon restart with " + std::to_string(poses_done()) +
-                    " completed poses";
+    ev.message = "session restored after a daemon restart with " + std::to_string(poses_done()) + " completed poses";
     emit(std::move(ev));
   }
   prompt_since_s_ = deps_.now_s();
   resume_state_ = SessionState::kWaitingStill;
-  const bool all_attached = std::all_of(slots_.begin(), slots_.end(), [](const Slot& s) { return s.device != nullptr; });
+  const bool all_attached =
+      std::all_of(slots_.begin(), slots_.end(), [](const Slot& s) { return s.device != nullptr; });
   if (!all_attached) {
     set_state(SessionState::kPaused);
     return;
@@ -107,8 +107,8 @@ void Session::configure_slot(Slot& slot) {
   if (!slot.detector) slot.detector = std::make_unique<signal::StillDetector>(cfg, slot.rate_hz);
   // The still time that qualifies a pose is part of its collection (no added latency).
   const double collect_s = std::max(options_.collect_s, options_.thresholds.still_s);
-  slot.collect_samples = std::max(slot.detector->block_samples(),
-                                  static_cast<int>(std::lround(collect_s * slot.rate_hz)));
+  slot.collect_samples =
+      std::max(slot.detector->block_samples(), static_cast<int>(std::lround(collect_s * slot.rate_hz)));
 }
 
 // ---------------------------------------------------------------- devices
@@ -152,9 +152,8 @@ void Session::pause_if_detached() {
 }
 
 void Session::resume_if_attached() {
-  const bool all = std::all_of(slots_.begin(), slots_.end(), [](const Slot& s) {
-    return s.device != nullptr || s.phase == Phase::kFinal;
-  });
+  const bool all = std::all_of(slots_.begin(), slots_.end(),
+                               [](const Slot& s) { return s.device != nullptr || s.phase == Phase::kFinal; });
   if (!all) return;
   set_state(resume_state_);
   prompt_since_s_ = deps_.now_s();

@@ -41,8 +41,7 @@ void Session::on_block(Slot& slot, const signal::BlockVerdict& v) {
     const Eigen::Vector3d drift = (mean - slot.acc.mean()).cwiseAbs();
     const Eigen::Vector3d limit = options_.drift_k * sigma;
     if ((drift.array() > limit.array()).any()) {
-      restart_collection(slot, "moved_during_collection",
-                         "the orientation drifted during collection; hold it still");
+      restart_collection(slot, "moved_during_collection", "the orientation drifted during collection; hold it still");
     } else {
       slot.acc.merge(v.stats);
       if (slot.acc.n >= slot.collect_samples) {
@@ -140,8 +139,8 @@ void Session::check_pose_complete(int pose) {
   deps_.observer->on_pose_status(id_, pose, PoseStatus::kDone);
   SessionEvent ev = new_event(EventType::kPoseDone);
   ev.pose_index = pose;
-  ev.message = "pose " + std::to_string(pose) + " (" + options_.plan[static_cast<std::size_t>(pose)].label +
-                  ") collected";
+  ev.message =
+      "pose " + std::to_string(pose) + " (" + options_.plan[static_cast<std::size_t>(pose)].label + ") collected";
   emit(std::move(ev));
   if (state_ == SessionState::kCollecting &&
       std::none_of(slots_.begin(), slots_.end(), [](const Slot& s) { return s.collecting >= 0; })) {
@@ -228,8 +227,8 @@ void Session::tick() {
       options_.thresholds.pose_timeout_s > 0 && now - prompt_since_s_ > options_.thresholds.pose_timeout_s) {
     prompt_since_s_ = now;
     emit_retry("not_still_timeout",
-               "no still, on-plan pose for " + std::to_string(options_.thresholds.pose_timeout_s) + " s",
-               prompt_pose(), 0.0);
+               "no still, on-plan pose for " + std::to_string(options_.thresholds.pose_timeout_s) + " s", prompt_pose(),
+               0.0);
   }
   for (auto& slot : slots_) {
     if (slot.commit) slot.commit->tick();

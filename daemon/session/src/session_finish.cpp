@@ -11,7 +11,9 @@
 namespace calib::session {
 namespace {
 
-std::string error_text(const Error& e) { return std::string(error_code_name(e.code)) + ": " + e.message; }
+std::string error_text(const Error& e) {
+  return std::string(error_code_name(e.code)) + ": " + e.message;
+}
 
 }  // namespace
 
@@ -150,7 +152,8 @@ void Session::on_commit_done(std::size_t i, const flash::CommitOutcome& o) {
   auto& slot = slots_[i];
   apply_commit(slot.outcome, o);
   if (!o.ok()) {
-    const bool at_write = o.failure->step != flash::CommitStep::kOutput && o.failure->step != flash::CommitStep::kVerify;
+    const bool at_write =
+        o.failure->step != flash::CommitStep::kOutput && o.failure->step != flash::CommitStep::kVerify;
     slot.outcome.error = (at_write ? "write failed at " : "") + o.error_text();
   } else if (!o.note.empty()) {
     slot.outcome.error = o.note;
@@ -189,8 +192,10 @@ void Session::maybe_finish() {
       verifying = verifying || s.phase == Phase::kVerifying || s.phase == Phase::kRestoring;
       writing = writing || s.phase == Phase::kWriting;
     }
-    if (verifying && state_ != SessionState::kVerifying) set_state(SessionState::kVerifying);
-    else if (!verifying && writing && state_ != SessionState::kWriting) set_state(SessionState::kWriting);
+    if (verifying && state_ != SessionState::kVerifying)
+      set_state(SessionState::kVerifying);
+    else if (!verifying && writing && state_ != SessionState::kWriting)
+      set_state(SessionState::kWriting);
     return;
   }
   const bool any_ok = std::any_of(slots_.begin(), slots_.end(), [](const Slot& s) { return !s.outcome.error; });

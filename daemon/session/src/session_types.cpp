@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // State names of sessions (they cross the socket and the store).
 #include "calib/session/session_types.hpp"
 

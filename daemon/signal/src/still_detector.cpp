@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Block statistics and the noise-adaptive still detector (see still_detector.hpp).
 #include "calib/signal/still_detector.hpp"
 
@@ -33,8 +34,8 @@ void BlockStats::merge(const BlockStats& other) {
   // Re-express other's sums about this block's reference point.
   const Eigen::Vector3d shift = other.ref - ref;
   const double m = other.n;
-  sum_outer += other.sum_outer + other.sum * shift.transpose() + shift * other.sum.transpose() +
-               m * shift * shift.transpose();
+  sum_outer +=
+      other.sum_outer + other.sum * shift.transpose() + shift * other.sum.transpose() + m * shift * shift.transpose();
   sum += other.sum + m * shift;
   n += other.n;
   temp_sum_c += other.temp_sum_c;

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Acceptance verdict: reject only a result that is unusable. Each failed check adds a
 // machine-readable reason {code, detail}:
 //   non_finite, not_converged (the iterative fit hit its iteration limit),
@@ -12,28 +13,31 @@
 // Residuals above the white noise do not reject: they are the warning residual_above_noise, with
 // the floor σ_p the fit estimated and used. Other warnings: low_redundancy (ν < 3), outlier_poses
 // (robust loss), poses_not_canonical (solve.cpp), richer_model (model_advice.cpp).
-#include <cmath>
 #include <fmt/format.h>
+
+#include <cmath>
 
 #include "steps.hpp"
 
 namespace calib::solver::detail {
 
 void attach_verdict(std::span<const PoseWindow> poses, const SolveOptions& opt,
-                    const std::vector<Eigen::Vector3d>& dirs, const std::vector<bool>& use,
-                    CalibrationResult& r) {
-  auto reject = [&](std::string code, std::string detail) { r.reasons.push_back({std::move(code), std::move(detail)}); };
+                    const std::vector<Eigen::Vector3d>& dirs, const std::vector<bool>& use, CalibrationResult& r) {
+  auto reject = [&](std::string code, std::string detail) {
+    r.reasons.push_back({std::move(code), std::move(detail)});
+  };
   if (!r.matrix.allFinite() || !r.bias.allFinite() || !r.quadratic.allFinite() || !r.bias_tc.allFinite() ||
       !r.scale_tc.allFinite() || !std::isfinite(r.rms_norm_error_after))
     reject("non_finite", "the solution has non-finite values");
   if (!r.converged)
     reject("not_converged", fmt::format("the fit stopped after {} iterations without converging", r.iterations));
   if (!r.matrix_std.allFinite() || !r.bias_std.allFinite())
-    reject("covariance_unavailable", "the Fisher information is singular: parameters are not identifiable from these poses");
+    reject("covariance_unavailable",
+           "the Fisher information is singular: parameters are not identifiable from these poses");
   if (r.redundancy <= 0)
-    reject("no_redundancy", fmt::format("{} equations for {} parameters: the residuals cannot check the fit",
-                                        r.redundancy + static_cast<int>(r.parameter_names.size()),
-                                        r.parameter_names.size()));
+    reject("no_redundancy",
+           fmt::format("{} equations for {} parameters: the residuals cannot check the fit",
+                       r.redundancy + static_cast<int>(r.parameter_names.size()), r.parameter_names.size()));
   else if (r.redundancy < 3)
     r.warnings.push_back({"low_redundancy", fmt::format("only {} more equations than parameters; the "
                                                         "uncertainty is wide and the residual check weak",
@@ -72,17 +76,17 @@ void attach_verdict(std::span<const PoseWindow> poses, const SolveOptions& opt,
     for (int j = 0; j < 3; ++j) {
       const double ratio = r.scale_factors(j) / nominal;
       if (!(std::abs(ratio - 1.0) <= opt.scale_tolerance))
-        reject("scale_implausible", fmt::format("axis {} scale is {:.3f} x nominal (allowed ±{:.0f} %)",
-                                                "xyz"[j], ratio, 100.0 * opt.scale_tolerance));
+        reject("scale_implausible", fmt::format("axis {} scale is {:.3f} x nominal (allowed ±{:.0f} %)", "xyz"[j],
+                                                ratio, 100.0 * opt.scale_tolerance));
     }
   }
   if (opt.range_units > 0.0) {
     for (int j = 0; j < 3; ++j) {
       const double off = std::abs(r.bias(j) - opt.nominal_offset_units);
       if (!(off <= opt.max_offset_fraction * opt.range_units))
-        reject("offset_implausible", fmt::format("axis {} offset {:.4g} is more than {:.0f} % of the range {:.4g}",
-                                                 "xyz"[j], r.bias(j) - opt.nominal_offset_units,
-                                                 100.0 * opt.max_offset_fraction, opt.range_units));
+        reject("offset_implausible",
+               fmt::format("axis {} offset {:.4g} is more than {:.0f} % of the range {:.4g}", "xyz"[j],
+                           r.bias(j) - opt.nominal_offset_units, 100.0 * opt.max_offset_fraction, opt.range_units));
     }
     for (std::size_t i = 0; i < poses.size(); ++i)
       for (int j = 0; j < 3; ++j)
@@ -99,16 +103,16 @@ void attach_verdict(std::span<const PoseWindow> poses, const SolveOptions& opt,
       }
       if (!seen) missing += fmt::format("{}{} ", sign > 0 ? '+' : '-', "xyz"[j]);
     }
-  if (!missing.empty())
-    reject("pose_coverage_insufficient", "no pose within 60° of: " + missing);
+  if (!missing.empty()) reject("pose_coverage_insufficient", "no pose within 60° of: " + missing);
   if (!(r.condition_number <= opt.max_condition))
-    reject("ill_conditioned", fmt::format("normalised condition number {:.3g} > {:.3g}", r.condition_number,
-                                          opt.max_condition));
+    reject("ill_conditioned",
+           fmt::format("normalised condition number {:.3g} > {:.3g}", r.condition_number, opt.max_condition));
   int outliers = 0;
   for (const auto& p : r.poses) outliers += p.outlier ? 1 : 0;
   if (outliers > 0)
     r.warnings.push_back({"outlier_poses", fmt::format("{} pose(s) flagged by the robust loss and left out "
-                                                       "of the residual and uncertainty", outliers)});
+                                                       "of the residual and uncertainty",
+                                                       outliers)});
   r.accepted = r.reasons.empty();
 }
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Method dispatch: one fit of opt.method on a FitProblem (see fit.hpp for the model
 //   a = K(T)·(ũ + q∘ũ²), ũ = u − b(T)); self-calibration starts from the ellipsoid fit and
 // first checks the spread of the pose directions it implies.
@@ -18,7 +19,8 @@ Result<Eigen::VectorXd> initial_guess(const FitProblem& p) {
 Result<FitOutput> run_method(const FitProblem& p, const SolveOptions& opt, const std::vector<Eigen::Vector3d>& dirs,
                              const Eigen::VectorXd* start) {
   switch (opt.method) {
-    case Method::kSixPosition: return fit_six_position(p, dirs);
+    case Method::kSixPosition:
+      return fit_six_position(p, dirs);
     case Method::kKnown: {
       auto lin = fit_known(p, dirs);
       if (!lin || (p.layout.q_offset < 0 && p.layout.btc_offset < 0)) return lin;
@@ -46,7 +48,8 @@ Result<FitOutput> run_method(const FitProblem& p, const SolveOptions& opt, const
         if (spread < 0.02)
           return fail(ErrorCode::kInsufficientData,
                       fmt::format("pose orientations are badly spread (smallest eigenvalue of mean d·dᵀ "
-                                  "{:.3g} < 0.02): add poses around all axes", spread));
+                                  "{:.3g} < 0.02): add poses around all axes",
+                                  spread));
       }
       return opt.method == Method::kAutocal ? fit_autocal(p, theta0) : fit_mle(p, theta0);
     }

@@ -158,8 +158,8 @@ std::vector<double> studentised_statistics(const ResidualSystem& s, double t) {
     const Eigen::MatrixXd m = Eigen::MatrixXd::Identity(s.block, s.block) - h;
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(m);
     if (es.info() != Eigen::Success || es.eigenvalues().minCoeff() < 1e-9) continue;
-    q[i] = w.y[i].dot(es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() *
-                      es.eigenvectors().transpose() * w.y[i]);
+    q[i] = w.y[i].dot(es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() * es.eigenvectors().transpose() *
+                      w.y[i]);
   }
   return q;
 }
@@ -179,6 +179,8 @@ double robust_floor_var(const ResidualSystem& s) {
   return std::exp(hi);
 }
 
-double outlier_bound(int block) { return block == 1 ? 23.93 : 30.66; }
+double outlier_bound(int block) {
+  return block == 1 ? 23.93 : 30.66;
+}
 
 }  // namespace calib::solver::detail

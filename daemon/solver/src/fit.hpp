@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Internal interface between solve() and the individual fitting methods.
 // Every fit works on the same problem: pose means ū_i with regularised covariances Σ_i,
 // model a = K(T)·(ũ + q∘ũ²), ũ = u − b(T) (model.hpp), gravity magnitude g.
@@ -16,17 +17,17 @@ namespace calib::solver::detail {
 struct FitProblem {
   ModelLayout layout;
   std::span<const PoseWindow> poses;
-  std::vector<Eigen::Matrix3d> cov;   // regularised per-sample covariance
-  std::vector<double> dtemp;          // T_i − T0 (zeros without +t)
-  std::vector<bool> use;              // false = pose left out (leave-one-out)
+  std::vector<Eigen::Matrix3d> cov;  // regularised per-sample covariance
+  std::vector<double> dtemp;         // T_i − T0 (zeros without +t)
+  std::vector<bool> use;             // false = pose left out (leave-one-out)
   double g_mps2 = 9.80665;
   bool robust = false;
-  int max_iterations = 100;           // Ceres LM iterations per fit
+  int max_iterations = 100;  // Ceres LM iterations per fit
   // Per-pose error floor σ_p² in (m/s²)², per axis of the calibrated output a (error_floor.hpp):
   // every pose mean carries, besides its white noise Σ_i/n_i, an isotropic systematic error of
   // this variance. 0 = white noise only (the count-weighted estimator).
   double floor_var = 0.0;
-  Eigen::VectorXd floor_theta;        // θ at which the floor is mapped into input units (mle, known)
+  Eigen::VectorXd floor_theta;  // θ at which the floor is mapped into input units (mle, known)
 
   int used_count() const;
 };
@@ -36,7 +37,7 @@ struct FitOutput {
   std::vector<Eigen::Vector3d> directions;  // unit gravity direction per pose (all poses)
   std::vector<bool> outlier;                // flagged by the robust loss
   int iterations = 0;
-  bool converged = true;                    // false: Ceres stopped at its iteration limit
+  bool converged = true;  // false: Ceres stopped at its iteration limit
 };
 
 // Closed-form algebraic ellipsoid fit of the used pose means: m9 (general quadric, K

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Iterative fits with Ceres Levenberg–Marquardt.
 //  * autocal: min_θ Σ_i ρ(w_i² (‖a_i(θ)‖ − g)²), w_i = 1/√(σ_r,i² + σ_p²) (radial noise of pose i
 //    at the start point plus the per-pose floor), ρ = identity or Cauchy; with the robust loss, poses whose normalised
@@ -135,8 +136,8 @@ Result<FitOutput> fit_with_directions(const FitProblem& p, const Eigen::VectorXd
   ceres::Problem problem;
   for (std::size_t i = 0; i < p.poses.size(); ++i) {
     if (!(p.use.empty() || p.use[i])) continue;
-    auto* cost = new ceres::DynamicAutoDiffCostFunction<DirectionResidual, kStride>(new DirectionResidual{
-        &p.layout, p.poses[i].mean, p.dtemp[i], p.g_mps2, pose_whitening(p, i)});
+    auto* cost = new ceres::DynamicAutoDiffCostFunction<DirectionResidual, kStride>(
+        new DirectionResidual{&p.layout, p.poses[i].mean, p.dtemp[i], p.g_mps2, pose_whitening(p, i)});
     cost->AddParameterBlock(p.layout.size);
     cost->AddParameterBlock(3);
     cost->SetNumResiduals(3);

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Closed-form fits.
 //  * Ellipsoid: the calibrated means satisfy ‖K(ū − b)‖ = g, i.e. (ū − b)ᵀ KᵀK (ū − b) = g²,
 //    a quadric. Fit xᵀAx + 2Bᵀx = 1 linearly on normalised means x, recover b = −A⁻¹B and
@@ -32,8 +33,8 @@ Result<Eigen::VectorXd> fit_ellipsoid(const FitProblem& p, bool diagonal) {
   const int unknowns = diagonal ? 6 : 9;
   const int n = p.used_count();
   if (n < unknowns)
-    return fail(ErrorCode::kInsufficientData, "ellipsoid fit needs at least " + std::to_string(unknowns) +
-                                                  " poses, got " + std::to_string(n));
+    return fail(ErrorCode::kInsufficientData,
+                "ellipsoid fit needs at least " + std::to_string(unknowns) + " poses, got " + std::to_string(n));
   Eigen::Vector3d c0 = Eigen::Vector3d::Zero();
   for (std::size_t i = 0; i < p.poses.size(); ++i)
     if (p.use.empty() || p.use[i]) c0 += p.poses[i].mean;
@@ -52,16 +53,15 @@ Result<Eigen::VectorXd> fit_ellipsoid(const FitProblem& p, bool diagonal) {
     if (diagonal) {
       a.row(row) << x(0) * x(0), x(1) * x(1), x(2) * x(2), 2 * x(0), 2 * x(1), 2 * x(2);
     } else {
-      a.row(row) << x(0) * x(0), x(1) * x(1), x(2) * x(2), 2 * x(0) * x(1), 2 * x(0) * x(2),
-          2 * x(1) * x(2), 2 * x(0), 2 * x(1), 2 * x(2);
+      a.row(row) << x(0) * x(0), x(1) * x(1), x(2) * x(2), 2 * x(0) * x(1), 2 * x(0) * x(2), 2 * x(1) * x(2), 2 * x(0),
+          2 * x(1), 2 * x(2);
     }
     ++row;
   }
   Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(a);
   qr.setThreshold(1e-10);
   if (qr.rank() < unknowns)
-    return fail(ErrorCode::kInsufficientData,
-                "the poses do not determine an ellipsoid (badly spread orientations)");
+    return fail(ErrorCode::kInsufficientData, "the poses do not determine an ellipsoid (badly spread orientations)");
   const Eigen::VectorXd v = qr.solve(Eigen::VectorXd::Ones(n));
   Eigen::Matrix3d qa = Eigen::Matrix3d::Zero();
   Eigen::Vector3d qb;
@@ -92,8 +92,7 @@ Result<FitOutput> fit_known(const FitProblem& p, const std::vector<Eigen::Vector
   const auto entries = l.k_entries();
   const int unknowns = l.k_count + 3;
   const int n = p.used_count();
-  if (3 * n < unknowns)
-    return fail(ErrorCode::kInsufficientData, "too few poses for the known-orientation fit");
+  if (3 * n < unknowns) return fail(ErrorCode::kInsufficientData, "too few poses for the known-orientation fit");
   Eigen::MatrixXd a = Eigen::MatrixXd::Zero(3 * n, unknowns);
   Eigen::VectorXd y(3 * n);
   int row = 0;
@@ -111,8 +110,7 @@ Result<FitOutput> fit_known(const FitProblem& p, const std::vector<Eigen::Vector
     ++row;
   }
   Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(a);
-  if (qr.rank() < unknowns)
-    return fail(ErrorCode::kInsufficientData, "the known orientations are coplanar or too few");
+  if (qr.rank() < unknowns) return fail(ErrorCode::kInsufficientData, "the known orientations are coplanar or too few");
   const Eigen::VectorXd x = qr.solve(y);
   Eigen::Matrix3d m = Eigen::Matrix3d::Zero();
   for (int e = 0; e < l.k_count; ++e) {
@@ -146,9 +144,8 @@ Result<FitOutput> fit_six_position(const FitProblem& p, const std::vector<Eigen:
         }
       }
       if (pick[axis][s] < 0)
-        return fail(ErrorCode::kInsufficientData,
-                    std::string("six-position needs a pose at ") + (s == 0 ? "+" : "-") +
-                        static_cast<char>('x' + axis) + "g");
+        return fail(ErrorCode::kInsufficientData, std::string("six-position needs a pose at ") + (s == 0 ? "+" : "-") +
+                                                      static_cast<char>('x' + axis) + "g");
     }
   }
   Eigen::Matrix3d m = Eigen::Matrix3d::Zero();

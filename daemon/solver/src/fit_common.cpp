@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Shared helpers of the fits: calibrated directions, radial noise σ_r,i = √(dᵀ A Σ Aᵀ d / n)
 // of r_i = ‖a_i‖ − g, and the whitening L (Lᵀ L = n Σ⁻¹, or with the floor (Σ/n + σ_p² M Mᵀ)⁻¹)
 // of a pose mean.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // WGS-84 normal gravity (Somigliana) with the second-order free-air height correction:
 //   γ(φ) = γe (1 + k sin²φ)/√(1 − e² sin²φ),  γ(φ,h) = γ(φ)[1 − 2/a (1 + f + m − 2f sin²φ) h + 3h²/a²]
 #include "calib/solver/gravity.hpp"
@@ -23,11 +24,9 @@ Result<double> wgs84_gravity_mps2(double latitude_deg, double height_m) {
     return fail(ErrorCode::kInvalidArgument, "height must be within [-1000, 20000] m");
   const double s = std::sin(latitude_deg * std::numbers::pi / 180.0);
   const double s2 = s * s;
-  const double gamma =
-      kGammaEquatorMps2 * (1.0 + kSomiglianaK * s2) / std::sqrt(1.0 - kEccentricitySq * s2);
+  const double gamma = kGammaEquatorMps2 * (1.0 + kSomiglianaK * s2) / std::sqrt(1.0 - kEccentricitySq * s2);
   const double h = height_m;
-  const double corr = 1.0 -
-                      2.0 / kSemiMajorM * (1.0 + kFlattening + kGravityRatioM - 2.0 * kFlattening * s2) * h +
+  const double corr = 1.0 - 2.0 / kSemiMajorM * (1.0 + kFlattening + kGravityRatioM - 2.0 * kFlattening * s2) * h +
                       3.0 * h * h / (kSemiMajorM * kSemiMajorM);
   return gamma * corr;
 }

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Leave-one-pose-out prediction error: every used pose is predicted by a fit without it
 // (same method, Ceres started from the full solution), RMS of its ‖a‖ − g. NaN when the fit
 // would be under-determined with one pose fewer or no refit succeeds.

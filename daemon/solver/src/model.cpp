@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Parameter layout of a = K(T)·(ũ + q∘ũ²), ũ = u − b(T): θ = [K entries | b | q | bias_tc | scale_tc].
 #include "calib/solver/model.hpp"
 
@@ -8,11 +9,17 @@ ModelLayout ModelLayout::make(Model model, bool temperature) {
   l.model = model;
   l.temperature = temperature;
   switch (model) {
-    case Model::kM6: l.k_count = 3; break;
+    case Model::kM6:
+      l.k_count = 3;
+      break;
     case Model::kM9:
-    case Model::kM9q: l.k_count = 6; break;
+    case Model::kM9q:
+      l.k_count = 6;
+      break;
     case Model::kM12:
-    case Model::kM12q: l.k_count = 9; break;
+    case Model::kM12q:
+      l.k_count = 9;
+      break;
   }
   l.b_offset = l.k_count;
   int next = l.b_offset + 3;
@@ -31,8 +38,10 @@ ModelLayout ModelLayout::make(Model model, bool temperature) {
 
 std::vector<std::pair<int, int>> ModelLayout::k_entries() const {
   switch (k_count) {
-    case 3: return {{0, 0}, {1, 1}, {2, 2}};
-    case 6: return {{0, 0}, {1, 0}, {1, 1}, {2, 0}, {2, 1}, {2, 2}};
+    case 3:
+      return {{0, 0}, {1, 1}, {2, 2}};
+    case 6:
+      return {{0, 0}, {1, 0}, {1, 1}, {2, 0}, {2, 1}, {2, 2}};
     default: {
       std::vector<std::pair<int, int>> e;
       for (int i = 0; i < 9; ++i) e.emplace_back(i / 3, i % 3);
@@ -62,8 +71,7 @@ Eigen::VectorXd ModelLayout::pack(const Eigen::Matrix3d& k, const Eigen::Vector3
   return theta;
 }
 
-Eigen::Matrix3d model_du(const ModelLayout& l, const Eigen::VectorXd& theta,
-                         const Eigen::Vector3d& u, double dtemp) {
+Eigen::Matrix3d model_du(const ModelLayout& l, const Eigen::VectorXd& theta, const Eigen::Vector3d& u, double dtemp) {
   Eigen::Matrix3d k = k_matrix_at(l, theta.data(), dtemp);
   if (l.q_offset < 0) return k;
   Eigen::Vector3d d;
@@ -74,8 +82,8 @@ Eigen::Matrix3d model_du(const ModelLayout& l, const Eigen::VectorXd& theta,
   return k * d.asDiagonal();
 }
 
-Eigen::Vector3d apply_model(const ModelLayout& l, const Eigen::VectorXd& theta,
-                            const Eigen::Vector3d& u, double dtemp) {
+Eigen::Vector3d apply_model(const ModelLayout& l, const Eigen::VectorXd& theta, const Eigen::Vector3d& u,
+                            double dtemp) {
   return apply_model<double>(l, theta.data(), u, dtemp);
 }
 

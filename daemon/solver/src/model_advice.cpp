@@ -6,8 +6,9 @@
 // favours more parameters; LOPO does not). The best one is named in the warning richer_model
 // when it lowers the LOPO error by at least 10 % and is itself accepted; otherwise the warning
 // lists what was tried (and why a better-predicting model was rejected).
-#include <cmath>
 #include <fmt/format.h>
+
+#include <cmath>
 
 #include "calib/solver/solve.hpp"
 #include "steps.hpp"
@@ -31,11 +32,14 @@ std::vector<Candidate> richer(Model m, bool temperature, bool known, bool temps_
       c.push_back({Model::kM9q, temperature});
       if (known) c.push_back({Model::kM12, temperature});
       break;
-    case Model::kM12: c.push_back({Model::kM12q, temperature}); break;
+    case Model::kM12:
+      c.push_back({Model::kM12q, temperature});
+      break;
     case Model::kM9q:
       if (known) c.push_back({Model::kM12q, temperature});
       break;
-    case Model::kM12q: break;
+    case Model::kM12q:
+      break;
   }
   if (!temperature && temps_available) c.push_back({m, true});
   return c;
@@ -51,7 +55,9 @@ bool temperatures_span(std::span<const PoseWindow> poses) {
   return hi - lo >= 2.0;
 }
 
-std::string label(Model m, bool t) { return std::string(model_name(m)) + (t ? "+t" : ""); }
+std::string label(Model m, bool t) {
+  return std::string(model_name(m)) + (t ? "+t" : "");
+}
 
 }  // namespace
 
@@ -87,10 +93,10 @@ void attach_model_advice(std::span<const PoseWindow> poses, const SolveOptions& 
   if (!best.empty() && best_lopo < 0.9 * r.lopo_rms_mps2) {
     r.suggested_model = best;
     r.warnings.push_back(
-        {"richer_model", fmt::format("{} lowers the leave-one-pose-out error from {:.3g} to {:.3g} mg and the floor "
-                                     "from {:.3g} to {:.3g} mg (tried: {}): solve with --model {}",
-                                     best, r.lopo_rms_mps2 / kMgMps2, best_lopo / kMgMps2, r.error_floor_mg,
-                                     best_floor, tried, best)});
+        {"richer_model",
+         fmt::format("{} lowers the leave-one-pose-out error from {:.3g} to {:.3g} mg and the floor "
+                     "from {:.3g} to {:.3g} mg (tried: {}): solve with --model {}",
+                     best, r.lopo_rms_mps2 / kMgMps2, best_lopo / kMgMps2, r.error_floor_mg, best_floor, tried, best)});
   } else {
     r.warnings.push_back(
         {"richer_model", fmt::format("no accepted richer model predicts left-out poses better than {} ({:.3g} mg; "

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Names of models and methods as they appear on the command line, in JSON and on the socket.
 #include <array>
 #include <string>
@@ -7,12 +8,13 @@
 
 namespace calib::solver {
 namespace {
-constexpr std::array<std::pair<Model, std::string_view>, 5> kModels{{
-    {Model::kM6, "m6"}, {Model::kM9, "m9"}, {Model::kM12, "m12"},
-    {Model::kM9q, "m9q"}, {Model::kM12q, "m12q"}}};
-constexpr std::array<std::pair<Method, std::string_view>, 5> kMethods{{
-    {Method::kSixPosition, "six-position"}, {Method::kKnown, "known"},
-    {Method::kEllipsoid, "ellipsoid"}, {Method::kAutocal, "autocal"}, {Method::kMle, "mle"}}};
+constexpr std::array<std::pair<Model, std::string_view>, 5> kModels{
+    {{Model::kM6, "m6"}, {Model::kM9, "m9"}, {Model::kM12, "m12"}, {Model::kM9q, "m9q"}, {Model::kM12q, "m12q"}}};
+constexpr std::array<std::pair<Method, std::string_view>, 5> kMethods{{{Method::kSixPosition, "six-position"},
+                                                                       {Method::kKnown, "known"},
+                                                                       {Method::kEllipsoid, "ellipsoid"},
+                                                                       {Method::kAutocal, "autocal"},
+                                                                       {Method::kMle, "mle"}}};
 }  // namespace
 
 std::string_view model_name(Model m) noexcept {
@@ -30,18 +32,19 @@ std::string_view method_name(Method m) noexcept {
 Result<Model> parse_model(std::string_view name) {
   for (const auto& [model, n] : kModels)
     if (n == name) return model;
-  return fail(ErrorCode::kInvalidArgument,
-              "unknown model '" + std::string(name) + "' (m6, m9, m12, m9q, m12q)");
+  return fail(ErrorCode::kInvalidArgument, "unknown model '" + std::string(name) + "' (m6, m9, m12, m9q, m12q)");
 }
 
 Result<Method> parse_method(std::string_view name) {
   for (const auto& [method, n] : kMethods)
     if (n == name) return method;
-  return fail(ErrorCode::kInvalidArgument, "unknown method '" + std::string(name) +
-                                               "' (six-position, known, ellipsoid, autocal, mle)");
+  return fail(ErrorCode::kInvalidArgument,
+              "unknown method '" + std::string(name) + "' (six-position, known, ellipsoid, autocal, mle)");
 }
 
-bool model_is_quadratic(Model m) noexcept { return m == Model::kM9q || m == Model::kM12q; }
+bool model_is_quadratic(Model m) noexcept {
+  return m == Model::kM9q || m == Model::kM12q;
+}
 bool model_needs_known_orientation(Model m) noexcept {
   return m == Model::kM12 || m == Model::kM12q;
 }

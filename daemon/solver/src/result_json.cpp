@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // JSON (de)serialisation of CalibrationResult; the schema is documented in docs/solver-json.md.
 // Reading checks every shape and that numbers are finite, so a hand-edited file cannot put a
 // NaN into a flash record; unknown fields are ignored for forward compatibility.
@@ -10,8 +11,12 @@ namespace calib::solver {
 namespace {
 using nlohmann::json;
 
-json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-json vec(const Eigen::Vector3d& v) { return json::array({num(v(0)), num(v(1)), num(v(2))}); }
+json num(double v) {
+  return std::isfinite(v) ? json(v) : json(nullptr);
+}
+json vec(const Eigen::Vector3d& v) {
+  return json::array({num(v(0)), num(v(1)), num(v(2))});
+}
 json mat(const Eigen::Matrix3d& m) {
   json a = json::array();
   for (int r = 0; r < 3; ++r) a.push_back(vec(m.row(r).transpose()));
@@ -123,8 +128,11 @@ json result_to_json(const CalibrationResult& r) {
   j["covariance"] = cov;
   json poses = json::array();
   for (const auto& p : r.poses)
-    poses.push_back({{"mean", vec(p.mean)}, {"n", p.n}, {"residual", num(p.residual_mps2)},
-                     {"outlier", p.outlier}, {"z", num(p.z)}});
+    poses.push_back({{"mean", vec(p.mean)},
+                     {"n", p.n},
+                     {"residual", num(p.residual_mps2)},
+                     {"outlier", p.outlier},
+                     {"z", num(p.z)}});
   j["poses"] = poses;
   j["rms_norm_error_before"] = num(r.rms_norm_error_before);
   j["rms_norm_error_after"] = num(r.rms_norm_error_after);
@@ -195,8 +203,7 @@ Result<CalibrationResult> result_from_json(const json& j) {
       return {};
     };
     for (auto res : {opt_mat(j, "matrix_std", r.matrix_std), opt_vec(j, "bias_std", r.bias_std),
-                     opt_vec(j, "scale_factors", r.scale_factors),
-                     opt_vec(j, "misalignment_deg", r.misalignment_deg),
+                     opt_vec(j, "scale_factors", r.scale_factors), opt_vec(j, "misalignment_deg", r.misalignment_deg),
                      opt_vec(j, "scale_factors_std", r.scale_factors_std),
                      opt_vec(j, "misalignment_deg_std", r.misalignment_deg_std)})
       if (!res) return std::unexpected(res.error());
@@ -252,26 +259,23 @@ Result<CalibrationResult> result_from_json(const json& j) {
         if (!m) return std::unexpected(m.error());
         pr.mean = *m;
         pr.n = p.value("n", 0);
-        pr.residual_mps2 = p.contains("residual") && p["residual"].is_number() ? p["residual"].get<double>()
-                                                                                : std::numeric_limits<double>::quiet_NaN();
+        pr.residual_mps2 = p.contains("residual") && p["residual"].is_number()
+                               ? p["residual"].get<double>()
+                               : std::numeric_limits<double>::quiet_NaN();
         pr.outlier = p.value("outlier", false);
         pr.z = p.contains("z") && p["z"].is_number() ? p["z"].get<double>() : std::numeric_limits<double>::quiet_NaN();
         r.poses.push_back(pr);
       }
     }
     const double nan = std::numeric_limits<double>::quiet_NaN();
-    for (auto [key, dst] : {std::pair{"rms_norm_error_before", &r.rms_norm_error_before},
-                            std::pair{"rms_norm_error_after", &r.rms_norm_error_after},
-                            std::pair{"lopo_rms_mps2", &r.lopo_rms_mps2},
-                            std::pair{"predicted_rms_mps2", &r.predicted_rms_mps2},
-                            std::pair{"residual_threshold_mps2", &r.residual_threshold_mps2},
-                            std::pair{"chi2_scale", &r.chi2_scale},
-                            std::pair{"condition_number", &r.condition_number},
-                            std::pair{"solve_time_s", &r.solve_time_s},
-                            std::pair{"error_floor_mg", &r.error_floor_mg},
-                            std::pair{"predicted_error_mg", &r.predicted_error_mg},
-                            std::pair{"tolerance_mg", &r.tolerance_mg},
-                            std::pair{"outlier_z_bound", &r.outlier_z_bound}}) {
+    for (auto [key, dst] :
+         {std::pair{"rms_norm_error_before", &r.rms_norm_error_before},
+          std::pair{"rms_norm_error_after", &r.rms_norm_error_after}, std::pair{"lopo_rms_mps2", &r.lopo_rms_mps2},
+          std::pair{"predicted_rms_mps2", &r.predicted_rms_mps2},
+          std::pair{"residual_threshold_mps2", &r.residual_threshold_mps2}, std::pair{"chi2_scale", &r.chi2_scale},
+          std::pair{"condition_number", &r.condition_number}, std::pair{"solve_time_s", &r.solve_time_s},
+          std::pair{"error_floor_mg", &r.error_floor_mg}, std::pair{"predicted_error_mg", &r.predicted_error_mg},
+          std::pair{"tolerance_mg", &r.tolerance_mg}, std::pair{"outlier_z_bound", &r.outlier_z_bound}}) {
       auto v = read_num(j, key, false, nan);
       if (!v) return std::unexpected(v.error());
       *dst = *v;

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // solve(): runs one method for one model of a = K(T)·(ũ + q∘ũ²), ũ = u − b(T) on pose means,
 // then attaches residuals, uncertainty, leave-one-pose-out error and the verdict.
 // With estimate_floor the fit alternates with the REML estimate of the per-pose error floor σ_p
@@ -9,9 +10,10 @@
 // poses_not_canonical). Self-calibration starts from the ellipsoid fit.
 #include "calib/solver/solve.hpp"
 
+#include <fmt/format.h>
+
 #include <chrono>
 #include <cmath>
-#include <fmt/format.h>
 #include <limits>
 #include <numbers>
 
@@ -22,11 +24,15 @@ namespace calib::solver {
 
 bool pair_is_valid(Model model, Method method, bool temperature) noexcept {
   switch (method) {
-    case Method::kSixPosition: return (model == Model::kM6 || model == Model::kM12) && !temperature;
-    case Method::kKnown: return true;
-    case Method::kEllipsoid: return (model == Model::kM6 || model == Model::kM9) && !temperature;
+    case Method::kSixPosition:
+      return (model == Model::kM6 || model == Model::kM12) && !temperature;
+    case Method::kKnown:
+      return true;
+    case Method::kEllipsoid:
+      return (model == Model::kM6 || model == Model::kM9) && !temperature;
     case Method::kAutocal:
-    case Method::kMle: return !model_needs_known_orientation(model);
+    case Method::kMle:
+      return !model_needs_known_orientation(model);
   }
   return false;
 }
@@ -34,7 +40,9 @@ bool pair_is_valid(Model model, Method method, bool temperature) noexcept {
 namespace detail {
 namespace {
 
-bool needs_directions(Method m) { return m == Method::kKnown || m == Method::kSixPosition; }
+bool needs_directions(Method m) {
+  return m == Method::kKnown || m == Method::kSixPosition;
+}
 
 struct KnownDirections {
   std::vector<Eigen::Vector3d> dirs;
@@ -238,8 +246,8 @@ Result<CalibrationResult> solve(std::span<const PoseWindow> poses, const SolveOp
   r.converged = fit->converged;
   r.tolerance_mg = opt.tolerance_mg;
 
-  r.lopo_rms_mps2 = opt.compute_lopo ? leave_one_pose_out(p, opt, dirs, *fit)
-                                     : std::numeric_limits<double>::quiet_NaN();
+  r.lopo_rms_mps2 =
+      opt.compute_lopo ? leave_one_pose_out(p, opt, dirs, *fit) : std::numeric_limits<double>::quiet_NaN();
   attach_verdict(poses, opt, fit->directions, p.use, r);
   if (opt.advise_models && r.error_floor_significant && opt.compute_lopo) attach_model_advice(poses, opt, r);
   if (not_canonical > 0)

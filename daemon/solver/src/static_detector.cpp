@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Static-interval detection (see static_detector.hpp for the problem and failures survived).
 // Per sample k, over a centred window of 2h+1 samples inside one gap-free segment:
 //   v_k = Σ_axes var(u)            (motion + noise)
@@ -7,9 +8,10 @@
 // that span, trimmed by trim_s at both ends, becomes an interval when ≥ min_still_s.
 #include "calib/solver/static_detector.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
-#include <fmt/format.h>
 #include <limits>
 #include <numbers>
 
@@ -23,8 +25,7 @@ struct Segment {
 
 Result<void> check_recording(const Recording& rec) {
   if (rec.accel.empty()) return fail(ErrorCode::kInsufficientData, "the recording has no samples");
-  if (rec.t_s.size() != rec.accel.size())
-    return fail(ErrorCode::kInvalidArgument, "time and sample counts differ");
+  if (rec.t_s.size() != rec.accel.size()) return fail(ErrorCode::kInvalidArgument, "time and sample counts differ");
   if (!rec.temp_c.empty() && rec.temp_c.size() != rec.accel.size())
     return fail(ErrorCode::kInvalidArgument, "temperature and sample counts differ");
   for (std::size_t i = 0; i < rec.accel.size(); ++i) {
@@ -107,8 +108,8 @@ Eigen::Vector3d span_mean(const Recording& rec, std::size_t a, std::size_t b) {
 
 // [a, b] split in halves until the mean of its first and last fifth agree within the tilt
 // limit (tilt_units) or significance (6σ of the difference), or halves would be shorter than min_s.
-void split_tilted(const Recording& rec, std::size_t a, std::size_t b, double tilt_units, double noise_var,
-                  double min_s, int depth, std::vector<std::pair<std::size_t, std::size_t>>& out) {
+void split_tilted(const Recording& rec, std::size_t a, std::size_t b, double tilt_units, double noise_var, double min_s,
+                  int depth, std::vector<std::pair<std::size_t, std::size_t>>& out) {
   if (rec.t_s[b] - rec.t_s[a] < min_s) return;
   const std::size_t edge = std::max<std::size_t>(3, (b + 1 - a) / 5);
   if (depth >= 4 || 2 * edge > b + 1 - a) {
@@ -133,8 +134,8 @@ void split_tilted(const Recording& rec, std::size_t a, std::size_t b, double til
 
 Result<DetectionReport> detect_static(const Recording& input, const StaticDetectorOptions& opt) {
   if (auto ok = check_recording(input); !ok) return std::unexpected(ok.error());
-  if (!(opt.window_s > 0.0) || !(opt.threshold_multiplier > 0.0) || !(opt.min_still_s >= 0.0) ||
-      !(opt.trim_s >= 0.0) || !(opt.gap_factor > 1.0))
+  if (!(opt.window_s > 0.0) || !(opt.threshold_multiplier > 0.0) || !(opt.min_still_s >= 0.0) || !(opt.trim_s >= 0.0) ||
+      !(opt.gap_factor > 1.0))
     return fail(ErrorCode::kInvalidArgument, "static detector options out of range");
   DetectionReport rep;
   rep.rows = input.accel.size();
@@ -247,8 +248,7 @@ Result<std::vector<PoseWindow>> detect_static_intervals(const Recording& rec, co
   if (rep->poses.empty())
     return fail(ErrorCode::kInsufficientData,
                 fmt::format("no still interval of at least {} s found (the recording never stands still{})",
-                            opt.min_still_s,
-                            rep->saturated_intervals > 0 ? ", or every still part is saturated" : ""));
+                            opt.min_still_s, rep->saturated_intervals > 0 ? ", or every still part is saturated" : ""));
   return std::move(rep->poses);
 }
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Internal steps of solve() besides the fits: input validation, uncertainty, acceptance.
 #pragma once
 
@@ -28,8 +29,7 @@ double leave_one_pose_out(const FitProblem& p, const SolveOptions& opt, const st
 
 // Fills covariance, 1σ, CRLB, condition, χ² scale, predicted RMS, redundancy, the error floor and
 // the predicted output error (p.floor_var is the floor already estimated).
-void attach_uncertainty(const FitProblem& p, const FitOutput& fit, bool known_directions,
-                        CalibrationResult& r);
+void attach_uncertainty(const FitProblem& p, const FitOutput& fit, bool known_directions, CalibrationResult& r);
 // Worst-direction 1σ error of the calibrated output at |a| = g, m/s² (predicted_error.cpp).
 double worst_direction_error_mps2(const ModelLayout& l, const Eigen::VectorXd& theta, const Eigen::MatrixXd& cov,
                                   double floor_var, double g_mps2);
@@ -37,8 +37,7 @@ double worst_direction_error_mps2(const ModelLayout& l, const Eigen::VectorXd& t
 // Verdict and reasons (reads the already-filled result).
 // `use`: poses the fit used (empty = all); coverage counts those only.
 void attach_verdict(std::span<const PoseWindow> poses, const SolveOptions& opt,
-                    const std::vector<Eigen::Vector3d>& dirs, const std::vector<bool>& use,
-                    CalibrationResult& r);
+                    const std::vector<Eigen::Vector3d>& dirs, const std::vector<bool>& use, CalibrationResult& r);
 
 // When the residuals exceed the white noise: refit the richer models and warn with the one whose
 // leave-one-pose-out error is lowest (model_advice.cpp).

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Parameter uncertainty at the solution.
 //  F = Fisher information of the pose means (crlb.hpp) at θ̂, with C_i = A_iΣ_iA_iᵀ/n_i + σ_p² I
 //  (σ_p the REML error floor, error_floor.hpp): norm-only (directions as nuisance) for the
@@ -37,8 +38,7 @@ void fill_std(const ModelLayout& l, const Eigen::MatrixXd& cov, Eigen::Matrix3d&
 void attach_uncertainty(const FitProblem& p, const FitOutput& fit, bool known_directions, CalibrationResult& r) {
   const ModelLayout& l = p.layout;
   std::vector<bool> use(p.poses.size(), true);
-  for (std::size_t i = 0; i < p.poses.size(); ++i)
-    use[i] = (p.use.empty() || p.use[i]) && !fit.outlier[i];
+  for (std::size_t i = 0; i < p.poses.size(); ++i) use[i] = (p.use.empty() || p.use[i]) && !fit.outlier[i];
   FisherInput in;
   in.layout = &l;
   in.theta = fit.theta;
@@ -89,8 +89,7 @@ void attach_uncertainty(const FitProblem& p, const FitOutput& fit, bool known_di
     r.error_floor_significant = chi2_noise > q99;
   }
   r.error_floor_mg = std::sqrt(p.floor_var) / kMgMps2;
-  r.predicted_rms_mps2 =
-      used > 0 ? std::sqrt(sigma2_sum / used * std::max(0, r.redundancy) / equations) : 0.0;
+  r.predicted_rms_mps2 = used > 0 ? std::sqrt(sigma2_sum / used * std::max(0, r.redundancy) / equations) : 0.0;
 
   Eigen::MatrixXd crlb;
   const double nan = std::numeric_limits<double>::quiet_NaN();

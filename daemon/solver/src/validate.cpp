@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Input validation before any Ceres problem exists (a failed Ceres CHECK would abort the
 // process): finite pose statistics, positive sample counts, a valid model/method pair, enough
 // poses for the parameters, and a temperature span for +t. Also the covariance floor.
@@ -10,16 +11,19 @@
 
 namespace calib::solver::detail {
 namespace {
-bool is_norm_method(Method m) { return m == Method::kAutocal || m == Method::kMle || m == Method::kEllipsoid; }
+bool is_norm_method(Method m) {
+  return m == Method::kAutocal || m == Method::kMle || m == Method::kEllipsoid;
+}
 }  // namespace
 
 Result<void> validate_inputs(std::span<const PoseWindow> poses, const SolveOptions& opt) {
   if (!pair_is_valid(opt.model, opt.method, opt.temperature_terms))
-    return fail(ErrorCode::kInvalidArgument,
-                "method '" + std::string(method_name(opt.method)) + "' cannot solve model '" +
-                    std::string(model_name(opt.model)) + (opt.temperature_terms ? "+t" : "") +
-                    (model_needs_known_orientation(opt.model) ? "' (it needs known orientations: use known or six-position)"
-                                                               : "'"));
+    return fail(
+        ErrorCode::kInvalidArgument,
+        "method '" + std::string(method_name(opt.method)) + "' cannot solve model '" +
+            std::string(model_name(opt.model)) + (opt.temperature_terms ? "+t" : "") +
+            (model_needs_known_orientation(opt.model) ? "' (it needs known orientations: use known or six-position)"
+                                                      : "'"));
   if (!std::isfinite(opt.g_mps2) || opt.g_mps2 < 9.7 || opt.g_mps2 > 9.9)
     return fail(ErrorCode::kInvalidArgument, "g must be a finite value within [9.7, 9.9] m/s²");
   if (poses.empty()) return fail(ErrorCode::kInsufficientData, "no poses");
@@ -38,20 +42,17 @@ Result<void> validate_inputs(std::span<const PoseWindow> poses, const SolveOptio
   const int n = static_cast<int>(poses.size());
   const int needed = poses_needed(opt.method, ModelLayout::make(opt.model, opt.temperature_terms));
   if (n < needed)
-    return fail(ErrorCode::kInsufficientData,
-                std::string(model_name(opt.model)) + (opt.temperature_terms ? "+t" : "") + " with " +
-                    std::string(method_name(opt.method)) + " needs at least " + std::to_string(needed) +
-                    " poses, got " + std::to_string(n));
+    return fail(ErrorCode::kInsufficientData, std::string(model_name(opt.model)) + (opt.temperature_terms ? "+t" : "") +
+                                                  " with " + std::string(method_name(opt.method)) + " needs at least " +
+                                                  std::to_string(needed) + " poses, got " + std::to_string(n));
   if (opt.temperature_terms) {
     double lo = 1e300, hi = -1e300;
     for (const auto& p : poses) {
-      if (!std::isfinite(p.temp_c))
-        return fail(ErrorCode::kInvalidArgument, "+t needs a temperature for every pose");
+      if (!std::isfinite(p.temp_c)) return fail(ErrorCode::kInvalidArgument, "+t needs a temperature for every pose");
       lo = std::min(lo, p.temp_c);
       hi = std::max(hi, p.temp_c);
     }
-    if (hi - lo < 2.0)
-      return fail(ErrorCode::kInsufficientData, "+t needs poses spanning at least 2 °C");
+    if (hi - lo < 2.0) return fail(ErrorCode::kInsufficientData, "+t needs poses spanning at least 2 °C");
   }
   return {};
 }

@@ -2,15 +2,16 @@
 // verify_calibration (see verify.hpp): the calibration's model applied to new pose means.
 #include "calib/solver/verify.hpp"
 
-#include <cmath>
 #include <fmt/format.h>
+
+#include <cmath>
 
 #include "calib/solver/model.hpp"
 
 namespace calib::solver {
 
-Result<Verification> verify_calibration(const CalibrationResult& cal, std::span<const PoseWindow> poses,
-                                        double g_mps2, double tolerance_mg) {
+Result<Verification> verify_calibration(const CalibrationResult& cal, std::span<const PoseWindow> poses, double g_mps2,
+                                        double tolerance_mg) {
   if (poses.empty()) return fail(ErrorCode::kInsufficientData, "no poses to verify against");
   if (!cal.matrix.allFinite() || !cal.bias.allFinite())
     return fail(ErrorCode::kInvalidArgument, "the calibration has non-finite values");
@@ -39,8 +40,7 @@ Result<Verification> verify_calibration(const CalibrationResult& cal, std::span<
     v.error_mg.push_back(e);
     ss += e * e;
     if (std::abs(e) > v.max_abs_mg) v.max_abs_mg = std::abs(e);
-    if (!(std::abs(e) <= allowed))
-      worst += fmt::format("{}pose {} {:+.3g} mg", worst.empty() ? "" : ", ", i, e);
+    if (!(std::abs(e) <= allowed)) worst += fmt::format("{}pose {} {:+.3g} mg", worst.empty() ? "" : ", ", i, e);
   }
   v.rms_mg = std::sqrt(ss / static_cast<double>(poses.size()));
   if (!worst.empty())

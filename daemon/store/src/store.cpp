@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // SQLite implementation of the daemon store (schema and guarantees in store.hpp).
 #include "calib/store/store.hpp"
 
@@ -46,9 +47,7 @@ CREATE TABLE IF NOT EXISTS events (
 // One prepared statement; binds by position (1-based), finalizes on destruction.
 class Stmt {
  public:
-  Stmt(sqlite3* db, const char* sql) : db_(db) {
-    rc_ = sqlite3_prepare_v2(db, sql, -1, &stmt_, nullptr);
-  }
+  Stmt(sqlite3* db, const char* sql) : db_(db) { rc_ = sqlite3_prepare_v2(db, sql, -1, &stmt_, nullptr); }
   ~Stmt() { sqlite3_finalize(stmt_); }
   Stmt(const Stmt&) = delete;
   Stmt& operator=(const Stmt&) = delete;
@@ -121,8 +120,8 @@ Result<nlohmann::json> parse_json(const std::string& text) {
 
 Result<std::unique_ptr<Store>> Store::open(const std::string& path) {
   sqlite3* db = nullptr;
-  const int rc = sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
-                                 nullptr);
+  const int rc =
+      sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX, nullptr);
   if (rc != SQLITE_OK) {
     std::string msg = db ? sqlite3_errmsg(db) : "out of memory";
     sqlite3_close(db);
@@ -134,7 +133,9 @@ Result<std::unique_ptr<Store>> Store::open(const std::string& path) {
   return store;
 }
 
-Store::~Store() { sqlite3_close(db_); }
+Store::~Store() {
+  sqlite3_close(db_);
+}
 
 Result<void> Store::exec(const char* sql) {
   char* err = nullptr;
@@ -161,8 +162,8 @@ Result<std::vector<DeviceRow>> Store::devices() {
   if (!s.ok()) return s.error("prepare");
   std::vector<DeviceRow> out;
   while (s.step() == SQLITE_ROW) {
-    out.push_back({s.col_text(0), s.col_text(1), s.col_text(2), s.col_text(3), s.col_text(4), s.col_text(5),
-                   s.col_text(6)});
+    out.push_back(
+        {s.col_text(0), s.col_text(1), s.col_text(2), s.col_text(3), s.col_text(4), s.col_text(5), s.col_text(6)});
   }
   return out;
 }
@@ -244,8 +245,9 @@ Result<std::vector<SessionRow>> Store::unfinished_sessions() {
 }
 
 Result<void> Store::set_pose_status(const std::string& session, int pose, const std::string& status) {
-  Stmt s(db_, "INSERT INTO pose_status(session,pose,status) VALUES(?1,?2,?3) "
-              "ON CONFLICT(session,pose) DO UPDATE SET status=?3");
+  Stmt s(db_,
+         "INSERT INTO pose_status(session,pose,status) VALUES(?1,?2,?3) "
+         "ON CONFLICT(session,pose) DO UPDATE SET status=?3");
   s.text(1, session).integer(2, pose).text(3, status);
   return s.run();
 }
@@ -333,8 +335,9 @@ Result<std::vector<nlohmann::json>> Store::results(const std::string& session) {
 }
 
 Result<void> Store::add_flash_write(const FlashWriteRow& w) {
-  Stmt s(db_, "INSERT INTO flash_writes(session,serial,uid,time_s,old_generation,new_generation,error) "
-              "VALUES(?1,?2,?3,?4,?5,?6,?7)");
+  Stmt s(db_,
+         "INSERT INTO flash_writes(session,serial,uid,time_s,old_generation,new_generation,error) "
+         "VALUES(?1,?2,?3,?4,?5,?6,?7)");
   if (w.session.empty()) {
     s.null(1);
   } else {
@@ -346,8 +349,9 @@ Result<void> Store::add_flash_write(const FlashWriteRow& w) {
 }
 
 Result<std::vector<FlashWriteRow>> Store::flash_writes(const std::string& serial) {
-  Stmt s(db_, "SELECT session,serial,uid,time_s,old_generation,new_generation,error FROM flash_writes "
-              "WHERE serial=?1 ORDER BY id");
+  Stmt s(db_,
+         "SELECT session,serial,uid,time_s,old_generation,new_generation,error FROM flash_writes "
+         "WHERE serial=?1 ORDER BY id");
   if (!s.ok()) return s.error("prepare");
   s.text(1, serial);
   std::vector<FlashWriteRow> out;

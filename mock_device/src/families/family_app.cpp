@@ -99,8 +99,7 @@ int run_family_mock(const Options& o) {
     if (!o.stats_out.empty()) write_json_atomically(o.stats_out, {{"family", o.family}, {"devices", {d.stats_json()}}});
   };
   write_stats();
-  std::printf("device 0 pty %s serial %s family %s\n", d.slave_path().c_str(), d.serial().c_str(),
-              o.family.c_str());
+  std::printf("device 0 pty %s serial %s family %s\n", d.slave_path().c_str(), d.serial().c_str(), o.family.c_str());
   std::printf("ready\n");
   std::fflush(stdout);
   std::vector<pollfd> fds;
@@ -114,8 +113,8 @@ int run_family_mock(const Options& o) {
     if (rig_server) {
       for (int fd : rig_server->fds()) fds.push_back({fd, POLLIN, 0});
     }
-    const std::int64_t wait = std::clamp<std::int64_t>(std::min(d.next_deadline_ns(), t + kStatsPeriodNs) - t, 0,
-                                                       kStatsPeriodNs);
+    const std::int64_t wait =
+        std::clamp<std::int64_t>(std::min(d.next_deadline_ns(), t + kStatsPeriodNs) - t, 0, kStatsPeriodNs);
     const timespec ts{static_cast<time_t>(wait / 1'000'000'000), static_cast<long>(wait % 1'000'000'000)};
     if (::ppoll(fds.data(), fds.size(), &ts, nullptr) < 0 && errno != EINTR) {
       status = 1;

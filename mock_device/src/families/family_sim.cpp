@@ -46,7 +46,9 @@ Eigen::Matrix3d ImuChannel::matrix_per_unit(double unit_per_count, double out_pe
   return (out_per_mps2 / unit_per_count) * sensor_.truth().matrix;
 }
 
-Eigen::Vector3d ImuChannel::bias_units(double unit_per_count) const { return sensor_.truth().bias * unit_per_count; }
+Eigen::Vector3d ImuChannel::bias_units(double unit_per_count) const {
+  return sensor_.truth().bias * unit_per_count;
+}
 
 std::optional<nlohmann::json> SettingsFile::load() const {
   if (path_.empty()) return std::nullopt;
@@ -64,8 +66,7 @@ Result<void> SettingsFile::store(const nlohmann::json& j) {
   return {};
 }
 
-FamilySim::FamilySim(const FamilyConfig& config, std::unique_ptr<PtyEndpoint> pty, const Rig& rig,
-                     std::int64_t now_ns)
+FamilySim::FamilySim(const FamilyConfig& config, std::unique_ptr<PtyEndpoint> pty, const Rig& rig, std::int64_t now_ns)
     : config_(config),
       rig_(rig),
       power_on_ns_(now_ns),

@@ -19,12 +19,11 @@
 #include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <span>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "calib/result.hpp"
 #include "pty_endpoint.hpp"
@@ -40,9 +39,9 @@ struct FamilyConfig {
   double range_g = 16.0;
   double noise_ug_rthz = 150.0;
   double g_mps2 = kStandardGravity;
-  int imus = 1;                  // IMU instances (MAVLink boards)
-  std::string settings_file;     // --flash: the device's persisted settings (JSON)
-  std::string pty_link;          // --pty: republished when a USB device re-enumerates
+  int imus = 1;               // IMU instances (MAVLink boards)
+  std::string settings_file;  // --flash: the device's persisted settings (JSON)
+  std::string pty_link;       // --pty: republished when a USB device re-enumerates
   double lost_reply_rate = 0.0;
   bool nak_writes = false;
   std::uint64_t reset_at_write = 0;  // 0: never
@@ -103,9 +102,9 @@ class FamilySim {
 
  protected:
   virtual void handle_bytes(std::span<const std::uint8_t> bytes, std::int64_t now_ns) = 0;
-  virtual void tick(std::int64_t now_ns) = 0;          // streaming and timers
-  virtual std::int64_t deadline_ns() const = 0;        // next tick with work
-  virtual void on_reset(std::int64_t now_ns) = 0;      // reload persisted state
+  virtual void tick(std::int64_t now_ns) = 0;      // streaming and timers
+  virtual std::int64_t deadline_ns() const = 0;    // next tick with work
+  virtual void on_reset(std::int64_t now_ns) = 0;  // reload persisted state
   virtual nlohmann::json family_stats() const { return nlohmann::json::object(); }
   // True for USB devices whose port disappears while they reboot.
   virtual bool reenumerates_on_reset() const noexcept { return false; }

@@ -112,7 +112,9 @@ nlohmann::json MavlinkSim::persisted() const {
   return {{"params", j}};
 }
 
-void MavlinkSim::persist() { (void)store_.store(persisted()); }
+void MavlinkSim::persist() {
+  (void)store_.store(persisted());
+}
 
 void MavlinkSim::on_reset(std::int64_t now_ns) {
   load_params();
@@ -249,9 +251,14 @@ void MavlinkSim::on_packet(const mav::Packet& p, std::int64_t now_ns) {
       if (p.payload[0] != kSysId && p.payload[0] != 0) return;
       for (std::size_t i = 0; i < params_.size(); ++i) send_param(i, true);
       return;
-    case 23: on_param_set(p, now_ns); return;
-    case 76: on_command(p, now_ns); return;
-    default: return;
+    case 23:
+      on_param_set(p, now_ns);
+      return;
+    case 76:
+      on_command(p, now_ns);
+      return;
+    default:
+      return;
   }
 }
 
@@ -272,7 +279,8 @@ void MavlinkSim::emit_imu(Stream& s, std::int64_t t_ns) {
     a[static_cast<std::size_t>(i)] = (raw - param(offset_name(s.imu, i))) * param(scale_name(s.imu, i));
   }
   std::array<double, 3> w{};  // rad/s
-  for (int i = 0; i < 3; ++i) w[static_cast<std::size_t>(i)] = r.gyro[static_cast<std::size_t>(i)] / 16.4 * std::numbers::pi / 180.0;
+  for (int i = 0; i < 3; ++i)
+    w[static_cast<std::size_t>(i)] = r.gyro[static_cast<std::size_t>(i)] / 16.4 * std::numbers::pi / 180.0;
   const auto t_us = static_cast<std::uint64_t>((t_ns - power_on_ns_) / 1000);
   mav::Writer m;
   if (s.msgid == 105) {  // HIGHRES_IMU

@@ -16,15 +16,26 @@ struct Spec {
   std::uint8_t len;
 };
 // From device-protocols §3.1 (full lengths include the extension fields).
-constexpr std::array<Spec, 13> kSpecs{{{0, 50, 9},    {20, 214, 20}, {21, 159, 2},  {22, 220, 25}, {23, 168, 23},
-                                       {26, 170, 24}, {27, 144, 29}, {76, 152, 33}, {77, 143, 10}, {105, 93, 63},
-                                       {116, 76, 24}, {129, 46, 24}, {253, 83, 54}}};
+constexpr std::array<Spec, 13> kSpecs{{{0, 50, 9},
+                                       {20, 214, 20},
+                                       {21, 159, 2},
+                                       {22, 220, 25},
+                                       {23, 168, 23},
+                                       {26, 170, 24},
+                                       {27, 144, 29},
+                                       {76, 152, 33},
+                                       {77, 143, 10},
+                                       {105, 93, 63},
+                                       {116, 76, 24},
+                                       {129, 46, 24},
+                                       {253, 83, 54}}};
 
 std::array<std::uint16_t, 256> make_table() {
   std::array<std::uint16_t, 256> t{};
   for (unsigned i = 0; i < 256; ++i) {
     std::uint16_t c = static_cast<std::uint16_t>(i);
-    for (int k = 0; k < 8; ++k) c = (c & 1) ? static_cast<std::uint16_t>((c >> 1) ^ 0x8408) : static_cast<std::uint16_t>(c >> 1);
+    for (int k = 0; k < 8; ++k)
+      c = (c & 1) ? static_cast<std::uint16_t>((c >> 1) ^ 0x8408) : static_cast<std::uint16_t>(c >> 1);
     t[i] = c;
   }
   return t;
@@ -59,8 +70,15 @@ std::vector<std::uint8_t> write_v2(std::uint8_t seq, std::uint8_t sysid, std::ui
   if (!message_spec(msgid, extra, len)) return {};
   payload.resize(len, 0);
   while (payload.size() > 1 && payload.back() == 0) payload.pop_back();
-  std::vector<std::uint8_t> f{0xFD, static_cast<std::uint8_t>(payload.size()), 0, 0, seq, sysid, compid,
-                              static_cast<std::uint8_t>(msgid & 0xFF), static_cast<std::uint8_t>((msgid >> 8) & 0xFF),
+  std::vector<std::uint8_t> f{0xFD,
+                              static_cast<std::uint8_t>(payload.size()),
+                              0,
+                              0,
+                              seq,
+                              sysid,
+                              compid,
+                              static_cast<std::uint8_t>(msgid & 0xFF),
+                              static_cast<std::uint8_t>((msgid >> 8) & 0xFF),
                               static_cast<std::uint8_t>((msgid >> 16) & 0xFF)};
   f.insert(f.end(), payload.begin(), payload.end());
   std::uint16_t crc = crc16(std::span(f).subspan(1), 0xFFFF);
@@ -108,7 +126,9 @@ void Receiver::feed(std::span<const std::uint8_t> bytes, const std::function<voi
   }
 }
 
-Writer& Writer::f32(float v) { return u32(std::bit_cast<std::uint32_t>(v)); }
+Writer& Writer::f32(float v) {
+  return u32(std::bit_cast<std::uint32_t>(v));
+}
 
 Writer& Writer::chars(std::string_view s, std::size_t n) {
   for (std::size_t i = 0; i < n; ++i) u8(i < s.size() ? static_cast<std::uint8_t>(s[i]) : 0);

@@ -45,7 +45,10 @@ class Receiver {
 // Little-endian packing.
 class Writer {
  public:
-  Writer& u8(std::uint8_t v) { b_.push_back(v); return *this; }
+  Writer& u8(std::uint8_t v) {
+    b_.push_back(v);
+    return *this;
+  }
   Writer& u16(std::uint16_t v) { return u8(static_cast<std::uint8_t>(v)).u8(static_cast<std::uint8_t>(v >> 8)); }
   Writer& i16(std::int16_t v) { return u16(static_cast<std::uint16_t>(v)); }
   Writer& u32(std::uint32_t v) { return u16(static_cast<std::uint16_t>(v)).u16(static_cast<std::uint16_t>(v >> 16)); }

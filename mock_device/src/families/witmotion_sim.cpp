@@ -13,21 +13,34 @@ namespace {
 constexpr std::int64_t kUnlockNs = 10'000'000'000;
 constexpr std::uint16_t kVersion = 0x5B24;
 
-std::int16_t sat16(double v) { return static_cast<std::int16_t>(std::clamp(std::round(v), -32768.0, 32767.0)); }
+std::int16_t sat16(double v) {
+  return static_cast<std::int16_t>(std::clamp(std::round(v), -32768.0, 32767.0));
+}
 
 double rate_of(std::uint16_t code) {
   switch (code) {
-    case 1: return 0.2;
-    case 2: return 0.5;
-    case 3: return 1.0;
-    case 4: return 2.0;
-    case 5: return 5.0;
-    case 6: return 10.0;
-    case 7: return 20.0;
-    case 8: return 50.0;
-    case 9: return 100.0;
-    case 0x0B: return 200.0;
-    default: return 0.0;  // 0x0C once, 0x0D none, others unknown: no stream
+    case 1:
+      return 0.2;
+    case 2:
+      return 0.5;
+    case 3:
+      return 1.0;
+    case 4:
+      return 2.0;
+    case 5:
+      return 5.0;
+    case 6:
+      return 10.0;
+    case 7:
+      return 20.0;
+    case 8:
+      return 50.0;
+    case 9:
+      return 100.0;
+    case 0x0B:
+      return 200.0;
+    default:
+      return 0.0;  // 0x0C once, 0x0D none, others unknown: no stream
   }
 }
 
@@ -85,7 +98,9 @@ nlohmann::json WitMotionSim::persisted() const {
   return {{"registers", r}};
 }
 
-void WitMotionSim::on_reset(std::int64_t) { load_registers(); }
+void WitMotionSim::on_reset(std::int64_t) {
+  load_registers();
+}
 
 void WitMotionSim::packet(std::uint8_t type, std::array<std::int16_t, 4> words, bool reply) {
   std::array<std::uint8_t, 11> p{0x55, type};
@@ -175,8 +190,8 @@ void WitMotionSim::emit(std::int64_t t_ns) {
   if (rsw & 0x08) {
     const double roll = std::atan2(a[1], a[2]) * 180.0 / std::numbers::pi;
     const double pitch = std::atan2(-a[0], std::hypot(a[1], a[2])) * 180.0 / std::numbers::pi;
-    packet(0x53, {sat16(roll / 180.0 * 32768.0), sat16(pitch / 180.0 * 32768.0), 0,
-                  static_cast<std::int16_t>(kVersion)},
+    packet(0x53,
+           {sat16(roll / 180.0 * 32768.0), sat16(pitch / 180.0 * 32768.0), 0, static_cast<std::int16_t>(kVersion)},
            false);
   }
   ++groups_sent_;
@@ -202,8 +217,9 @@ nlohmann::json WitMotionSim::truth_json() const {
                  {"counts_per_raw_unit", 1.0},
                  {"model", "output = counts - offset_register * offset_lsb_counts"},
                  {"offset_lsb_counts", offset_lsb_counts_},
-                 {"factory_offsets", {static_cast<std::int16_t>(factory_[5]), static_cast<std::int16_t>(factory_[6]),
-                                      static_cast<std::int16_t>(factory_[7])}}};
+                 {"factory_offsets",
+                  {static_cast<std::int16_t>(factory_[5]), static_cast<std::int16_t>(factory_[6]),
+                   static_cast<std::int16_t>(factory_[7])}}};
   return j;
 }
 

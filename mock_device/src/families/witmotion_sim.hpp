@@ -19,8 +19,8 @@ namespace calib::mock::families {
 
 class WitMotionSim final : public FamilySim {
  public:
-  WitMotionSim(const FamilyConfig& config, double offset_lsb_counts, std::unique_ptr<PtyEndpoint> pty,
-               const Rig& rig, std::int64_t now_ns);
+  WitMotionSim(const FamilyConfig& config, double offset_lsb_counts, std::unique_ptr<PtyEndpoint> pty, const Rig& rig,
+               std::int64_t now_ns);
   std::string serial() const override { return serial_; }
   nlohmann::json truth_json() const override;
 

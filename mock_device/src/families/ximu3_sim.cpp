@@ -13,7 +13,7 @@ namespace {
 constexpr std::int64_t kSamplePeriodNs = 2'500'000;  // 400 Hz
 constexpr std::int64_t kApplyDelayNs = 2'000'000'000;
 constexpr std::int64_t kSaveDelayNs = 150'000'000;
-constexpr std::uint64_t kTemperatureEvery = 400;     // samples: 1 Hz
+constexpr std::uint64_t kTemperatureEvery = 400;  // samples: 1 Hz
 
 std::string normalise(std::string_view key) {
   std::string out;
@@ -122,7 +122,9 @@ nlohmann::json XImu3Sim::persisted() const {
   return j;
 }
 
-void XImu3Sim::on_reset(std::int64_t) { load_persisted(); }
+void XImu3Sim::on_reset(std::int64_t) {
+  load_persisted();
+}
 
 XImu3Sim::Setting* XImu3Sim::find(const std::string& raw_key) {
   const std::string n = normalise(raw_key);
@@ -241,7 +243,7 @@ void XImu3Sim::emit(char id, std::uint64_t t_us, const std::vector<float>& args)
 void XImu3Sim::emit_inertial(std::uint64_t t_us) {
   const double n = static_cast<double>(in_mean_);
   const Eigen::Vector3d u = sum_accel_ / n / imu_.counts_per_g();  // raw, g
-  const Eigen::Vector3d w = sum_gyro_ / n / 16.4;                    // deg/s
+  const Eigen::Vector3d w = sum_gyro_ / n / 16.4;                  // deg/s
   Eigen::Matrix3d m;
   const auto& mis = applied_["accelerometer_misalignment"];
   for (int r = 0; r < 3; ++r) {
@@ -253,8 +255,9 @@ void XImu3Sim::emit_inertial(std::uint64_t t_us) {
     b[i] = applied_["accelerometer_offset"][static_cast<std::size_t>(i)].get<double>();
   }
   const Eigen::Vector3d a = m * s.asDiagonal() * (u - b);
-  emit('I', t_us, {static_cast<float>(w.x()), static_cast<float>(w.y()), static_cast<float>(w.z()),
-                   static_cast<float>(a.x()), static_cast<float>(a.y()), static_cast<float>(a.z())});
+  emit('I', t_us,
+       {static_cast<float>(w.x()), static_cast<float>(w.y()), static_cast<float>(w.z()), static_cast<float>(a.x()),
+        static_cast<float>(a.y()), static_cast<float>(a.z())});
   ++inertial_sent_;
 }
 
@@ -317,8 +320,8 @@ nlohmann::json XImu3Sim::truth_json() const {
 }
 
 nlohmann::json XImu3Sim::family_stats() const {
-  return {{"commands", commands_}, {"errors", errors_}, {"inertial_sent", inertial_sent_},
-          {"factory_mode", factory_mode_}};
+  return {
+      {"commands", commands_}, {"errors", errors_}, {"inertial_sent", inertial_sent_}, {"factory_mode", factory_mode_}};
 }
 
 }  // namespace calib::mock::families

@@ -49,14 +49,14 @@ class XImu3Sim final : public FamilySim {
   std::string serial_;
   ImuChannel imu_;
   std::vector<Setting> defaults_;
-  std::vector<Setting> settings_;           // as written
+  std::vector<Setting> settings_;                  // as written
   std::map<std::string, nlohmann::json> applied_;  // in effect (canonical key)
   std::vector<std::uint8_t> line_;
   bool factory_mode_ = false;
-  std::int64_t apply_at_ns_ = 0;            // 0: nothing pending
-  std::int64_t save_ack_at_ns_ = 0;         // 0: no save in progress
+  std::int64_t apply_at_ns_ = 0;     // 0: nothing pending
+  std::int64_t save_ack_at_ns_ = 0;  // 0: no save in progress
   std::string save_key_;
-  std::uint64_t sample_index_ = 0;          // 400 Hz samples since power-on
+  std::uint64_t sample_index_ = 0;  // 400 Hz samples since power-on
   std::uint64_t in_mean_ = 0;
   Eigen::Vector3d sum_accel_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d sum_gyro_ = Eigen::Vector3d::Zero();

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """Independent reference decoder for the calibd wire protocol v1, written from
 proto/wire/README.md alone (no code shared with the C++ codec).
 

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """Spec-only client for a device speaking the calibd wire protocol v1 on a tty (a real
 UART/USB-CDC device or the mock device's pty). It knows nothing but proto/wire/README.md
 (encoder here, decoder in wire_dump.py) — use it to bring up new firmware:

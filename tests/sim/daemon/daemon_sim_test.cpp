@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // calibd end to end with the real binaries: mock_device on ptys with its rig socket, calibd
 // on a Unix socket and SQLite file in a temp dir, calibctl (or an in-test varlink client) as
 // the operator/rig. Acceptance of issue 6: accuracy against the mock's truth, flash write +
@@ -15,8 +16,8 @@ using namespace calib::simtest;
 namespace {
 
 std::unique_ptr<Process> start_mock(const TempDir& dir, std::vector<std::string> extra, const std::string& log) {
-  std::vector<std::string> args = {Binaries{}.mock, "--pty",  dir / "imu",          "--rig",         dir / "rig.sock",
-                                   "--seed",        "7",      "--flash",            dir / "flash.bin", "--truth-out",
+  std::vector<std::string> args = {Binaries{}.mock,   "--pty", dir / "imu", "--rig",           dir / "rig.sock",
+                                   "--seed",          "7",     "--flash",   dir / "flash.bin", "--truth-out",
                                    dir / "truth.json"};
   args.insert(args.end(), extra.begin(), extra.end());
   auto p = std::make_unique<Process>(args, dir / log);
@@ -119,11 +120,11 @@ TEST(DaemonSim, OneDeviceTwelvePosesRigWriteVerify) {
   ASSERT_EQ(serials[0], serial);
   const json before = device_info(dir, serial);
 
-  auto [rc, out] = run_calibctl(dir,
-                                {"calibrate", "--socket", dir / "calibd.sock", serial, "--plan", "12", "--model", "m9",
-                                 "--method", "autocal", "--rig", "unix:" + (dir / "rig.sock"), "--write", "--yes",
-                                 "--json"},
-                                180, "calibrate.out");
+  auto [rc, out] =
+      run_calibctl(dir,
+                   {"calibrate", "--socket", dir / "calibd.sock", serial, "--plan", "12", "--model", "m9", "--method",
+                    "autocal", "--rig", "unix:" + (dir / "rig.sock"), "--write", "--yes", "--json"},
+                   180, "calibrate.out");
   ASSERT_EQ(rc, 0) << out << calibd->output();
   const json r = json::parse(out.substr(out.find('{')));
   ASSERT_EQ(r["devices"].size(), 1U);
@@ -204,8 +205,8 @@ TEST(DaemonSim, KillNineMidSessionResumesWithCompletedPoses) {
   auto serials = wait_devices(dir, 1);
   ASSERT_EQ(serials.size(), 1U);
   Varlink ctl(dir / "calibd.sock");
-  auto started = ctl.call("io.calibd.StartSession",
-                          {{"devices", serials}, {"plan", "12"}, {"model", "m9"}, {"collect_s", 1.0}});
+  auto started =
+      ctl.call("io.calibd.StartSession", {{"devices", serials}, {"plan", "12"}, {"model", "m9"}, {"collect_s", 1.0}});
   ASSERT_TRUE(started.contains("parameters")) << started.dump();
   InTestDriver drv(dir, started["parameters"]["session"].get<std::string>());
   ASSERT_TRUE(drv.connect_rig());
@@ -243,8 +244,8 @@ TEST(DaemonSim, UnplugPausesAndReplugResumes) {
   auto serials = wait_devices(dir, 1);
   ASSERT_EQ(serials.size(), 1U);
   Varlink ctl(dir / "calibd.sock");
-  auto started = ctl.call("io.calibd.StartSession",
-                          {{"devices", serials}, {"plan", "12"}, {"model", "m9"}, {"collect_s", 1.0}});
+  auto started =
+      ctl.call("io.calibd.StartSession", {{"devices", serials}, {"plan", "12"}, {"model", "m9"}, {"collect_s", 1.0}});
   ASSERT_TRUE(started.contains("parameters")) << started.dump();
   InTestDriver drv(dir, started["parameters"]["session"].get<std::string>());
   ASSERT_TRUE(drv.connect_rig());
@@ -293,10 +294,9 @@ TEST(DaemonSim, WriteFromSolveJsonVerifiesAndExportWorks) {
     f << d["result"].dump();
   }
   // calibctl write --from: stage/commit/confirm, then the verification pose in place.
-  auto [wrc, wout] = run_calibctl(dir,
-                                  {"write", "--socket", dir / "calibd.sock", serial, "--from", dir / "solve.json",
-                                   "--yes", "--json"},
-                                  60, "write.out");
+  auto [wrc, wout] = run_calibctl(
+      dir, {"write", "--socket", dir / "calibd.sock", serial, "--from", dir / "solve.json", "--yes", "--json"}, 60,
+      "write.out");
   ASSERT_EQ(wrc, 0) << wout << calibd->output();
   const json w = json::parse(wout.substr(wout.find('{')));
   EXPECT_EQ(w["generation"], 1);

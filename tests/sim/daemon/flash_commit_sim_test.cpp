@@ -18,8 +18,8 @@ namespace {
 
 std::unique_ptr<Process> start_mock(const TempDir& dir, const std::string& flash, std::vector<std::string> extra,
                                     const std::string& log) {
-  std::vector<std::string> args = {Binaries{}.mock, "--pty",   dir / "imu",      "--rig",       dir / "rig.sock",
-                                   "--seed",        "7",       "--flash",        dir / flash,   "--truth-out",
+  std::vector<std::string> args = {Binaries{}.mock,   "--pty", dir / "imu", "--rig",     dir / "rig.sock",
+                                   "--seed",          "7",     "--flash",   dir / flash, "--truth-out",
                                    dir / "truth.json"};
   args.insert(args.end(), extra.begin(), extra.end());
   auto p = std::make_unique<Process>(args, dir / log);
@@ -42,8 +42,9 @@ std::string write_solve_file(const TempDir& dir, double scale, const std::string
   for (auto& row : m) {
     for (auto& v : row) v = v.get<double>() * scale;
   }
-  const json solve = {{"model", "m9"},  {"method", "autocal"}, {"matrix", m},         {"bias", truth["bias"]},
-                      {"g_mps2", 9.80665}, {"accepted", true},  {"rms_norm_error_after", 5e-4}};
+  const json solve = {
+      {"model", "m9"},    {"method", "autocal"},         {"matrix", m}, {"bias", truth["bias"]}, {"g_mps2", 9.80665},
+      {"accepted", true}, {"rms_norm_error_after", 5e-4}};
   std::ofstream(dir / name) << solve.dump();
   return dir / name;
 }
@@ -90,7 +91,7 @@ std::pair<int, std::string> calibctl_write(const TempDir& dir, const std::string
 }
 
 struct Step {
-  std::string name;              // audit step
+  std::string name;               // audit step
   std::vector<std::string> mock;  // mock_device fault options
   double scale = 1.0;             // matrix scale of the written calibration
   bool restores = false;          // the record was committed and must be removed again
@@ -184,10 +185,11 @@ TEST(FlashCommitSim, CalibrateWriteWithAFailedVerificationKeepsThePreviousState)
   auto calibd = start_calibd(dir, {dir / "imu"});
   auto serials = wait_devices(dir, 1);
   ASSERT_EQ(serials.size(), 1U) << calibd->output();
-  auto [rc, out] = run_calibctl(dir,
-                                {"calibrate", "--socket", dir / "calibd.sock", serials[0], "--plan", "12", "--collect-s",
-                                 "0.5", "--rig", "unix:" + (dir / "rig.sock"), "--write", "--yes", "--json"},
-                                120, "calibrate.out");
+  auto [rc, out] =
+      run_calibctl(dir,
+                   {"calibrate", "--socket", dir / "calibd.sock", serials[0], "--plan", "12", "--collect-s", "0.5",
+                    "--rig", "unix:" + (dir / "rig.sock"), "--write", "--yes", "--json"},
+                   120, "calibrate.out");
   EXPECT_NE(rc, 0) << out;
   const json r = json::parse(out.substr(out.find('{')), nullptr, false);
   ASSERT_TRUE(r.is_object()) << out;

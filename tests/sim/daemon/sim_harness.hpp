@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Sim-test harness for calibd: a temp dir, child processes (the real mock_device, calibd and
 // calibctl binaries) with their output in files, a blocking varlink client and a rig client
 // over the Unix sockets the test creates. Everything is killed, reaped and removed on
@@ -187,7 +188,8 @@ class Rig {
   bool ok() const { return fd_ >= 0; }
   json request(const json& req) {
     std::string line = req.dump() + "\n";
-    if (::send(fd_, line.data(), line.size(), MSG_NOSIGNAL) != static_cast<ssize_t>(line.size())) return {{"ok", false}};
+    if (::send(fd_, line.data(), line.size(), MSG_NOSIGNAL) != static_cast<ssize_t>(line.size()))
+      return {{"ok", false}};
     auto reply = read_until(fd_, buf_, '\n', 5.0);
     return reply ? json::parse(*reply, nullptr, false) : json{{"ok", false}};
   }
@@ -218,8 +220,8 @@ inline std::pair<int, std::string> run_calibctl(const TempDir& dir, std::vector<
 // Starts calibd on dir/calibd.sock with dir/calibd.db and waits until its socket answers.
 inline std::unique_ptr<Process> start_calibd(const TempDir& dir, const std::vector<std::string>& device_specs,
                                              const std::string& log_name = "calibd.log") {
-  std::vector<std::string> args = {Binaries{}.calibd, "--socket", dir / "calibd.sock", "--db", dir / "calibd.db",
-                                   "--no-discover", "--log-level", "info"};
+  std::vector<std::string> args = {Binaries{}.calibd, "--socket",      dir / "calibd.sock", "--db",
+                                   dir / "calibd.db", "--no-discover", "--log-level",       "info"};
   for (const auto& s : device_specs) {
     args.push_back("--device");
     args.push_back(s);

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # Sim tests of calib_drivers against the real mock_device binary (label sim).
 if(TARGET mock_device)
   calib_add_gtest(drivers_sim_tests LABEL sim

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Starts the real mock_device binary as a child process for sim tests: a temp dir for its
 // pty links and files, waits for its "ready" line, and kills and reaps it on destruction.
 #pragma once
@@ -26,8 +27,13 @@ class MockProcess {
   explicit MockProcess(std::vector<std::string> extra) {
     std::string tmpl = (std::filesystem::temp_directory_path() / "calib-sim-drv-XXXXXX").string();
     dir_ = ::mkdtemp(tmpl.data());
-    std::vector<std::string> args = {CALIB_MOCK_DEVICE, "--pty", (dir_ / "imu").string(), "--seed", "1",
-                                     "--stats-out", (dir_ / "stats.json").string()};
+    std::vector<std::string> args = {CALIB_MOCK_DEVICE,
+                                     "--pty",
+                                     (dir_ / "imu").string(),
+                                     "--seed",
+                                     "1",
+                                     "--stats-out",
+                                     (dir_ / "stats.json").string()};
     args.insert(args.end(), extra.begin(), extra.end());
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // calibd-wire device against the real mock_device binary over ptys: probe identity (the
 // serial from INFO, not the tty name), streaming with contiguous sequence numbers, the
 // calibration write sequence (success, and the NAK path with --nak-writes), device gone when

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # Sim tests of the real mock_device binary over ptys and Unix sockets (label sim).
 add_library(calib_mock_sim_harness STATIC mock_harness.cpp)
 target_include_directories(calib_mock_sim_harness PUBLIC .)

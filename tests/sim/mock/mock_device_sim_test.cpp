@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Sim tests of the real mock_device binary: start-up time, device info and sample stream
 // over the pty (speaking only the wire spec), rig moves, garbage and hang-up robustness,
 // the calibration write path with calibrated output, fixture mode, and record/replay.
@@ -5,9 +6,9 @@
 
 #include <Eigen/Dense>
 #include <cmath>
-#include <set>
 #include <filesystem>
 #include <random>
+#include <set>
 #include <thread>
 
 #include "mock_harness.hpp"
@@ -50,8 +51,8 @@ void restart_stream(PtyClient& pty) {
 }
 
 std::unique_ptr<MockProcess> start(const TempDir& dir, std::vector<std::string> extra = {}) {
-  std::vector<std::string> args = {"--pty", dir / "imu0", "--rig", dir / "rig.sock", "--seed", "7",
-                                   "--truth-out", dir / "truth.json"};
+  std::vector<std::string> args = {"--pty",  dir / "imu0", "--rig",       dir / "rig.sock",
+                                   "--seed", "7",          "--truth-out", dir / "truth.json"};
   args.insert(args.end(), extra.begin(), extra.end());
   auto p = std::make_unique<MockProcess>(args);
   EXPECT_TRUE(p->wait_ready(5s));
@@ -61,7 +62,8 @@ std::unique_ptr<MockProcess> start(const TempDir& dir, std::vector<std::string> 
 TEST(MockDeviceSim, UpWithinOneSecondAndAnswersGetInfo) {
   TempDir dir;
   const auto t0 = std::chrono::steady_clock::now();
-  MockProcess proc({"--pty", dir / "imu0", "--rig", dir / "rig.sock", "--seed", "7", "--truth-out", dir / "truth.json"});
+  MockProcess proc(
+      {"--pty", dir / "imu0", "--rig", dir / "rig.sock", "--seed", "7", "--truth-out", dir / "truth.json"});
   bool up = false;
   while (std::chrono::steady_clock::now() - t0 < 1s) {
     if (std::filesystem::exists(dir / "imu0") && std::filesystem::exists(dir / "rig.sock") &&
@@ -389,8 +391,8 @@ TEST(MockDeviceSim, PowerCutAtEveryFlashOpOfTheRealBinary) {
 
 TEST(MockDeviceSim, FixtureModeGivesEachDeviceItsOwnTruthPtyAndMounting) {
   TempDir dir;
-  MockProcess proc({"--fixture", "3", "--pty", dir / "imu", "--rig", dir / "rig.sock", "--seed", "11",
-                    "--truth-out", dir / "truth.json", "--flash", dir / "flash"});
+  MockProcess proc({"--fixture", "3", "--pty", dir / "imu", "--rig", dir / "rig.sock", "--seed", "11", "--truth-out",
+                    dir / "truth.json", "--flash", dir / "flash"});
   ASSERT_TRUE(proc.wait_ready(5s));
   const auto truth = read_json(dir.path() / "truth.json");
   ASSERT_TRUE(truth.is_array());
@@ -444,8 +446,8 @@ TEST(MockDeviceSim, RecordedSessionReplaysToANewHost) {
 
 TEST(MockDeviceSim, GyroAndTemperatureChannelsAtEightKilohertz) {
   TempDir dir;
-  auto proc = start(dir, {"--rate", "8000", "--gyro", "--temperature", "--temp-start-c", "30",
-                          "--temp-drift-c-per-min", "60"});
+  auto proc =
+      start(dir, {"--rate", "8000", "--gyro", "--temperature", "--temp-start-c", "30", "--temp-drift-c-per-min", "60"});
   PtyClient pty(dir / "imu0");
   auto info = proto::parse_info(pty.request(MsgType::kGetInfo)->payload);
   ASSERT_TRUE(info);

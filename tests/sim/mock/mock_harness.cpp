@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Sim test harness implementation (see mock_harness.hpp).
 #include "mock_harness.hpp"
 
@@ -30,7 +31,9 @@ TempDir::~TempDir() {
   std::filesystem::remove_all(path_, ec);
 }
 
-std::filesystem::path mock_binary() { return std::filesystem::path(CALIB_BINARY_DIR) / "mock_device" / "mock_device"; }
+std::filesystem::path mock_binary() {
+  return std::filesystem::path(CALIB_BINARY_DIR) / "mock_device" / "mock_device";
+}
 
 MockProcess::MockProcess(std::vector<std::string> args) {
   int pipefd[2];
@@ -101,7 +104,9 @@ PtyClient::PtyClient(const std::string& path) {
   ::tcsetattr(fd_, TCSANOW, &tio);
 }
 
-PtyClient::~PtyClient() { close_port(); }
+PtyClient::~PtyClient() {
+  close_port();
+}
 
 void PtyClient::close_port() {
   if (fd_ >= 0) ::close(fd_);
@@ -158,7 +163,8 @@ std::optional<Frame> PtyClient::request(proto::MsgType type, std::span<const std
                                         std::chrono::milliseconds timeout) {
   const std::uint16_t seq = seq_++;
   send(type, seq, payload);
-  return recv(timeout, [&](const Frame& f) { return f.header.type != proto::MsgType::kSamples && f.header.seq == seq; });
+  return recv(timeout,
+              [&](const Frame& f) { return f.header.type != proto::MsgType::kSamples && f.header.seq == seq; });
 }
 
 std::vector<proto::Sample> PtyClient::collect_samples(std::size_t count, std::chrono::milliseconds timeout,

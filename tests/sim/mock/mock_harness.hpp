@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Test harness for sim tests against the real mock_device binary: a private temp dir,
 // a child process (started with arguments, "ready" awaited on its stdout, SIGTERM on
 // destruction), and a raw-mode pty client speaking only the wire protocol.
@@ -9,11 +10,10 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "calib/proto/wire.hpp"
 

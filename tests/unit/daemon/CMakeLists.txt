@@ -18,11 +18,10 @@ calib_add_gtest(control_unit_test LABEL unit
     control_event_loop_test.cpp
     control_varlink_client_test.cpp
     control_calibctl_ui_test.cpp
-    ${PROJECT_SOURCE_DIR}/tools/calibctl/varlink_client.cpp
     ${PROJECT_SOURCE_DIR}/tools/calibctl/daemon_rig.cpp
     ${PROJECT_SOURCE_DIR}/tools/calibctl/ui_args.cpp
     ${PROJECT_SOURCE_DIR}/tools/calibctl/ui_events.cpp
     ${PROJECT_SOURCE_DIR}/tools/calibctl/ui_render.cpp
-  LIBS calib_control fmt::fmt
+  LIBS calib_control calib_client fmt::fmt
   TIMEOUT 60)
 target_include_directories(control_unit_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/calibctl)

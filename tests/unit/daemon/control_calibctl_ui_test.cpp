@@ -1,8 +1,9 @@
+// SPDX-License-Identifier: MIT
 // Unit tests of calibctl's pure UI pieces: pose picture, progress bar, outcome table,
 // --plan / --rig parsing, the write-consent rule, and the event printer's plain mode.
-#include <cstdio>
-
 #include <gtest/gtest.h>
+
+#include <cstdio>
 
 #include "daemon_rig.hpp"
 #include "ui_args.hpp"
@@ -38,12 +39,21 @@ TEST(ProgressBar, ClampsAndFills) {
 }
 
 TEST(OutcomeTable, ShowsParametersWithSigmaVerdictAndError) {
-  json o{{"id", "d1"}, {"serial", "S1"}, {"written", false}, {"verified", false}, {"generation", nullptr},
+  json o{{"id", "d1"},
+         {"serial", "S1"},
+         {"written", false},
+         {"verified", false},
+         {"generation", nullptr},
          {"error", "flash write failed at commit"},
-         {"result", {{"model", "m9"}, {"method", "mle"}, {"matrix", {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}},
-                     {"matrix_std", {{0.01, 0, 0}, {0, 0.01, 0}, {0, 0, 0.01}}}, {"bias", {1, 2, 3}},
-                     {"bias_std", {0.5, 0.5, 0.5}}, {"accepted", false},
-                     {"reasons", {{{"code", "residual_rms_high"}, {"detail", "0.02 > 0.01"}}}}}}};
+         {"result",
+          {{"model", "m9"},
+           {"method", "mle"},
+           {"matrix", {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}},
+           {"matrix_std", {{0.01, 0, 0}, {0, 0.01, 0}, {0, 0, 0.01}}},
+           {"bias", {1, 2, 3}},
+           {"bias_std", {0.5, 0.5, 0.5}},
+           {"accepted", false},
+           {"reasons", {{{"code", "residual_rms_high"}, {"detail", "0.02 > 0.01"}}}}}}};
   const std::string t = render_outcome(o);
   EXPECT_NE(t.find("± 1.0e-02"), std::string::npos) << t;
   EXPECT_NE(t.find("REJECTED"), std::string::npos);
@@ -80,8 +90,14 @@ TEST(RigSpec, OnlyUnixPaths) {
 
 TEST(WriteConsent, YesTtyAndNoTty) {
   int asked = 0;
-  auto ask = [&](const std::string&) { ++asked; return std::string("y\n"); };
-  auto no = [&](const std::string&) { ++asked; return std::string(""); };
+  auto ask = [&](const std::string&) {
+    ++asked;
+    return std::string("y\n");
+  };
+  auto no = [&](const std::string&) {
+    ++asked;
+    return std::string("");
+  };
   EXPECT_EQ(confirm_write(true, false, "q", ask), WriteConsent::kGranted);
   EXPECT_EQ(confirm_write(false, false, "q", ask), WriteConsent::kNoTty);
   EXPECT_EQ(asked, 0);
@@ -103,14 +119,21 @@ TEST(EventPrinter, PlainModeRateLimitsProgressAndExplainsRetries) {
   ASSERT_NE(mem, nullptr);
   {
     EventPrinter p(mem, /*tty=*/false);
-    json prompt{{"pose_index", 0}, {"pose_count", 6}, {"target_gravity", {0, 0, 1}}, {"label", "+Z up"},
-                {"pending", {0, 1, 2, 3, 4, 5}}, {"stillness", 0.0}, {"progress", 0.0}};
+    json prompt{{"pose_index", 0},
+                {"pose_count", 6},
+                {"target_gravity", {0, 0, 1}},
+                {"label", "+Z up"},
+                {"pending", {0, 1, 2, 3, 4, 5}},
+                {"stillness", 0.0},
+                {"progress", 0.0}};
     p.on_event({{"type", "prompt"}, {"state", "waiting_still"}, {"prompt", prompt}});
     for (int i = 1; i <= 100; ++i) {
       prompt["stillness"] = i / 100.0;
       p.on_event({{"type", "progress"}, {"state", "waiting_still"}, {"prompt", prompt}});
     }
-    p.on_event({{"type", "retry"}, {"state", "collecting"}, {"retry", {{"reason", "moved_during_collection"}, {"detail", "d"}}}});
+    p.on_event({{"type", "retry"},
+                {"state", "collecting"},
+                {"retry", {{"reason", "moved_during_collection"}, {"detail", "d"}}}});
     p.on_event({{"type", "device_done"}, {"device", "d1"}, {"outcome", {{"id", "d1"}, {"error", nullptr}}}});
     EXPECT_EQ(p.outcomes().size(), 1u);
   }

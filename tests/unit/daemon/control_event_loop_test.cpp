@@ -1,6 +1,8 @@
+// SPDX-License-Identifier: MIT
 // Unit tests of calib::runtime::EventLoop: fd readiness, self-removal inside a callback,
 // timers (one-shot, repeating, cancel), cross-thread post ordering, signals, and that a
 // throwing callback does not stop the loop.
+#include <gtest/gtest.h>
 #include <sys/eventfd.h>
 #include <unistd.h>
 
@@ -8,8 +10,6 @@
 #include <csignal>
 #include <thread>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "calib/runtime/event_loop.hpp"
 
@@ -52,12 +52,15 @@ TEST(EventLoop, OneShotAndRepeatingTimersAndCancel) {
   loop.cancel_timer(*cancelled);
   ASSERT_TRUE(loop.add_timer(1ms, [&] { ++one_shot; }));
   TimerId rep = 0;
-  auto r = loop.add_timer(2ms, [&] {
-    if (++ticks == 5) {
-      loop.cancel_timer(rep);  // cancelling itself from inside its callback
-      (void)loop.add_timer(20ms, [&] { loop.stop(); });
-    }
-  }, /*repeat=*/true);
+  auto r = loop.add_timer(
+      2ms,
+      [&] {
+        if (++ticks == 5) {
+          loop.cancel_timer(rep);  // cancelling itself from inside its callback
+          (void)loop.add_timer(20ms, [&] { loop.stop(); });
+        }
+      },
+      /*repeat=*/true);
   ASSERT_TRUE(r);
   rep = *r;
   const auto t0 = std::chrono::steady_clock::now();
@@ -71,7 +74,10 @@ TEST(EventLoop, OneShotAndRepeatingTimersAndCancel) {
 TEST(EventLoop, ZeroDelayTimerStillFires) {
   EventLoop loop;
   bool fired = false;
-  ASSERT_TRUE(loop.add_timer(0ms, [&] { fired = true; loop.stop(); }));
+  ASSERT_TRUE(loop.add_timer(0ms, [&] {
+    fired = true;
+    loop.stop();
+  }));
   ASSERT_TRUE(loop.run());
   EXPECT_TRUE(fired);
 }
@@ -114,7 +120,10 @@ TEST(EventLoop, ThrowingCallbackIsContainedAndLoopContinues) {
   EventLoop loop;
   bool after = false;
   loop.post([] { throw std::runtime_error("boom"); });
-  loop.post([&] { after = true; loop.stop(); });
+  loop.post([&] {
+    after = true;
+    loop.stop();
+  });
   ASSERT_TRUE(loop.run());
   EXPECT_TRUE(after);
 }
@@ -124,7 +133,10 @@ TEST(EventLoop, StopBeforeRunReturnsAtOnceAndLoopIsReusable) {
   loop.stop();
   ASSERT_TRUE(loop.run());
   int n = 0;
-  loop.post([&] { ++n; loop.stop(); });
+  loop.post([&] {
+    ++n;
+    loop.stop();
+  });
   ASSERT_TRUE(loop.run());
   EXPECT_EQ(n, 1);
 }

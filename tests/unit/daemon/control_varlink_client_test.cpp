@@ -1,5 +1,7 @@
+// SPDX-License-Identifier: MIT
 // Unit tests of calibctl's VarlinkClient against a scripted fake daemon: replies split at
 // every byte or batched, error replies, "continues", timeouts, EOF, malformed replies.
+#include <gtest/gtest.h>
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <unistd.h>
@@ -9,9 +11,7 @@
 #include <functional>
 #include <thread>
 
-#include <gtest/gtest.h>
-
-#include "varlink_client.hpp"
+#include "calib/client/varlink_client.hpp"
 
 namespace calib::calibctl {
 namespace {
@@ -29,8 +29,7 @@ class FakeDaemon {
     sockaddr_un addr{};
     addr.sun_family = AF_UNIX;
     std::memcpy(addr.sun_path, path_.c_str(), path_.size() + 1);
-    if (::bind(listen_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0 ||
-        ::listen(listen_fd_, 4) != 0) {
+    if (::bind(listen_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0 || ::listen(listen_fd_, 4) != 0) {
       throw std::runtime_error("bind/listen failed");
     }
     thread_ = std::thread([this, script = std::move(script)] {
@@ -119,10 +118,10 @@ TEST(VarlinkClient, BatchedStreamRepliesAndErrorReply) {
 
 TEST(VarlinkClient, TimeoutEofAndMalformedAreErrors) {
   FakeDaemon daemon([](int fd) {
-    read_message(fd);                 // first call: no answer within the client's timeout
-    read_message(fd);                 // second call: a malformed reply
+    read_message(fd);  // first call: no answer within the client's timeout
+    read_message(fd);  // second call: a malformed reply
     write_all(fd, std::string_view("nope\0", 5));
-    read_message(fd);                 // third call: hang up
+    read_message(fd);  // third call: hang up
   });
   auto client = VarlinkClient::connect(daemon.path());
   ASSERT_TRUE(client);

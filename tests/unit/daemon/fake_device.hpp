@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Test-only fakes for the session tests: a drivers::Device with a simulated truth model and
 // flash (optionally refusing writes), an executor that runs jobs when the test says so, a
 // manual clock and an observer that records everything the session reports.
@@ -10,8 +11,8 @@
 #include <vector>
 
 #include "calib/drivers/device.hpp"
-#include "calibd_wire/record_mapping.hpp"
 #include "calib/session/session.hpp"
+#include "calibd_wire/record_mapping.hpp"
 #include "event_json.hpp"
 
 namespace calib::test {
@@ -204,9 +205,7 @@ struct Recorder final : session::SessionObserver {
 inline Eigen::Matrix3d truth_k(double skew = 1.0) {
   const double s = 9.80665 / 16384.0;
   Eigen::Matrix3d k;
-  k << s * 1.012, 0, 0,
-       s * 0.004 * skew, s * 0.991, 0,
-       -s * 0.003 * skew, s * 0.002 * skew, s * 1.007;
+  k << s * 1.012, 0, 0, s * 0.004 * skew, s * 0.991, 0, -s * 0.003 * skew, s * 0.002 * skew, s * 1.007;
   return k;
 }
 

@@ -194,9 +194,10 @@ TEST(FlashCommit, FreshDeviceReturnsToTheEmptyState) {
 
 TEST(FlashCommit, EveryStepFailureLeavesThePreviousState) {
   using Fail = ScriptedTarget::Fail;
-  const std::pair<Fail, CommitStep> cases[] = {{Fail::kRead, CommitStep::kRead},       {Fail::kStage, CommitStep::kStage},
-                                               {Fail::kReadback, CommitStep::kReadback}, {Fail::kCommit, CommitStep::kCommit},
-                                               {Fail::kConfirm, CommitStep::kConfirm},   {Fail::kOutput, CommitStep::kOutput}};
+  const std::pair<Fail, CommitStep> cases[] = {
+      {Fail::kRead, CommitStep::kRead},         {Fail::kStage, CommitStep::kStage},
+      {Fail::kReadback, CommitStep::kReadback}, {Fail::kCommit, CommitStep::kCommit},
+      {Fail::kConfirm, CommitStep::kConfirm},   {Fail::kOutput, CommitStep::kOutput}};
   for (const bool fresh : {false, true}) {
     for (const auto& [fail_at, step] : cases) {
       FlowRun run;

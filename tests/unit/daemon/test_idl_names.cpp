@@ -58,8 +58,8 @@ TEST(IdlNames, ErrorConstantsAreExactlyTheInterfaceErrors) {
   std::set<std::string> generated(calib::service::idl_errors::kAll.begin(), calib::service::idl_errors::kAll.end());
   EXPECT_EQ(generated, declared);
   EXPECT_GE(declared.size(), 10U);
-  for (const char* name : {calib::control::kErrPermissionDenied, calib::control::kErrMessageTooLarge,
-                           calib::control::kErrProtocolError}) {
+  for (const char* name :
+       {calib::control::kErrPermissionDenied, calib::control::kErrMessageTooLarge, calib::control::kErrProtocolError}) {
     EXPECT_TRUE(declared.contains(name)) << name;
   }
 }

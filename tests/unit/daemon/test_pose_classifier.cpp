@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Pose classifier: accepts pending poses within tolerance, refuses done and off-plan ones.
 #include <gtest/gtest.h>
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Pose plans: sizes, unit directions, distinctness, labels, custom plans.
 #include <gtest/gtest.h>
 

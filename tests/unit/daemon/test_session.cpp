@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The session FSM end to end against fake devices and the real solver: any pose order,
 // refusals, motion restarts, multi-device outcomes with a failing write, unplug/resume,
 // restore after restart, verification failure with restore, abort.
@@ -28,9 +29,7 @@ struct Rig {
     SessionDeps d;
     d.executor = &exec;
     d.observer = &rec;
-    d.solve = [](std::span<const solver::PoseWindow> p, const solver::SolveOptions& o) {
-      return solver::solve(p, o);
-    };
+    d.solve = [](std::span<const solver::PoseWindow> p, const solver::SolveOptions& o) { return solver::solve(p, o); };
     d.now_s = [this] { return clock_s; };
     return d;
   }

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Still detector: learns the noise, flags motion, merges block statistics exactly.
 #include <gtest/gtest.h>
 

@@ -1,8 +1,9 @@
+// SPDX-License-Identifier: MIT
 // Store: every table round-trips, and the data survives closing and reopening the file.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
-#include <unistd.h>
 
 #include "calib/store/store.hpp"
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # Unit tests of calib_drivers: transports, ring, families, discovery (label unit).
 # test_family/ is a test-only device family (see drivers/_template/README.md).
 calib_add_gtest(drivers_unit_tests LABEL unit

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Device specs, the registry table, port scans over fake /dev and /sys trees, the serial
 // de-duplication tracker, and hotplug end to end: in-test wire peers on ptys appear and
 // disappear as symlinks in a temp dir; a second device with the same serial is ignored and a
@@ -55,9 +56,8 @@ TEST(DeviceSpec, ParsesEveryForm) {
 }
 
 TEST(DeviceSpec, RejectsMalformed) {
-  for (const char* bad :
-       {"", "ttyACM0", "usb:", "usb:12345:1", "usb:zz:1", "usb:1209",
-        "usb:1209:1:", "hid:", "text:", "/dev/x?baud", "/dev/x?bogus=1", "/dev/x?baud=1&baud=2"}) {
+  for (const char* bad : {"", "ttyACM0", "usb:", "usb:12345:1", "usb:zz:1", "usb:1209",
+                          "usb:1209:1:", "hid:", "text:", "/dev/x?baud", "/dev/x?bogus=1", "/dev/x?baud=1&baud=2"}) {
     auto r = parse_device_spec(bad);
     EXPECT_FALSE(r) << bad;
     if (!r) {
@@ -67,8 +67,8 @@ TEST(DeviceSpec, RejectsMalformed) {
 }
 
 TEST(DeviceSpec, FormatRoundTrips) {
-  for (const char* s : {"/dev/ttyACM0", "usb:1209:ca1b:SN-12", "hid:/dev/hidraw0",
-                        "text:/tmp/x?serial=S&units=g", "./rel/imu?baud=9600"}) {
+  for (const char* s : {"/dev/ttyACM0", "usb:1209:ca1b:SN-12", "hid:/dev/hidraw0", "text:/tmp/x?serial=S&units=g",
+                        "./rel/imu?baud=9600"}) {
     auto a = parse_device_spec(s);
     ASSERT_TRUE(a) << s;
     auto b = parse_device_spec(format_device_spec(*a));
@@ -106,8 +106,7 @@ TEST(Registry, OpensWireDeviceOnPtyAndTextFromFile) {
   testing::TempDir dir;
   const fs::path rec = dir.path / "rec.txt";
   std::ofstream(rec) << "# t,ax,ay,az\n0.0,0,0,9.80665\n0.01,0,0,9.80665\n";
-  auto text =
-      open_device(*parse_device_spec("text:" + rec.string() + "?units=mps2&serial=REC-1&rate=100"));
+  auto text = open_device(*parse_device_spec("text:" + rec.string() + "?units=mps2&serial=REC-1&rate=100"));
   ASSERT_TRUE(text) << text.error().message;
   EXPECT_EQ((*text)->identity().serial, "REC-1");
   EXPECT_EQ((*text)->capabilities().rate_hz, 100U);
@@ -122,13 +121,10 @@ TEST(PortScan, FakeDevAndSysTrees) {
   fs::create_directories(roots.dev / "serial" / "by-id");
   fs::create_directories(roots.sys / "class" / "tty" / "ttyACM0" / "device");
   fs::create_directories(roots.sys / "class" / "tty" / "ttyUSB0" / "device");
-  fs::create_directories(roots.sys / "class" / "tty" / "tty5");  // virtual console: no device link
-  fs::create_directories(roots.sys / "class" / "tty" / "ttyS0" /
-                         "device");  // on-board UART: spec only
-  for (const char* n : {"ttyACM0", "ttyUSB0", "ttyS0", "tty5", "hidraw0", "null"})
-    std::ofstream(roots.dev / n) << "";
-  fs::create_symlink("../../ttyUSB0", roots.dev / "serial" / "by-id" /
-                                          "usb-FTDI_FT232R_USB_UART_A10KZP3X-if00-port0");
+  fs::create_directories(roots.sys / "class" / "tty" / "tty5");              // virtual console: no device link
+  fs::create_directories(roots.sys / "class" / "tty" / "ttyS0" / "device");  // on-board UART: spec only
+  for (const char* n : {"ttyACM0", "ttyUSB0", "ttyS0", "tty5", "hidraw0", "null"}) std::ofstream(roots.dev / n) << "";
+  fs::create_symlink("../../ttyUSB0", roots.dev / "serial" / "by-id" / "usb-FTDI_FT232R_USB_UART_A10KZP3X-if00-port0");
   fs::create_symlink("../../gone", roots.dev / "serial" / "by-id" / "usb-dangling_X_Y-if00");
 
   auto ports = enumerate_serial_ports(roots);
@@ -139,9 +135,8 @@ TEST(PortScan, FakeDevAndSysTrees) {
   auto hid = enumerate_hidraw(roots);
   ASSERT_EQ(hid.size(), 1U);
   EXPECT_EQ(hid[0].spec, "hid:" + (roots.dev / "hidraw0").string());
-  EXPECT_EQ(
-      detail::serial_from_by_id("usb-Arduino__www.arduino.cc__0043_85736323838351F0E1C2-if00"),
-      "85736323838351F0E1C2");
+  EXPECT_EQ(detail::serial_from_by_id("usb-Arduino__www.arduino.cc__0043_85736323838351F0E1C2-if00"),
+            "85736323838351F0E1C2");
   EXPECT_TRUE(enumerate_serial_ports({root.path / "nope", root.path / "nope"}).empty());
 }
 

@@ -33,16 +33,14 @@ TEST(ExclusivePort, SecondOpenOfOnePtyIsRefusedByName) {
 
 TEST(ExclusivePort, AnotherProgramsLockIsHonouredAndOpenDeviceNamesTheSpec) {
   testing::Pty pty;
-  const int other =
-      ::open(pty.slave_path.c_str(), O_RDWR | O_NOCTTY | O_CLOEXEC);  // e.g. another daemon
+  const int other = ::open(pty.slave_path.c_str(), O_RDWR | O_NOCTTY | O_CLOEXEC);  // e.g. another daemon
   ASSERT_GE(other, 0);
   ASSERT_EQ(::flock(other, LOCK_EX | LOCK_NB), 0);
   auto dev = open_device(*parse_device_spec(pty.slave_path));
   ASSERT_FALSE(dev);
   EXPECT_EQ(dev.error().code, ErrorCode::kBusy);
   EXPECT_EQ(dev.error().message.rfind(pty.slave_path, 0), 0U) << dev.error().message;
-  EXPECT_NE(dev.error().message.find("port already in use"), std::string::npos)
-      << dev.error().message;
+  EXPECT_NE(dev.error().message.find("port already in use"), std::string::npos) << dev.error().message;
   ::close(other);
 }
 

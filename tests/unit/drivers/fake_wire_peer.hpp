@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // A minimal in-test device speaking the calibd wire protocol on one end of a socketpair or
 // pty master, so calibd-wire device logic is unit-tested without the mock_device binary.
 // It answers GET_INFO (after optional garbage), stream start/stop (emitting sample batches
@@ -25,12 +26,12 @@ class FakeWirePeer {
   struct Options {
     std::string serial = "FAKE-0001";
     bool garbage_first = true;
-    bool silent = false;            // never answers (probe timeout)
-    bool nak_writes = false;        // CAL_STAGE → NAK kWriteRefused
-    bool corrupt_staged = false;    // CAL_READ_STAGED returns a different bias
-    std::uint32_t skip_every = 0;   // drop one sample seq every N samples (gap injection)
-    bool ignore_first_get_info = false;   // first GET_INFO unanswered: host must retransmit
-    bool lose_first_commit_reply = false; // first CAL_COMMIT executed but its reply lost
+    bool silent = false;                   // never answers (probe timeout)
+    bool nak_writes = false;               // CAL_STAGE → NAK kWriteRefused
+    bool corrupt_staged = false;           // CAL_READ_STAGED returns a different bias
+    std::uint32_t skip_every = 0;          // drop one sample seq every N samples (gap injection)
+    bool ignore_first_get_info = false;    // first GET_INFO unanswered: host must retransmit
+    bool lose_first_commit_reply = false;  // first CAL_COMMIT executed but its reply lost
     std::uint8_t samples_per_batch = 10;
     int batch_interval_us = 1000;
   };
@@ -121,10 +122,18 @@ class FakeWirePeer {
         send(MsgType::kInfo, f.header.seq, std::span(p.data(), n));
         return;
       }
-      case MsgType::kStreamStart: streaming_ = true; ack(f); return;
-      case MsgType::kStreamStop: streaming_ = false; ack(f); return;
+      case MsgType::kStreamStart:
+        streaming_ = true;
+        ack(f);
+        return;
+      case MsgType::kStreamStop:
+        streaming_ = false;
+        ack(f);
+        return;
       case MsgType::kSetRate:
-      case MsgType::kSetOutputMode: ack(f); return;
+      case MsgType::kSetOutputMode:
+        ack(f);
+        return;
       case MsgType::kCalRead: {
         proto::CalInfo info;
         info.has_record = active_.generation != 0;
@@ -170,7 +179,9 @@ class FakeWirePeer {
         cal_info(f.header.seq, info);
         return;
       }
-      default: nak(f, proto::NakCode::kUnknownType); return;
+      default:
+        nak(f, proto::NakCode::kUnknownType);
+        return;
     }
   }
 

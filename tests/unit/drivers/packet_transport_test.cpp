@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // USB and HID paths through their framing layer with in-memory links (this machine has no
 // USB bus and no hidraw devices): PacketTransport buffering and gone reporting, HID report
 // packing/unpacking and malformed reports, calibd-wire over HID end to end, libusb error
@@ -254,7 +255,7 @@ TEST(UsbTransport, BoundedBufferDropsAndDelimits) {
   ASSERT_TRUE(t->open());
   std::this_thread::sleep_for(std::chrono::milliseconds(50));
   auto got = read_all(*t, 71);
-  ASSERT_EQ(got.size(), 71U);       // 60 kept, second chunk dropped for a 0x00, 10 kept
+  ASSERT_EQ(got.size(), 71U);  // 60 kept, second chunk dropped for a 0x00, 10 kept
   EXPECT_EQ(got[60], 0x00);
 }
 
@@ -274,7 +275,7 @@ TEST(UsbTransport, EnumerationReturnsCleanly) {
     EXPECT_EQ(list.error().code, ErrorCode::kUnsupported) << list.error().message;
     return;
   }
-  struct stat st{};
+  struct stat st {};
   if (::stat("/dev/bus/usb", &st) != 0) {
     EXPECT_TRUE(list->empty());
   }
@@ -294,7 +295,7 @@ TEST(HidTransport, EnumerationReturnsCleanlyAndMissingNodeIsNotFound) {
   ASSERT_TRUE(list) << list.error().message;
   bool any_hidraw = false;
   for (int i = 0; i < 16; ++i) {
-    struct stat st{};
+    struct stat st {};
     any_hidraw = any_hidraw || ::stat(("/dev/hidraw" + std::to_string(i)).c_str(), &st) == 0;
   }
   if (!any_hidraw) {

@@ -64,8 +64,7 @@ int chain_bound_ms() {
 }
 
 int elapsed_ms(Clock::time_point t0) {
-  return static_cast<int>(
-      std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - t0).count());
+  return static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - t0).count());
 }
 
 TEST(ProbeChain, TextStreamIsIdentifiedByListeningWithoutAWrite) {
@@ -99,8 +98,7 @@ TEST(ProbeChain, SilentAndGarbagePortsAreUnidentifiedInBoundedTime) {
   for (const bool garbage : {false, true}) {
     testing::Pty pty;
     std::unique_ptr<Talker> noise;
-    if (garbage)
-      noise = std::make_unique<Talker>(pty.master, std::string("\x7f\x13\xa5junk\x01\x02", 9), 5);
+    if (garbage) noise = std::make_unique<Talker>(pty.master, std::string("\x7f\x13\xa5junk\x01\x02", 9), 5);
     auto t = make_serial_transport(pty.slave_path);
     ASSERT_TRUE(t->open());
     const auto t0 = Clock::now();
@@ -134,8 +132,7 @@ TEST(ProbeChain, FamilyAutoRunsTheChainForANamedSpec) {
   auto none = open_device(*parse_device_spec(silent.slave_path + "?family=auto"));
   ASSERT_FALSE(none);
   EXPECT_EQ(none.error().code, ErrorCode::kNotFound);
-  EXPECT_NE(none.error().message.find("unidentified device"), std::string::npos)
-      << none.error().message;
+  EXPECT_NE(none.error().message.find("unidentified device"), std::string::npos) << none.error().message;
 }
 
 TEST(ProbeChain, ClaimedFamiliesGoFirstListenersBeforeQueries) {
@@ -145,8 +142,7 @@ TEST(ProbeChain, ClaimedFamiliesGoFirstListenersBeforeQueries) {
   auto q = [](std::span<std::uint8_t>) -> std::size_t { return 0; };
   const ProbeSpec query{.query = q, .reply_match = yes, .query_ms = 10};
   const ProbeSpec listen{.listen_match = yes, .listen_ms = 10};
-  const ProbeSpec both{
-      .listen_match = yes, .listen_ms = 10, .query = q, .reply_match = yes, .query_ms = 10};
+  const ProbeSpec both{.listen_match = yes, .listen_ms = 10, .query = q, .reply_match = yes, .query_ms = 10};
   FamilyDescriptor q1{.name = "q1", .probe = query};
   FamilyDescriptor q2{.name = "q2", .usb_ids = ids, .probe = query};
   FamilyDescriptor l1{.name = "l1", .probe = listen};

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // SpscRing and SeqTracker: capacity, overrun counting, wrap-around, and a 2-thread stress
 // test that checks order and completeness (run it under CALIB_SANITIZE=thread for TSan).
 #include <gtest/gtest.h>
@@ -106,7 +107,7 @@ TEST(SeqTracker, BackwardJumpIsResyncAndRepeatIsDuplicate) {
   t.observe(1001);
   t.observe(1001);  // duplicate
   EXPECT_EQ(t.duplicates(), 1U);
-  t.observe(5);     // device restarted its counter
+  t.observe(5);  // device restarted its counter
   EXPECT_EQ(t.resyncs(), 1U);
   t.observe(6);
   EXPECT_EQ(t.gaps(), 0U);

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Helpers shared by the driver unit tests: pty pairs, temp dirs, fd counting.
 #pragma once
 

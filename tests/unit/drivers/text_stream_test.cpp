@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // text-stream family: the pure line parser (separators, units, comments, junk) and the
 // device over a socketpair (probe, streaming with host sequence numbers, rejected lines,
 // unsupported calibration write, EOF → gone).
@@ -15,8 +16,8 @@ namespace calib::drivers {
 namespace {
 
 TEST(TextParser, AcceptsEverySeparator) {
-  for (const char* line : {"0.1,0.2,1.0", "0.1 0.2 1.0", "0.1\t0.2\t1.0", "0.1;0.2;1.0",
-                           "  0.1 ,  0.2 ,1.0 \r", "+0.1,0.2,1e0"}) {
+  for (const char* line :
+       {"0.1,0.2,1.0", "0.1 0.2 1.0", "0.1\t0.2\t1.0", "0.1;0.2;1.0", "  0.1 ,  0.2 ,1.0 \r", "+0.1,0.2,1e0"}) {
     auto r = parse_text_line(line);
     ASSERT_TRUE(r) << line;
     EXPECT_FALSE(r->t);
@@ -85,9 +86,7 @@ struct TextRig {
   ~TextRig() {
     if (peer >= 0) ::close(peer);
   }
-  void send(const std::string& s) const {
-    [[maybe_unused]] auto w = ::write(peer, s.data(), s.size());
-  }
+  void send(const std::string& s) const { [[maybe_unused]] auto w = ::write(peer, s.data(), s.size()); }
 };
 
 TextStreamOptions opts() {

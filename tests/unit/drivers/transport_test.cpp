@@ -1,5 +1,8 @@
+// SPDX-License-Identifier: MIT
 // Serial and fd transports against real ptys and socketpairs: raw mode, partial reads,
 // write deadlines, hang-up reported as kDeviceGone, and no fd leak over 1000 open/close cycles.
+#include "calib/drivers/transport.hpp"
+
 #include <gtest/gtest.h>
 #include <poll.h>
 #include <sys/socket.h>
@@ -9,7 +12,6 @@
 #include <cstring>
 #include <vector>
 
-#include "calib/drivers/transport.hpp"
 #include "test_util.hpp"
 
 namespace calib::drivers {
@@ -93,7 +95,10 @@ TEST(SerialTransport, MissingPathIsNotFound) {
 TEST(SerialTransport, NonTtyIsRejected) {
   testing::TempDir dir;
   const auto file = dir.path / "plain";
-  { FILE* f = std::fopen(file.c_str(), "w"); std::fclose(f); }
+  {
+    FILE* f = std::fopen(file.c_str(), "w");
+    std::fclose(f);
+  }
   auto t = make_serial_transport(file.string());
   auto r = t->open();
   ASSERT_FALSE(r);

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // calibd-wire device against an in-test protocol peer over a socketpair: probe identity
 // through garbage, streaming with contiguous seq, gap counting, ring overruns, the
 // calibration write sequence (success, NAK, read-back mismatch), probe timeout and device gone.
@@ -32,8 +33,7 @@ struct Rig {
   }
 };
 
-std::uint64_t drain_until(SampleRing& ring, std::uint64_t want, std::vector<Sample>& out,
-                          int timeout_ms) {
+std::uint64_t drain_until(SampleRing& ring, std::uint64_t want, std::vector<Sample>& out, int timeout_ms) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
   std::array<Sample, 256> buf{};
   while (out.size() < want && std::chrono::steady_clock::now() < deadline) {
@@ -47,8 +47,7 @@ std::uint64_t drain_until(SampleRing& ring, std::uint64_t want, std::vector<Samp
 cal_record sample_record() {
   cal_record r{};
   r.model_id = CAL_MODEL_M9;
-  for (int i = 0; i < 9; ++i)
-    r.matrix[i] = (i % 4 == 0) ? 0.0047F : 0.00001F * static_cast<float>(i);
+  for (int i = 0; i < 9; ++i) r.matrix[i] = (i % 4 == 0) ? 0.0047F : 0.00001F * static_cast<float>(i);
   r.bias[0] = 12.5F;
   r.bias[1] = -3.25F;
   r.bias[2] = 40.0F;
@@ -274,9 +273,7 @@ struct ScriptedCal final : wire::CalRequests {
     staged = r;
     return {};
   }
-  Result<proto::CalInfo> cal_read_staged() override {
-    return proto::CalInfo{0, staged.generation, true, staged};
-  }
+  Result<proto::CalInfo> cal_read_staged() override { return proto::CalInfo{0, staged.generation, true, staged}; }
   Result<proto::CalInfo> cal_commit(std::uint32_t g, int& attempts) override {
     attempts = 1;
     if (nak_commit) return fail(ErrorCode::kNak, "CAL_COMMIT refused: flash_error");

@@ -1,6 +1,9 @@
+// SPDX-License-Identifier: MIT
 // Tests of the two-slot flash store (proto/firmware/cal_store.c) over the simulated NOR
 // flash: a power cut at every operation of an update, for every torn mode, program unit
 // and prior state, must leave exactly the old or exactly the new record loadable.
+#include "cal_store.h"
+
 #include <gtest/gtest.h>
 
 #include <array>
@@ -8,7 +11,6 @@
 #include <optional>
 #include <vector>
 
-#include "cal_store.h"
 #include "nor_flash.hpp"
 
 namespace calib::mock {
@@ -20,7 +22,8 @@ cal_record make_record(std::uint32_t generation) {
   cal_record r{};
   r.generation = generation;
   r.model_id = CAL_MODEL_M9;
-  for (int i = 0; i < 9; ++i) r.matrix[i] = (i % 4 == 0) ? 0.0047F + 1e-6F * static_cast<float>(generation) : 1e-5F * static_cast<float>(i);
+  for (int i = 0; i < 9; ++i)
+    r.matrix[i] = (i % 4 == 0) ? 0.0047F + 1e-6F * static_cast<float>(generation) : 1e-5F * static_cast<float>(i);
   for (int i = 0; i < 3; ++i) r.bias[i] = 10.0F * static_cast<float>(i + 1) + static_cast<float>(generation);
   r.ref_temp_c = 25.0F;
   r.g_mps2 = 9.80665F;
@@ -148,8 +151,7 @@ std::string case_name(const ::testing::TestParamInfo<Case>& info) {
   static const char* const kPrior[] = {"empty", "one_valid", "two_valid"};
   std::string torn(torn_mode_name(info.param.torn));
   for (char& ch : torn) ch = ch == '-' ? '_' : ch;
-  return "unit" + std::to_string(info.param.unit) + "_" +
-         kPrior[static_cast<int>(info.param.prior)] + "_" + torn;
+  return "unit" + std::to_string(info.param.unit) + "_" + kPrior[static_cast<int>(info.param.prior)] + "_" + torn;
 }
 
 INSTANTIATE_TEST_SUITE_P(AllCutPoints, PowerCutTest, ::testing::ValuesIn(all_cases()), case_name);
@@ -222,8 +224,8 @@ TEST(CalStore, AlternatesSlotsAndNeverTouchesTheActiveOne) {
       EXPECT_NE(after.active_slot, before.active_slot);
       const auto img = flash.image();
       const std::size_t off = before.active_slot * NorFlash::kSectorSize;
-      EXPECT_TRUE(std::equal(active_sector.begin(), active_sector.end(),
-                             img.begin() + static_cast<std::ptrdiff_t>(off)));
+      EXPECT_TRUE(
+          std::equal(active_sector.begin(), active_sector.end(), img.begin() + static_cast<std::ptrdiff_t>(off)));
       EXPECT_TRUE(after.slot_valid[0] && after.slot_valid[1]);
     }
   }
@@ -252,9 +254,7 @@ TEST(CalStore, ReadBackMismatchAbortsBeforeTheMarker) {
   f.read = [](void* ctx, std::uint32_t a, std::uint8_t* o, std::uint32_t n) {
     return static_cast<StuckBitFlash*>(ctx)->inner->read(a, o, n);
   };
-  f.erase_sector = [](void* ctx, std::uint32_t a) {
-    return static_cast<StuckBitFlash*>(ctx)->inner->erase_sector(a);
-  };
+  f.erase_sector = [](void* ctx, std::uint32_t a) { return static_cast<StuckBitFlash*>(ctx)->inner->erase_sector(a); };
   f.program = &StuckBitFlash::program;
   cal_store bad{};
   ASSERT_EQ(cal_store_init(&bad, &f, 0, NorFlash::kSectorSize), CAL_STORE_OK);
@@ -269,8 +269,8 @@ TEST(CalStore, RejectsBadGeometry) {
   NorFlash flash(kFlashBytes, 4);
   cal_flash f = flash.c_flash();
   cal_store s{};
-  EXPECT_EQ(cal_store_init(&s, &f, 0, 0), CAL_STORE_ERR_CONFIG);      // same sector
-  EXPECT_EQ(cal_store_init(&s, &f, 0, 100), CAL_STORE_ERR_CONFIG);    // unaligned
+  EXPECT_EQ(cal_store_init(&s, &f, 0, 0), CAL_STORE_ERR_CONFIG);    // same sector
+  EXPECT_EQ(cal_store_init(&s, &f, 0, 100), CAL_STORE_ERR_CONFIG);  // unaligned
   f.program_unit = 3;
   EXPECT_EQ(cal_store_init(&s, &f, 0, NorFlash::kSectorSize), CAL_STORE_ERR_CONFIG);
   f.program_unit = 512;
@@ -307,7 +307,9 @@ TEST(CalStore, RevertAtEveryCutPointLeavesDroppedOrPrevious) {
           const bool is_dropped = loaded && bytes_of(*loaded) == bytes_of(make_record(gen));
           const bool is_previous = gen == 1 ? !loaded : loaded && bytes_of(*loaded) == bytes_of(make_record(gen - 1));
           EXPECT_TRUE(is_dropped || is_previous) << "unit " << unit << " op " << n;
-          if (!cut) EXPECT_TRUE(is_previous) << "completed revert, unit " << unit;
+          if (!cut) {
+            EXPECT_TRUE(is_previous) << "completed revert, unit " << unit;
+          }
         }
       }
     }
@@ -318,7 +320,7 @@ TEST(CalStore, RevertAtEveryCutPointLeavesDroppedOrPrevious) {
   cal_store store = make_store(flash);
   EXPECT_EQ(cal_store_revert(&store, gen - 1), CAL_STORE_ERR_GENERATION);  // not the active one
   ASSERT_EQ(cal_store_revert(&store, gen), CAL_STORE_OK);
-  EXPECT_EQ(cal_store_revert(&store, gen), CAL_STORE_ERR_GENERATION);      // a repeat changes nothing
+  EXPECT_EQ(cal_store_revert(&store, gen), CAL_STORE_ERR_GENERATION);  // a repeat changes nothing
   const cal_record again = make_record(gen);
   ASSERT_EQ(cal_store_update(&store, &again), CAL_STORE_OK);
   cal_store_state st{};

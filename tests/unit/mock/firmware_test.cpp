@@ -1,11 +1,12 @@
+// SPDX-License-Identifier: MIT
 // Unit tests of the device-side request handler through the wire codec: every request
 // gets its reply or a NAK with the right code, and the calibration write path goes
 // through the two-slot store.
+#include "firmware.hpp"
+
 #include <gtest/gtest.h>
 
 #include <random>
-
-#include "firmware.hpp"
 
 namespace calib::mock {
 namespace {
@@ -191,10 +192,10 @@ TEST_F(FirmwareTest, FlashFailureDuringCommitIsAFlashErrorNak) {
 TEST_F(FirmwareTest, RandomRequestsAlwaysGetExactlyOneReply) {
   Firmware fw(config(), flash_);
   std::mt19937 rng(11);
-  const MsgType requests[] = {MsgType::kGetInfo,   MsgType::kSetRate,       MsgType::kStreamStart,
+  const MsgType requests[] = {MsgType::kGetInfo,    MsgType::kSetRate,       MsgType::kStreamStart,
                               MsgType::kStreamStop, MsgType::kSetOutputMode, MsgType::kCalRead,
-                              MsgType::kCalStage,  MsgType::kCalReadStaged, MsgType::kCalCommit,
-                              MsgType::kCalConfirm, MsgType::kInfo,         MsgType::kNak};
+                              MsgType::kCalStage,   MsgType::kCalReadStaged, MsgType::kCalCommit,
+                              MsgType::kCalConfirm, MsgType::kInfo,          MsgType::kNak};
   for (int i = 0; i < 20000; ++i) {
     const MsgType type = (i % 3 == 0) ? static_cast<MsgType>(rng() & 0xFF) : requests[rng() % std::size(requests)];
     std::vector<std::uint8_t> payload(rng() % 3 == 0 ? CAL_RECORD_SIZE : rng() % 8);

@@ -1,7 +1,7 @@
+// SPDX-License-Identifier: MIT
 // Unit tests of the rig motion model and its request handler, the fault injector, the
 // traffic log format and the simulated NOR flash primitives.
 #include <gtest/gtest.h>
-
 #include <unistd.h>
 
 #include <cmath>
@@ -206,7 +206,8 @@ TEST(NorFlashSim, TornOperationsApplyOneOrAllButOneBit) {
 }
 
 TEST(NorFlashSim, FileBackingPersistsAndStartsErased) {
-  const std::filesystem::path p = std::filesystem::temp_directory_path() / ("calib_flash_" + std::to_string(::getpid()));
+  const std::filesystem::path p =
+      std::filesystem::temp_directory_path() / ("calib_flash_" + std::to_string(::getpid()));
   std::filesystem::remove(p);
   {
     auto f = NorFlash::open_file(p, 2 * NorFlash::kSectorSize, 4);

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Unit tests of the mock's truth model, noise and sensor output stage: bounds of a seeded
 // truth, inversion of the canonical model, JSON round trip, noise σ against the density at
 // the rate, quantisation and saturation, and determinism for a seed.
@@ -67,7 +68,7 @@ TEST(TruthModel, ExpectedCountsInvertTheCanonicalModel) {
   o.housing_rotation_deg = 5.0;
   const TruthParams t = generate_truth(42, o, "X");
   for (const Eigen::Vector3d& a : {Eigen::Vector3d(0, 0, kG), Eigen::Vector3d(-kG, 0, 0),
-                                  Eigen::Vector3d(3.0, -4.0, 7.5), Eigen::Vector3d(50, -60, 100)}) {
+                                   Eigen::Vector3d(3.0, -4.0, 7.5), Eigen::Vector3d(50, -60, 100)}) {
     for (double temp : {25.0, -10.0, 60.0}) {
       const Eigen::Vector3d u = expected_counts(t, a, temp);
       EXPECT_LT((forward(t, u, temp) - a).norm(), 1e-9) << a.transpose() << " at " << temp;
@@ -99,8 +100,8 @@ TEST(TruthModel, JsonRoundTripKeepsEveryTerm) {
 TEST(Noise, SigmaFollowsTheDensityAtTheRate) {
   // 150 µg/√Hz at 100 Hz: 150e-6·√50 g = 1.0607 mg = 2.172 counts at 2048 counts/g.
   EXPECT_NEAR(noise_sigma_counts(150.0, 100.0, 2048.0), 2.17223, 1e-4);
-  EXPECT_NEAR(noise_sigma_counts(150.0, 8000.0, 2048.0) / noise_sigma_counts(150.0, 100.0, 2048.0),
-              std::sqrt(80.0), 1e-12);
+  EXPECT_NEAR(noise_sigma_counts(150.0, 8000.0, 2048.0) / noise_sigma_counts(150.0, 100.0, 2048.0), std::sqrt(80.0),
+              1e-12);
 }
 
 TEST(Noise, SampleStdOfTheSensorMatchesTheDensity) {

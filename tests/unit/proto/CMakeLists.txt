@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # Unit tests of the wire codec (calib_proto) and the calibration record (calib_firmware).
 add_library(calib_proto_golden_cases STATIC golden_cases.cpp)
 target_link_libraries(calib_proto_golden_cases PUBLIC calib_proto)

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Calibration record: byte layout, round trip, rejection of bad magic, version, CRC,
 // non-finite values, unknown model/flags and reserved bytes, every single-bit flip, and the
 // canonical model applied by cal_record_apply.
@@ -42,13 +43,11 @@ TEST(CalRecord, LayoutIsLittleEndianAtDocumentedOffsets) {
   EXPECT_EQ(b[6], CAL_MODEL_M9);
   EXPECT_EQ(b[8], 3);  // generation
   float k0 = 0;
-  std::uint32_t bits =
-      b[16] | (b[17] << 8) | (b[18] << 16) | (static_cast<std::uint32_t>(b[19]) << 24);
+  std::uint32_t bits = b[16] | (b[17] << 8) | (b[18] << 16) | (static_cast<std::uint32_t>(b[19]) << 24);
   std::memcpy(&k0, &bits, 4);
   EXPECT_EQ(k0, r.matrix[0]);
   for (std::size_t i = 116; i < 124; ++i) EXPECT_EQ(b[i], 0) << i;
-  const std::uint32_t crc =
-      b[124] | (b[125] << 8) | (b[126] << 16) | (static_cast<std::uint32_t>(b[127]) << 24);
+  const std::uint32_t crc = b[124] | (b[125] << 8) | (b[126] << 16) | (static_cast<std::uint32_t>(b[127]) << 24);
   EXPECT_EQ(crc, cal_crc32c(0, b.data(), 124));
 }
 
@@ -92,8 +91,7 @@ TEST(CalRecord, RejectsBadMagicVersionCrc) {
 TEST(CalRecord, RejectsNonFiniteAndUnknownValues) {
   const Bytes good = serialize(calib::proto::golden::record());
   cal_record out{};
-  const float bad_values[] = {std::numeric_limits<float>::quiet_NaN(),
-                              std::numeric_limits<float>::infinity(),
+  const float bad_values[] = {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(),
                               -std::numeric_limits<float>::infinity()};
   for (float v : bad_values) {
     for (std::size_t off = 16; off <= 104; off += 4) {  // every float field

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // COBS: round trips of random data (zeros included), the 253/254/255-byte run boundaries,
 // all-zero input, in-place decoding, and rejection of malformed block sequences.
 #include "calib/proto/cobs.hpp"
@@ -37,10 +38,8 @@ TEST(Cobs, KnownEncodings) {
   EXPECT_EQ(encode({}), (std::vector<std::uint8_t>{0x01}));
   EXPECT_EQ(encode({0x00}), (std::vector<std::uint8_t>{0x01, 0x01}));
   EXPECT_EQ(encode({0x00, 0x00}), (std::vector<std::uint8_t>{0x01, 0x01, 0x01}));
-  EXPECT_EQ(encode({0x11, 0x22, 0x00, 0x33}),
-            (std::vector<std::uint8_t>{0x03, 0x11, 0x22, 0x02, 0x33}));
-  EXPECT_EQ(encode({0x11, 0x00, 0x00, 0x00}),
-            (std::vector<std::uint8_t>{0x02, 0x11, 0x01, 0x01, 0x01}));
+  EXPECT_EQ(encode({0x11, 0x22, 0x00, 0x33}), (std::vector<std::uint8_t>{0x03, 0x11, 0x22, 0x02, 0x33}));
+  EXPECT_EQ(encode({0x11, 0x00, 0x00, 0x00}), (std::vector<std::uint8_t>{0x02, 0x11, 0x01, 0x01, 0x01}));
 }
 
 TEST(Cobs, RunBoundaries) {
@@ -60,8 +59,7 @@ TEST(Cobs, RunBoundaries) {
 }
 
 TEST(Cobs, AllZeros) {
-  for (std::size_t n : {1U, 2U, 254U, 255U, 506U})
-    expect_round_trip(std::vector<std::uint8_t>(n, 0));
+  for (std::size_t n : {1U, 2U, 254U, 255U, 506U}) expect_round_trip(std::vector<std::uint8_t>(n, 0));
 }
 
 TEST(Cobs, RandomRoundTrips) {
@@ -69,8 +67,7 @@ TEST(Cobs, RandomRoundTrips) {
   for (int trial = 0; trial < 5000; ++trial) {
     std::vector<std::uint8_t> in(rng() % 1100);
     const unsigned zero_odds = 1 + rng() % 64;  // from mostly zeros to almost none
-    for (auto& b : in)
-      b = (rng() % zero_odds == 0) ? 0 : static_cast<std::uint8_t>(1 + rng() % 255);
+    for (auto& b : in) b = (rng() % zero_odds == 0) ? 0 : static_cast<std::uint8_t>(1 + rng() % 255);
     expect_round_trip(in);
   }
 }

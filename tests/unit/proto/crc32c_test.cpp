@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // CRC-32C: the standard check value, chaining, a bitwise reference, and equality of the
 // SSE4.2 and table implementations on random buffers of every small length and alignment.
 #include <gtest/gtest.h>
@@ -75,8 +76,7 @@ TEST(Crc32c, HardwareMatchesTableOnRandomBuffers) {
     const std::size_t n = trial < 1024 ? static_cast<std::size_t>(trial) : rng() % 4096;
     for (std::size_t i = 0; i < n; ++i) buf[offset + i] = static_cast<std::uint8_t>(rng());
     const auto seed = static_cast<std::uint32_t>(rng());
-    ASSERT_EQ(cal_crc32c_hw(seed, buf.data() + offset, n),
-              cal_crc32c_table(seed, buf.data() + offset, n))
+    ASSERT_EQ(cal_crc32c_hw(seed, buf.data() + offset, n), cal_crc32c_table(seed, buf.data() + offset, n))
         << "n=" << n << " offset=" << offset;
   }
 }

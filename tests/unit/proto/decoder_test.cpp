@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Streaming frame decoder: identical results whether fed whole, byte by byte or in random
 // chunks; oversize runs, short frames, wrong versions and torn frames are rejected and
 // counted, and the decoder resynchronises on the next delimiter.
@@ -79,8 +80,7 @@ TEST_F(DecoderTest, WholeBufferYieldsEveryFrame) {
 TEST_F(DecoderTest, ByteByByteEqualsWhole) {
   FrameDecoder dec;
   std::vector<Got> got;
-  for (std::size_t i = 0; i < stream_.size(); ++i)
-    dec.feed(std::span(stream_).subspan(i, 1), collector(got));
+  for (std::size_t i = 0; i < stream_.size(); ++i) dec.feed(std::span(stream_).subspan(i, 1), collector(got));
   EXPECT_EQ(got, expected_of(frames_));
 }
 
@@ -91,8 +91,7 @@ TEST_F(DecoderTest, RandomChunksEqualWhole) {
     std::vector<Got> got;
     std::size_t pos = 0;
     while (pos < stream_.size()) {
-      const std::size_t n =
-          std::min<std::size_t>(stream_.size() - pos, rng() % 700);  // includes empty reads
+      const std::size_t n = std::min<std::size_t>(stream_.size() - pos, rng() % 700);  // includes empty reads
       dec.feed(std::span(stream_).subspan(pos, n), collector(got));
       pos += n;
     }
@@ -109,15 +108,11 @@ TEST_F(DecoderTest, PayloadsOfEveryZeroDensityRoundTrip) {
     std::vector<std::uint8_t> payload(rng() % (kMaxPayload + 1));
     const unsigned zero_odds = i % 3 == 0 ? 0 : 1 + rng() % 300;  // 0: no zeros
     for (auto& b : payload) {
-      b = (zero_odds != 0 && rng() % zero_odds == 0) ? 0
-                                                     : static_cast<std::uint8_t>(1 + rng() % 255);
+      b = (zero_odds != 0 && rng() % zero_odds == 0) ? 0 : static_cast<std::uint8_t>(1 + rng() % 255);
     }
     EncodedFrame buf{};
     const std::size_t n = encode_frame(MsgType::kSamples, i, payload, buf).value();
-    frames.push_back({MsgType::kSamples,
-                      i,
-                      payload,
-                      {buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(n)}});
+    frames.push_back({MsgType::kSamples, i, payload, {buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(n)}});
   }
   FrameDecoder dec;
   std::vector<Got> got;
@@ -179,7 +174,7 @@ TEST_F(DecoderTest, RejectsShortFramesWrongVersionAndBadCrc) {
   dec.feed(raw_frame(bad_crc), collector(got));
   const std::vector<std::uint8_t> short_frame = {0x01, 0x01, 0x00};
   dec.feed(raw_frame(with_crc(short_frame)),
-           collector(got));  // 7 decoded bytes: no room for a header
+           collector(got));                                         // 7 decoded bytes: no room for a header
   const std::vector<std::uint8_t> torn = {0x09, 0x11, 0x22, 0x00};  // code points past the end
   dec.feed(torn, collector(got));
   EXPECT_EQ(got.size(), 1U);

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Random realistic frames for the decoder tests (see frame_gen.hpp).
 #include "frame_gen.hpp"
 
@@ -16,8 +17,8 @@ GenFrame finish(MsgType type, std::uint16_t seq, std::vector<std::uint8_t> paylo
 
 }  // namespace
 
-GenFrame make_samples_frame(std::mt19937_64& rng, std::uint16_t seq, std::uint32_t first_seq,
-                            std::uint8_t flags, std::size_t count) {
+GenFrame make_samples_frame(std::mt19937_64& rng, std::uint16_t seq, std::uint32_t first_seq, std::uint8_t flags,
+                            std::size_t count) {
   SampleBatch b;
   b.first_seq = first_seq;
   b.t0_us = first_seq * 125ULL;
@@ -27,8 +28,7 @@ GenFrame make_samples_frame(std::mt19937_64& rng, std::uint16_t seq, std::uint32
   std::normal_distribution<double> noise(0.0, 3.0);
   for (std::size_t i = 0; i < count; ++i) {
     Sample& s = b.samples[i];
-    s.accel = {static_cast<std::int32_t>(25 + noise(rng)),
-               static_cast<std::int32_t>(-40 + noise(rng)),
+    s.accel = {static_cast<std::int32_t>(25 + noise(rng)), static_cast<std::int32_t>(-40 + noise(rng)),
                static_cast<std::int32_t>(2048 + noise(rng))};
     s.gyro = {static_cast<std::int32_t>(noise(rng)), static_cast<std::int32_t>(noise(rng)),
               static_cast<std::int32_t>(noise(rng))};
@@ -36,8 +36,7 @@ GenFrame make_samples_frame(std::mt19937_64& rng, std::uint16_t seq, std::uint32
   }
   PayloadBuffer buf{};
   const std::size_t n = encode_samples(b, buf).value();
-  return finish(MsgType::kSamples, seq,
-                {buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(n)});
+  return finish(MsgType::kSamples, seq, {buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(n)});
 }
 
 GenFrame make_random_frame(std::mt19937_64& rng, std::uint16_t seq) {
@@ -63,14 +62,12 @@ GenFrame make_random_frame(std::mt19937_64& rng, std::uint16_t seq) {
       return finish(MsgType::kCalInfo, seq, take(encode_cal_info(c, buf)));
     }
     case 2:
-      return finish(
-          MsgType::kAck, seq,
-          take(encode_ack(Ack{MsgType::kSetRate, static_cast<std::uint16_t>(rng())}, buf)));
+      return finish(MsgType::kAck, seq,
+                    take(encode_ack(Ack{MsgType::kSetRate, static_cast<std::uint16_t>(rng())}, buf)));
     case 3:
-      return finish(MsgType::kNak, seq,
-                    take(encode_nak(Nak{MsgType::kCalStage, static_cast<std::uint16_t>(rng()),
-                                        NakCode::kRecordInvalid},
-                                    buf)));
+      return finish(
+          MsgType::kNak, seq,
+          take(encode_nak(Nak{MsgType::kCalStage, static_cast<std::uint16_t>(rng()), NakCode::kRecordInvalid}, buf)));
     default:
       return finish(MsgType::kGetInfo, seq, {});
   }

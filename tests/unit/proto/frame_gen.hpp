@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Test helper: realistic random frames (mostly sample batches as a streaming device sends,
 // plus the other message types) together with the decoded content they must yield.
 #pragma once
@@ -18,8 +19,8 @@ struct GenFrame {
 };
 
 // A sample batch frame: `count` accel samples (gyro/temp per flags) of a device near 1 g.
-GenFrame make_samples_frame(std::mt19937_64& rng, std::uint16_t seq, std::uint32_t first_seq,
-                            std::uint8_t flags, std::size_t count);
+GenFrame make_samples_frame(std::mt19937_64& rng, std::uint16_t seq, std::uint32_t first_seq, std::uint8_t flags,
+                            std::size_t count);
 
 // A random frame of any type: 80 % sample batches of random size, the rest INFO, CAL_INFO,
 // ACK, NAK and empty requests.

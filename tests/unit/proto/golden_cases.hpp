@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The message values behind the frozen golden frames in proto/wire/examples/. The generator
 // (make_golden) encodes them once; the tests check the frozen bytes both ways against them.
 #pragma once

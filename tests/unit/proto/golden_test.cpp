@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Golden frames both ways: the frozen bytes in proto/wire/examples decode and parse to the
 // documented values, and encoding those values reproduces the frozen bytes exactly.
 #include "calib/proto/golden.hpp"
@@ -39,18 +40,16 @@ struct Decoded {
 std::vector<Decoded> decode_all(std::span<const std::uint8_t> bytes) {
   FrameDecoder dec;
   std::vector<Decoded> out;
-  dec.feed(bytes, [&](const FrameView& f) {
-    out.push_back({f.header, {f.payload.begin(), f.payload.end()}});
-  });
+  dec.feed(bytes, [&](const FrameView& f) { out.push_back({f.header, {f.payload.begin(), f.payload.end()}}); });
   return out;
 }
 
 TEST(Golden, EveryMessageTypeHasAGoldenFrame) {
   const auto cases = golden::all_cases();
-  for (auto t : {MsgType::kGetInfo, MsgType::kInfo, MsgType::kSetRate, MsgType::kStreamStart,
-                 MsgType::kStreamStop, MsgType::kSetOutputMode, MsgType::kReboot, MsgType::kSamples,
-                 MsgType::kCalRead, MsgType::kCalInfo, MsgType::kCalStage, MsgType::kCalReadStaged,
-                 MsgType::kCalCommit, MsgType::kCalConfirm, MsgType::kAck, MsgType::kNak}) {
+  for (auto t : {MsgType::kGetInfo, MsgType::kInfo, MsgType::kSetRate, MsgType::kStreamStart, MsgType::kStreamStop,
+                 MsgType::kSetOutputMode, MsgType::kReboot, MsgType::kSamples, MsgType::kCalRead, MsgType::kCalInfo,
+                 MsgType::kCalStage, MsgType::kCalReadStaged, MsgType::kCalCommit, MsgType::kCalConfirm, MsgType::kAck,
+                 MsgType::kNak}) {
     bool found = false;
     for (const auto& c : cases) found = found || c.type == t;
     EXPECT_TRUE(found) << msg_type_name(t);
@@ -65,8 +64,7 @@ TEST(Golden, EncodingReproducesFrozenBytes) {
     EncodedFrame buf{};
     auto n = encode_frame(c.type, c.seq, c.payload, buf);
     ASSERT_TRUE(n);
-    EXPECT_EQ(std::vector<std::uint8_t>(buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(*n)),
-              *frozen);
+    EXPECT_EQ(std::vector<std::uint8_t>(buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(*n)), *frozen);
   }
 }
 
@@ -159,8 +157,7 @@ TEST(Golden, ControlMessagesParse) {
   EXPECT_EQ(nak->refused_type, MsgType::kCalCommit);
   EXPECT_EQ(nak->refused_seq, 9);
   EXPECT_EQ(nak->code, NakCode::kGenerationMismatch);
-  for (auto name :
-       {"get_info", "stream_start", "stream_stop", "reboot", "cal_read", "cal_read_staged"}) {
+  for (auto name : {"get_info", "stream_start", "stream_stop", "reboot", "cal_read", "cal_read_staged"}) {
     auto frozen = load_golden(name);
     ASSERT_TRUE(frozen) << name;
     auto frames = decode_all(*frozen);
@@ -177,7 +174,7 @@ TEST(Golden, GetInfoByHand) {
   auto frozen = load_golden("get_info");
   ASSERT_TRUE(frozen);
   ASSERT_EQ(frozen->size(),
-            10U);  // 8 decoded bytes → 9 COBS bytes (no zero in the CRC) + delimiter
+            10U);                 // 8 decoded bytes → 9 COBS bytes (no zero in the CRC) + delimiter
   EXPECT_EQ((*frozen)[0], 0x04);  // code: 3 data bytes then an implied zero
   EXPECT_EQ((*frozen)[1], 0x01);
   EXPECT_EQ((*frozen)[2], 0x01);

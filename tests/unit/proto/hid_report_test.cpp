@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // HID framing: packing layout, reassembly of frames spanning reports (and reports holding
 // several frames) through the one stream decoder, and rejection of malformed reports.
 #include "calib/proto/hid_report.hpp"
@@ -12,8 +13,7 @@
 namespace calib::proto {
 namespace {
 
-std::vector<std::uint8_t> frame_bytes(MsgType type, std::uint16_t seq, std::size_t payload_len,
-                                      std::mt19937& rng) {
+std::vector<std::uint8_t> frame_bytes(MsgType type, std::uint16_t seq, std::size_t payload_len, std::mt19937& rng) {
   std::vector<std::uint8_t> payload(payload_len);
   for (auto& b : payload) b = static_cast<std::uint8_t>(rng());
   EncodedFrame buf{};
@@ -23,8 +23,7 @@ std::vector<std::uint8_t> frame_bytes(MsgType type, std::uint16_t seq, std::size
 }
 
 TEST(HidReport, PackLayout) {
-  const std::vector<std::uint8_t> stream = {0x04, 0x01, 0x01, 0x01, 0x05,
-                                            0x76, 0xeb, 0xc1, 0x23, 0x00};
+  const std::vector<std::uint8_t> stream = {0x04, 0x01, 0x01, 0x01, 0x05, 0x76, 0xeb, 0xc1, 0x23, 0x00};
   HidReport r{};
   r.fill(0xEE);
   ASSERT_EQ(hid_pack_report(stream, r), stream.size());
@@ -104,8 +103,7 @@ TEST(HidReport, BadReportDropsOnlyTheTornFrame) {
   std::vector<std::uint16_t> got;
   int errors = 0;
   for (const auto& r : reports) {
-    if (!hid_feed_report(r, dec, [&](const FrameView& f) { got.push_back(f.header.seq); }))
-      ++errors;
+    if (!hid_feed_report(r, dec, [&](const FrameView& f) { got.push_back(f.header.seq); })) ++errors;
   }
   EXPECT_EQ(errors, 1);
   EXPECT_EQ(got, (std::vector<std::uint16_t>{0, 2}));

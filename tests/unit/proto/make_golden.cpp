@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // make_golden OUTDIR: writes one .hex golden frame per case of golden_cases.cpp. Run once to
 // create proto/wire/examples; the files are then frozen and the tests compare against them.
 #include <cstdio>
@@ -36,10 +37,9 @@ int main(int argc, char** argv) {
     }
     char head[128];
     std::snprintf(head, sizeof head, "%s (type 0x%02x), %s, seq %u (0x%04x)",
-                  std::string(msg_type_name(c.type)).c_str(), static_cast<unsigned>(c.type),
-                  c.direction.c_str(), c.seq, c.seq);
-    std::vector<std::string> comment = {"calibd wire protocol v1 golden frame: " + c.name, head,
-                                        "payload fields:"};
+                  std::string(msg_type_name(c.type)).c_str(), static_cast<unsigned>(c.type), c.direction.c_str(), c.seq,
+                  c.seq);
+    std::vector<std::string> comment = {"calibd wire protocol v1 golden frame: " + c.name, head, "payload fields:"};
     for (const auto& f : c.fields) comment.push_back("  " + f);
     std::vector<std::uint8_t> decoded(kHeaderSize);
     decoded[0] = kProtocolVersion;
@@ -51,15 +51,14 @@ int main(int argc, char** argv) {
                       " bytes) = header | payload | crc32c LE:");
     comment.push_back("  header  " + hex_line(std::span(decoded).first(kHeaderSize)));
     for (std::size_t off = kHeaderSize; off < decoded.size(); off += 16) {
-      comment.push_back("  payload " + hex_line(std::span(decoded).subspan(
-                                           off, std::min<std::size_t>(16, decoded.size() - off))));
+      comment.push_back("  payload " +
+                        hex_line(std::span(decoded).subspan(off, std::min<std::size_t>(16, decoded.size() - off))));
     }
     const std::uint32_t crc = cal_crc32c(0, decoded.data(), decoded.size());
     char crc_line[64];
     std::snprintf(crc_line, sizeof crc_line, "  crc32c  0x%08x", crc);
     comment.push_back(crc_line);
-    comment.push_back("encoded frame (" + std::to_string(*n) +
-                      " bytes, COBS, ends with the 0x00 delimiter):");
+    comment.push_back("encoded frame (" + std::to_string(*n) + " bytes, COBS, ends with the 0x00 delimiter):");
     std::ofstream out(std::string(argv[1]) + "/" + c.name + ".hex");
     out << format_hex_file(comment, std::span(frame).first(*n));
     if (!out) {

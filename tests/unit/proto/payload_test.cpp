@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Message payload codecs: round trips, limits, and robustness. Every parser is fed
 // truncated, overlong, random and mutated payloads; it must return an error or a value,
 // never crash, and any payload it accepts must re-encode to exactly the same bytes
@@ -81,8 +82,7 @@ struct Valid {
 std::vector<Valid> valid_payloads() {
   std::vector<Valid> v;
   for (const auto& c : golden::all_cases()) {
-    if (c.payload.empty() || c.type == MsgType::kCalCommit || c.type == MsgType::kCalConfirm)
-      continue;
+    if (c.payload.empty() || c.type == MsgType::kCalCommit || c.type == MsgType::kCalConfirm) continue;
     v.push_back({c.type, c.payload});
   }
   PayloadBuffer buf{};
@@ -103,8 +103,7 @@ TEST(Payload, ValidPayloadsRoundTrip) {
 TEST(Payload, TruncatedAndOverlongAreRejected) {
   for (const auto& p : valid_payloads()) {
     for (std::size_t n = 0; n < p.payload.size(); ++n) {
-      EXPECT_FALSE(parse_and_reencode(p.type, std::span(p.payload).first(n)))
-          << msg_type_name(p.type) << " len " << n;
+      EXPECT_FALSE(parse_and_reencode(p.type, std::span(p.payload).first(n))) << msg_type_name(p.type) << " len " << n;
     }
     for (std::size_t extra = 1; extra <= 8; ++extra) {
       Bytes longer = p.payload;
@@ -117,9 +116,8 @@ TEST(Payload, TruncatedAndOverlongAreRejected) {
 TEST(Payload, RandomAndMutatedPayloadsNeverCrashAndAcceptOnlyCanonical) {
   std::mt19937 rng(31);
   const auto valid = valid_payloads();
-  const MsgType types[] = {MsgType::kInfo,    MsgType::kSamples, MsgType::kCalStage,
-                           MsgType::kCalInfo, MsgType::kSetRate, MsgType::kSetOutputMode,
-                           MsgType::kAck,     MsgType::kNak};
+  const MsgType types[] = {MsgType::kInfo,    MsgType::kSamples,       MsgType::kCalStage, MsgType::kCalInfo,
+                           MsgType::kSetRate, MsgType::kSetOutputMode, MsgType::kAck,      MsgType::kNak};
   int accepted = 0;
   for (int trial = 0; trial < 40000; ++trial) {
     Bytes p;
@@ -133,8 +131,7 @@ TEST(Payload, RandomAndMutatedPayloadsNeverCrashAndAcceptOnlyCanonical) {
       t = v.type;
       p = v.payload;
       const int flips = 1 + static_cast<int>(rng() % 4);
-      for (int k = 0; k < flips; ++k)
-        p[rng() % p.size()] ^= static_cast<std::uint8_t>(1U << (rng() % 8));
+      for (int k = 0; k < flips; ++k) p[rng() % p.size()] ^= static_cast<std::uint8_t>(1U << (rng() % 8));
     }
     auto re = parse_and_reencode(t, p);
     if (re) {

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """ctest driver: a client that knows only the spec (proto/wire/tools/wire_probe.py) talks to
 the real mock_device over a pty created in a private temp dir: it must get INFO, CAL_INFO,
 write a calibration (stage, read back, commit, confirm) to a flash file in that dir, see

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Decoder stress properties from the issue (item 6):
 //  * garbage spliced between 10⁵ frames — random bursts with and without 0x00, truncated
 //    frames, runs longer than a frame — and the stream fed in random chunks: every intact
@@ -44,21 +45,18 @@ TEST(DecoderStress, GarbageSplicedBetween100kFrames) {
                    // data byte is missing, so even with a 0x00 after it it is not a frame
           const auto& other = frames[rng() % kFrames].encoded;
           const std::size_t cut = 1 + rng() % (other.size() - 2);
-          stream.insert(stream.end(), other.begin(),
-                        other.begin() + static_cast<std::ptrdiff_t>(cut));
+          stream.insert(stream.end(), other.begin(), other.begin() + static_cast<std::ptrdiff_t>(cut));
           break;
         }
         case 3: {  // a frame's tail (decoder started in the middle of a frame)
           const auto& other = frames[rng() % kFrames].encoded;
           const std::size_t cut = 1 + rng() % (other.size() - 1);
-          stream.insert(stream.end(), other.begin() + static_cast<std::ptrdiff_t>(cut),
-                        other.end());
+          stream.insert(stream.end(), other.begin() + static_cast<std::ptrdiff_t>(cut), other.end());
           break;
         }
         default: {  // a run without zeros, longer than any frame (wrong baud rate)
           const std::size_t n = 400 + rng() % 800;
-          for (std::size_t k = 0; k < n; ++k)
-            stream.push_back(static_cast<std::uint8_t>(1 + rng() % 255));
+          for (std::size_t k = 0; k < n; ++k) stream.push_back(static_cast<std::uint8_t>(1 + rng() % 255));
           break;
         }
       }
@@ -81,8 +79,7 @@ TEST(DecoderStress, GarbageSplicedBetween100kFrames) {
     while (next < intact.size()) {
       const GenFrame& want = frames[intact[next]];
       if (want.seq == f.header.seq && want.type == f.header.type &&
-          std::equal(f.payload.begin(), f.payload.end(), want.payload.begin(),
-                     want.payload.end())) {
+          std::equal(f.payload.begin(), f.payload.end(), want.payload.begin(), want.payload.end())) {
         ++next;
         return;
       }
@@ -108,8 +105,7 @@ TEST(DecoderStress, GarbageSplicedBetween100kFrames) {
   std::printf(
       "frames %zu, bursts %zu, intact %zu, recovered %zu, rejected runs %llu, oversize %llu, "
       "discarded bytes %llu\n",
-      kFrames, bursts, intact.size(), got,
-      static_cast<unsigned long long>(dec.stats().frames_rejected),
+      kFrames, bursts, intact.size(), got, static_cast<unsigned long long>(dec.stats().frames_rejected),
       static_cast<unsigned long long>(dec.stats().oversize),
       static_cast<unsigned long long>(dec.stats().bytes_discarded));
 }
@@ -121,10 +117,8 @@ TEST(DecoderStress, MillionFramesWithFlippedBitsNoneAccepted) {
   std::vector<GenFrame> bases;
   for (std::uint16_t i = 0; i < 64; ++i) {
     const std::uint8_t flags = static_cast<std::uint8_t>(i % 4);
-    const std::size_t count =
-        i % 3 == 0 ? max_samples_per_batch(flags) : 1 + rng() % max_samples_per_batch(flags);
-    bases.push_back(
-        testing::make_samples_frame(rng, i, static_cast<std::uint32_t>(rng()), flags, count));
+    const std::size_t count = i % 3 == 0 ? max_samples_per_batch(flags) : 1 + rng() % max_samples_per_batch(flags);
+    bases.push_back(testing::make_samples_frame(rng, i, static_cast<std::uint32_t>(rng()), flags, count));
   }
   FrameDecoder dec;
   std::size_t accepted = 0;
@@ -150,17 +144,14 @@ TEST(DecoderStress, MillionFramesWithFlippedBitsNoneAccepted) {
     dec.feed(buf, [&](const FrameView& f) {
       ++accepted;
       if (f.header.seq != base.seq || f.header.type != base.type ||
-          !std::equal(f.payload.begin(), f.payload.end(), base.payload.begin(),
-                      base.payload.end())) {
+          !std::equal(f.payload.begin(), f.payload.end(), base.payload.begin(), base.payload.end())) {
         ++accepted_different;
       }
     });
     bytes += buf.size();
   }
-  std::printf(
-      "trials %zu, bytes %zu, accepted %zu, accepted-but-different %zu, rejected runs %llu\n",
-      kTrials, bytes, accepted, accepted_different,
-      static_cast<unsigned long long>(dec.stats().frames_rejected));
+  std::printf("trials %zu, bytes %zu, accepted %zu, accepted-but-different %zu, rejected runs %llu\n", kTrials, bytes,
+              accepted, accepted_different, static_cast<unsigned long long>(dec.stats().frames_rejected));
   EXPECT_EQ(accepted_different, 0U);
   EXPECT_EQ(accepted, 0U);
   EXPECT_GE(dec.stats().frames_rejected, kTrials);

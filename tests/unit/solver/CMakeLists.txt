@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # Solver unit tests (label unit). The efficiency study is its own executable (≈ seconds).
 calib_add_gtest(solver_unit_tests LABEL unit
   SOURCES test_model_gravity.cpp test_methods.cpp test_bad_inputs.cpp test_json.cpp

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Test helper: a synthetic recording that holds each direction still for still_s, then turns
 // smoothly (over move_s) to the next, with white noise; u = M g d + b + noise.
 #pragma once
@@ -12,9 +13,8 @@
 
 namespace calib::solver_test {
 
-inline solver::Recording make_recording(const solver_sim::Truth& t, const std::vector<Eigen::Vector3d>& dirs,
-                                        double g, double noise, double rate_hz, double still_s, double move_s,
-                                        unsigned seed) {
+inline solver::Recording make_recording(const solver_sim::Truth& t, const std::vector<Eigen::Vector3d>& dirs, double g,
+                                        double noise, double rate_hz, double still_s, double move_s, unsigned seed) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> nd(0.0, noise);
   const Eigen::Matrix3d m = t.k.inverse();

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // No input crashes or yields an accepted result when it should not: empty recording, one pose,
 // NaNs, constant data, an axis pegged at saturation, a recording that never stands still,
 // badly spread poses, n = 0 — each gets a clear error or a rejected verdict with reasons.

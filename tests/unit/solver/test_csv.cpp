@@ -1,10 +1,11 @@
+// SPDX-License-Identifier: MIT
 // CSV recording reader: header-named columns, optional temperature, clear errors.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <unistd.h>
 
 #include "calib/solver_io/csv_recording.hpp"
 

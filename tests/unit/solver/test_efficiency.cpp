@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Acceptance study (short form of bench_efficiency): simulated m9 data, 12 poses, 3 mg noise per
 // sample, 200 samples per pose, offsets ±50 mg, scale ±3 %, misalignment ±0.6°. autocal and mle
 // must reach pooled efficiency RMSE/√CRLB ≤ 1.05, and known (m12, against its own bound) too.

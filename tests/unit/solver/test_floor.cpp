@@ -18,7 +18,7 @@ namespace {
 struct Coverage {
   double inside_1s = 0.0;  // fraction of |error| ≤ 1σ over runs and parameters
   double mean_floor_mg = 0.0;
-  double rmse_b = 0.0;     // RMSE of the bias, input units
+  double rmse_b = 0.0;  // RMSE of the bias, input units
   int runs = 0;
 };
 
@@ -38,9 +38,9 @@ Coverage study(double floor_mg, int runs, bool estimate_floor, bool uneven, unsi
   for (int run = 0; run < runs; ++run) {
     const auto t = solver_sim::random_truth(rng, spread, opt.g_mps2);
     // Uneven poses: 1 to 40 s at 100 Hz, as when an operator holds some poses much longer.
-    if (uneven) for (int& n : samples) n = static_cast<int>(std::exp(log_n(rng)));
-    const auto poses =
-        solver_sim::simulate(t, dirs, opt.g_mps2, 0.003, samples, floor_mg * kMgMps2, rng, false);
+    if (uneven)
+      for (int& n : samples) n = static_cast<int>(std::exp(log_n(rng)));
+    const auto poses = solver_sim::simulate(t, dirs, opt.g_mps2, 0.003, samples, floor_mg * kMgMps2, rng, false);
     auto r = solve(poses, opt);
     EXPECT_TRUE(r.has_value()) << r.error().message;
     if (!r) continue;
@@ -66,8 +66,10 @@ TEST(ErrorFloor, EstimateAndOneSigmaAreCalibrated) {
                 c.inside_1s);
     EXPECT_EQ(c.runs, 500);
     EXPECT_NEAR(c.inside_1s, 0.6827, 0.068) << floor_mg;
-    if (floor_mg > 0.0) EXPECT_NEAR(c.mean_floor_mg, floor_mg, 0.2 * floor_mg) << floor_mg;
-    else EXPECT_LT(c.mean_floor_mg, 0.1);
+    if (floor_mg > 0.0)
+      EXPECT_NEAR(c.mean_floor_mg, floor_mg, 0.2 * floor_mg) << floor_mg;
+    else
+      EXPECT_LT(c.mean_floor_mg, 0.1);
   }
 }
 
@@ -108,7 +110,8 @@ TEST(ErrorFloor, ReportedInResult) {
   std::mt19937_64 rng(4);
   const auto t = solver_sim::random_truth(rng, {}, 9.80665);
   const auto dirs = solver_sim::pose_plan(26);
-  const auto poses = solver_sim::simulate(t, dirs, 9.80665, 0.003, std::vector<int>(26, 500), 1.0 * kMgMps2, rng, false);
+  const auto poses =
+      solver_sim::simulate(t, dirs, 9.80665, 0.003, std::vector<int>(26, 500), 1.0 * kMgMps2, rng, false);
   auto r = solve(poses, {});
   ASSERT_TRUE(r.has_value());
   EXPECT_TRUE(r->accepted) << (r->reasons.empty() ? "" : r->reasons.front().detail);

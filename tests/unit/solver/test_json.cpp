@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // result_to_json / result_from_json: the documented fields exist, round-trip, and malformed
 // JSON (missing fields, wrong shapes, non-finite parameters) is refused.
 #include <gtest/gtest.h>

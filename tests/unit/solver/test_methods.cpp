@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Every method recovers a known truth from simulated poses, within a few reported σ, and the
 // result carries its uncertainty, CRLB, residuals and verdict.
 #include <gtest/gtest.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Model layout/evaluation and WGS-84 gravity.
 #include <gtest/gtest.h>
 

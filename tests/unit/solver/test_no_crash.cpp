@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Property: no input crashes the solver or the detector. Random pose sets (wild scales, offsets,
 // indefinite or zero covariances, NaN/Inf sprinkled, tiny n, every model × method) and random
 // recordings either give an error value or a result whose verdict is consistent with its reasons.
@@ -17,12 +18,18 @@ double wild(std::mt19937_64& rng) {
   std::uniform_int_distribution<int> kind(0, 19);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   switch (kind(rng)) {
-    case 0: return std::numeric_limits<double>::quiet_NaN();
-    case 1: return std::numeric_limits<double>::infinity();
-    case 2: return 0.0;
-    case 3: return 1e300 * u(rng);
-    case 4: return 1e-300 * u(rng);
-    default: return std::pow(10.0, 4.0 * u(rng)) * u(rng);
+    case 0:
+      return std::numeric_limits<double>::quiet_NaN();
+    case 1:
+      return std::numeric_limits<double>::infinity();
+    case 2:
+      return 0.0;
+    case 3:
+      return 1e300 * u(rng);
+    case 4:
+      return 1e-300 * u(rng);
+    default:
+      return std::pow(10.0, 4.0 * u(rng)) * u(rng);
   }
 }
 
@@ -38,7 +45,8 @@ TEST(NoCrash, RandomPoseSets) {
     for (auto& p : poses) {
       for (int i = 0; i < 3; ++i) {
         p.mean(i) = sane ? scale * (u(rng) + 0.01 * u(rng)) : wild(rng);
-        for (int j = 0; j < 3; ++j) p.cov(i, j) = sane ? (i == j ? 1e-4 * scale * scale * std::abs(u(rng)) : 0.0) : wild(rng);
+        for (int j = 0; j < 3; ++j)
+          p.cov(i, j) = sane ? (i == j ? 1e-4 * scale * scale * std::abs(u(rng)) : 0.0) : wild(rng);
       }
       if (sane && u(rng) > 0.9) p.cov(0, 1) = p.cov(1, 0) = 10.0 * scale * scale;  // indefinite
       p.n = sane ? std::max(1, nsamp(rng)) : nsamp(rng);
@@ -74,8 +82,10 @@ TEST(NoCrash, RandomRecordings) {
     Eigen::Vector3d x = Eigen::Vector3d::Zero();
     for (int k = 0; k < n; ++k) {
       t += iter % 7 == 0 ? std::abs(u(rng)) : 0.01 * (1.0 + (u(rng) > 0.99 ? 50.0 : 0.0));
-      if (iter % 3 == 0) x += Eigen::Vector3d(u(rng), u(rng), u(rng));  // random walk
-      else if (k % 300 == 0) x = Eigen::Vector3d(u(rng), u(rng), u(rng)) * 1000.0;  // steps
+      if (iter % 3 == 0)
+        x += Eigen::Vector3d(u(rng), u(rng), u(rng));  // random walk
+      else if (k % 300 == 0)
+        x = Eigen::Vector3d(u(rng), u(rng), u(rng)) * 1000.0;  // steps
       rec.t_s.push_back(t);
       rec.accel.push_back(x + Eigen::Vector3d(u(rng), u(rng), u(rng)) * (iter % 5 == 0 ? 0.0 : 3.0));
     }

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Static-interval detection on synthetic recordings: finds every still pose with correct
 // statistics, adapts to the noise level, splits at sample gaps and honours min duration.
 #include <gtest/gtest.h>
@@ -161,7 +162,8 @@ TEST(StaticDetectorLoggers, TapsAtPoseStartAndEnd) {
   for (std::size_t p = 0; p < dirs.size(); ++p) {
     const std::size_t start = p * (pose_len + move_len);
     for (std::size_t at : {start + 30, start + pose_len - 30})
-      for (std::size_t k = 0; k < 3 && at + k < rec.accel.size(); ++k) rec.accel[at + k] += Eigen::Vector3d(4000, -3000, 6000);
+      for (std::size_t k = 0; k < 3 && at + k < rec.accel.size(); ++k)
+        rec.accel[at + k] += Eigen::Vector3d(4000, -3000, 6000);
   }
   auto rep = detect_static(rec, {});
   ASSERT_TRUE(rep.has_value()) << rep.error().message;

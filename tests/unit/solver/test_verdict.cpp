@@ -65,8 +65,11 @@ TEST(Verdict, MislabelledPoseIsAnOutlier) {
   EXPECT_FALSE(r->accepted);
   ASSERT_TRUE(has(r->reasons, "pose_outlier"));
   EXPECT_GT(r->poses[7].z, r->outlier_z_bound);
-  for (std::size_t i = 0; i < r->poses.size(); ++i)
-    if (i != 7) EXPECT_LT(r->poses[i].z, r->outlier_z_bound) << i;
+  for (std::size_t i = 0; i < r->poses.size(); ++i) {
+    if (i != 7) {
+      EXPECT_LT(r->poses[i].z, r->outlier_z_bound) << i;
+    }
+  }
 }
 
 TEST(Verdict, SaturatedAxisIsRejected) {
@@ -90,8 +93,8 @@ TEST(Verdict, ScaleOffByTwoPercentFailsVerification) {
   // New poses of the same sensor (same truth, other noise): the right calibration fits them.
   std::mt19937_64 rng(99);
   const Consumer first = consumer(5, false);
-  const auto check = solver_sim::simulate(first.truth, solver_sim::pose_plan(18), kG, 0.003,
-                                          std::vector<int>(18, 300), 1.0 * kMgMps2, rng, false);
+  const auto check = solver_sim::simulate(first.truth, solver_sim::pose_plan(18), kG, 0.003, std::vector<int>(18, 300),
+                                          1.0 * kMgMps2, rng, false);
   auto good = verify_calibration(*r, check, kG, kDefaultToleranceMg);
   ASSERT_TRUE(good.has_value());
   EXPECT_TRUE(good->accepted) << good->max_abs_mg;

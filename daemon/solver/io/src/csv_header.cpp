@@ -61,8 +61,8 @@ bool is_temp(const std::string& c) {
 
 // 0..2 for the x/y/z acceleration axis (priority 2 = acceleration-named, 1 = bare axis), else -1.
 int accel_axis(const std::string& c, int& priority) {
-  static constexpr std::string_view kPrefixes[] = {"a",     "acc",          "accel",         "acceleration",
-                                                   "accelerometer", "linacc", "accl"};
+  static constexpr std::string_view kPrefixes[] = {"a",      "acc", "accel", "acceleration", "accelerometer",
+                                                   "linacc", "accl"};
   if (c.size() == 1 && c[0] >= 'x' && c[0] <= 'z') {
     priority = 1;
     return c[0] - 'x';

@@ -1,7 +1,10 @@
+// SPDX-License-Identifier: MIT
 // CSV recording reader (see csv_recording.hpp for the formats and the failures it survives).
 // One pass over the text read in one go: lines found with memchr, fields split in place,
 // numbers parsed with std::from_chars (no locale, no allocation per field).
 #include "calib/solver_io/csv_recording.hpp"
+
+#include <fmt/format.h>
 
 #include <algorithm>
 #include <array>
@@ -10,7 +13,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <fmt/format.h>
 #include <limits>
 #include <memory>
 
@@ -59,8 +61,8 @@ class Lines {
   }
   int number() const { return number_; }
   std::size_t remaining_newlines() const {
-    return static_cast<std::size_t>(std::count(text_.begin() + static_cast<long>(std::min(pos_, text_.size())),
-                                               text_.end(), '\n'));
+    return static_cast<std::size_t>(
+        std::count(text_.begin() + static_cast<long>(std::min(pos_, text_.size())), text_.end(), '\n'));
   }
 
  private:
@@ -170,12 +172,10 @@ Result<CsvRead> parse_csv(std::string_view text, const CsvOptions& opt) {
   info.has_time = h.col[kTime] >= 0 && !(opt.rate_hz > 0.0);
   if (opt.rate_hz > 0.0) info.rate_hz = opt.rate_hz;
   if (!info.has_time && !(info.rate_hz > 0.0))
-    return fail(ErrorCode::kInvalidArgument,
-                "the file has no time column: give the sample rate (calibctl --rate HZ)");
+    return fail(ErrorCode::kInvalidArgument, "the file has no time column: give the sample rate (calibctl --rate HZ)");
   info.accel_unit = h.accel_unit == "mg" ? "g" : h.accel_unit;
   info.accel_from_mg = h.accel_unit == "mg";
-  const std::size_t needed =
-      static_cast<std::size_t>(*std::max_element(h.col.begin(), h.col.end())) + 1;
+  const std::size_t needed = static_cast<std::size_t>(*std::max_element(h.col.begin(), h.col.end())) + 1;
   solver::Recording& rec = out.rec;
   const std::size_t rows = lines.remaining_newlines() + 1;
   rec.t_s.reserve(rows);
@@ -187,9 +187,8 @@ Result<CsvRead> parse_csv(std::string_view text, const CsvOptions& opt) {
     if (!first_data_pending) split_fields(line, info.separator, f);
     first_data_pending = false;
     if (f.size() < needed)
-      return fail(ErrorCode::kInvalidArgument,
-                  fmt::format("line {}: {} fields, the columns used need {} ('{}')", lines.number(), f.size(), needed,
-                              info.columns[needed - 1]));
+      return fail(ErrorCode::kInvalidArgument, fmt::format("line {}: {} fields, the columns used need {} ('{}')",
+                                                           lines.number(), f.size(), needed, info.columns[needed - 1]));
     for (std::size_t k = 0; k < kColumns; ++k) {
       const int c = h.col[k];
       if (c < 0) continue;

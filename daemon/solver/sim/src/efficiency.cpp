@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Monte-Carlo efficiency: RMSE_j / √CRLB_j pooled over parameters (see efficiency.hpp).
 #include "calib/solver_sim/efficiency.hpp"
 

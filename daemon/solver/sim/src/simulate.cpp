@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Simulated still poses: u = M g d + b + n with M = K⁻¹ = (units_per_g/g)·S·(I + E) (simulate.hpp).
 #include "calib/solver_sim/simulate.hpp"
 
@@ -69,15 +70,15 @@ Truth random_truth(std::mt19937_64& rng, const TruthSpread& s, double g_mps2) {
   return t;
 }
 
-std::vector<solver::PoseWindow> simulate(const Truth& t, const std::vector<Eigen::Vector3d>& dirs,
-                                         double g_mps2, double noise_units, int samples,
-                                         std::mt19937_64& rng, bool attach_directions) {
+std::vector<solver::PoseWindow> simulate(const Truth& t, const std::vector<Eigen::Vector3d>& dirs, double g_mps2,
+                                         double noise_units, int samples, std::mt19937_64& rng,
+                                         bool attach_directions) {
   return simulate(t, dirs, g_mps2, noise_units, std::vector<int>(dirs.size(), samples), 0.0, rng, attach_directions);
 }
 
-std::vector<solver::PoseWindow> simulate(const Truth& t, const std::vector<Eigen::Vector3d>& dirs,
-                                         double g_mps2, double noise_units, const std::vector<int>& samples,
-                                         double floor_mps2, std::mt19937_64& rng, bool attach_directions) {
+std::vector<solver::PoseWindow> simulate(const Truth& t, const std::vector<Eigen::Vector3d>& dirs, double g_mps2,
+                                         double noise_units, const std::vector<int>& samples, double floor_mps2,
+                                         std::mt19937_64& rng, bool attach_directions) {
   std::normal_distribution<double> noise(0.0, noise_units);
   std::normal_distribution<double> unit(0.0, 1.0);
   const Eigen::Matrix3d m = t.k.inverse();

@@ -22,15 +22,15 @@ namespace calib::drivers {
 enum class OutputMode : std::uint8_t { kRaw = 0, kCalibrated = 1 };
 
 struct Calibration {
-  std::string model = "m9";                 // solver model name: m6, m9, m12, m9q, m12q (+t)
-  std::array<double, 9> matrix{};           // K, row-major, m/s² per count
-  std::array<double, 3> bias{};             // b, counts
-  std::array<double, 3> quadratic{};        // q, 1/count
-  std::array<double, 3> bias_tc{};          // counts per °C
-  std::array<double, 3> scale_tc{};         // 1/°C
-  double ref_temp_c = 0.0;                  // T0
-  double g_mps2 = 0.0;                      // gravity the fit assumed
-  std::uint64_t calibrated_unix_s = 0;      // when the fit was made
+  std::string model = "m9";             // solver model name: m6, m9, m12, m9q, m12q (+t)
+  std::array<double, 9> matrix{};       // K, row-major, m/s² per count
+  std::array<double, 3> bias{};         // b, counts
+  std::array<double, 3> quadratic{};    // q, 1/count
+  std::array<double, 3> bias_tc{};      // counts per °C
+  std::array<double, 3> scale_tc{};     // 1/°C
+  double ref_temp_c = 0.0;              // T0
+  double g_mps2 = 0.0;                  // gravity the fit assumed
+  std::uint64_t calibrated_unix_s = 0;  // when the fit was made
   bool operator==(const Calibration&) const = default;
 };
 
@@ -40,14 +40,14 @@ struct CalibrationState {
   bool has_calibration = false;  // false: factory state, the device applies nothing
   std::uint32_t generation = 0;
   Calibration value{};
-  std::string location;          // where it lives, for the operator: "flash slot 1", "parameters"
+  std::string location;  // where it lives, for the operator: "flash slot 1", "parameters"
 };
 
 // How much of a wanted calibration a family can put on its device.
 struct StoragePlan {
-  Calibration on_device{};   // the part the device will hold (equal to the wanted value when complete)
-  bool complete = false;     // true when the device holds everything; false: a host-side remainder
-  std::string host_side;     // what stays host-side, in words ("misalignment", "quadratic terms"), empty when complete
+  Calibration on_device{};  // the part the device will hold (equal to the wanted value when complete)
+  bool complete = false;    // true when the device holds everything; false: a host-side remainder
+  std::string host_side;    // what stays host-side, in words ("misalignment", "quadratic terms"), empty when complete
 };
 
 }  // namespace calib::drivers

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The device abstraction the daemon sees: identity, capabilities, streaming into a ring,
 // and the calibration operations. One implementation per device family (drivers/<family>/).
 //
@@ -71,8 +72,7 @@ class Device {
   // steps (calibd-wire: stage → read back and compare → commit → confirm → compare) happen
   // inside; on any failure the device keeps its previous calibration and the error message
   // starts with the failing step ("stage: …", "readback: …", "commit: …", "confirm: …").
-  virtual Result<CalibrationState> write_calibration(const Calibration& value,
-                                                     std::uint32_t generation) = 0;
+  virtual Result<CalibrationState> write_calibration(const Calibration& value, std::uint32_t generation) = 0;
   // What of `wanted` this device can hold. Default: all of it when
   // capabilities().flash_calibration, nothing otherwise.
   virtual StoragePlan plan_storage(const Calibration& wanted) const {

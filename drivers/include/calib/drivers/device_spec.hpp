@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Device specs: the strings operators and configuration use to name a device.
 //
 //   spec   := tty | usb | hid | text

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Automatic discovery and hotplug: which device nodes exist now, which appeared or went
 // away, and which of them are the same physical device (by serial number).
 //
@@ -37,9 +38,9 @@ struct DiscoveryRoots {
 };
 
 struct PortCandidate {
-  std::string spec;         // what to open: a device path, "hid:PATH" or "usb:VID:PID[:SERIAL]"
-  std::string location;     // canonical key of the node (resolved path, or usb bus-address)
-  std::string serial_hint;  // serial seen before probing (by-id name, USB descriptor), may be empty
+  std::string spec;                 // what to open: a device path, "hid:PATH" or "usb:VID:PID[:SERIAL]"
+  std::string location;             // canonical key of the node (resolved path, or usb bus-address)
+  std::string serial_hint;          // serial seen before probing (by-id name, USB descriptor), may be empty
   std::uint16_t usb_vendor_id = 0;  // of the USB device behind the node, 0 when unknown
   std::uint16_t usb_product_id = 0;
   bool operator<(const PortCandidate& o) const { return location < o.location; }
@@ -52,8 +53,7 @@ std::vector<PortCandidate> enumerate_serial_ports(const DiscoveryRoots& roots = 
 // hidraw nodes /dev/hidraw*.
 std::vector<PortCandidate> enumerate_hidraw(const DiscoveryRoots& roots = {});
 // USB devices matching vid:pid (0 = any) via libusb; empty without a USB bus.
-std::vector<PortCandidate> enumerate_usb_candidates(std::uint16_t vendor_id,
-                                                    std::uint16_t product_id);
+std::vector<PortCandidate> enumerate_usb_candidates(std::uint16_t vendor_id, std::uint16_t product_id);
 
 // A directory to watch and which entries in it count as device nodes.
 struct WatchDir {
@@ -139,9 +139,9 @@ struct DeviceEvent {
 // closed again (duplicate). A location's departure, or the device reporting gone(), detaches it.
 class DeviceDiscovery {
  public:
-  static Result<std::unique_ptr<DeviceDiscovery>> create(
-      HotplugOptions options, std::map<std::string, std::string> spec_options = {},
-      FamilyList families = device_families());
+  static Result<std::unique_ptr<DeviceDiscovery>> create(HotplugOptions options,
+                                                         std::map<std::string, std::string> spec_options = {},
+                                                         FamilyList families = device_families());
   virtual ~DeviceDiscovery() = default;
   virtual int fd() const noexcept = 0;
   virtual std::vector<DeviceEvent> drain() = 0;

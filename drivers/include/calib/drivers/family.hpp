@@ -45,8 +45,7 @@ Result<void> check_option_value(const OptionSpec& option, std::string_view value
 // is declared, every value has its type, absent options read as their defaults.
 class FamilyOptions {
  public:
-  static Result<FamilyOptions> resolve(const DeviceSpec& spec,
-                                       std::span<const OptionSpec> family_options);
+  static Result<FamilyOptions> resolve(const DeviceSpec& spec, std::span<const OptionSpec> family_options);
 
   std::string text(std::string_view key) const;
   std::uint32_t unsigned_value(std::string_view key) const;
@@ -96,15 +95,12 @@ struct FamilyDescriptor {
   std::string_view name = {};     // registry name, the spec's family= value
   std::string_view summary = {};  // one line for docs and `calibctl`
   std::span<const OptionSpec> options = {};
-  std::span<const UsbId> usb_ids =
-      {};  // a port with one of these ids is probed for this family first
-  std::span<const std::string_view> port_patterns =
-      {};  // fnmatch(3) patterns of port paths claimed first
+  std::span<const UsbId> usb_ids = {};                   // a port with one of these ids is probed for this family first
+  std::span<const std::string_view> port_patterns = {};  // fnmatch(3) patterns of port paths claimed first
   ProbeSpec probe = {};
   // Opens the device on an open transport; runs the family's own identification
   // (e.g. GET_INFO) and fails with a reason when the device does not answer as expected.
-  Result<std::unique_ptr<Device>> (*open)(std::unique_ptr<Transport> transport,
-                                          const FamilyOptions& options) = nullptr;
+  Result<std::unique_ptr<Device>> (*open)(std::unique_ptr<Transport> transport, const FamilyOptions& options) = nullptr;
 };
 
 using FamilyList = std::span<const FamilyDescriptor* const>;

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // HID transport: the wire protocol's byte stream in 64-byte reports (proto/wire/hid.md,
 // calib/proto/hid_report.hpp) over hidapi's hidraw backend. Split in two so the framing is
 // testable without hardware: HidReportIo moves whole reports (hidapi, or in memory in

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Adapts packet-oriented links (USB bulk endpoints, HID reports) to the byte-stream
 // Transport. A pump thread waits on the link and appends received stream bytes to a
 // bounded buffer; an eventfd (the native handle) is readable while bytes are buffered or

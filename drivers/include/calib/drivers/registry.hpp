@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The registry: the list of device families (drivers/family_list.cpp, no self-registering
 // statics) and the one entry point that turns a DeviceSpec into an opened Device.
 //
@@ -22,8 +23,7 @@ namespace calib::drivers {
 // The built-in families, in probe order.
 FamilyList device_families();
 // `extra` ahead of the built-in families (extra probes are tried first).
-std::vector<const FamilyDescriptor*> with_families(
-    std::initializer_list<const FamilyDescriptor*> extra);
+std::vector<const FamilyDescriptor*> with_families(std::initializer_list<const FamilyDescriptor*> extra);
 
 const FamilyDescriptor* find_family(std::string_view name, FamilyList families = device_families());
 
@@ -37,12 +37,10 @@ Result<std::unique_ptr<Transport>> make_transport(const DeviceSpec& spec);
 
 // Transport + family (named, implied by a text: spec, or found by the probe chain) + open.
 // Errors name the spec.
-Result<std::unique_ptr<Device>> open_device(const DeviceSpec& spec,
-                                            FamilyList families = device_families());
+Result<std::unique_ptr<Device>> open_device(const DeviceSpec& spec, FamilyList families = device_families());
 
 // Opens `family` on an already-open transport (used after the probe chain identified it).
-Result<std::unique_ptr<Device>> open_family(const FamilyDescriptor& family,
-                                            std::unique_ptr<Transport> transport,
+Result<std::unique_ptr<Device>> open_family(const FamilyDescriptor& family, std::unique_ptr<Transport> transport,
                                             const DeviceSpec& spec);
 
 }  // namespace calib::drivers

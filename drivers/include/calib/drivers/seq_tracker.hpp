@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Counts samples missing from a stream according to its 32-bit wire sequence numbers.
 // Problem: the ring can only see its own overruns; loss upstream (a dropped frame, a
 // rejected CRC, a device-side FIFO overflow) shows only as a jump in seq. Survives: wrap

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Lock-free single-producer single-consumer ring buffer of fixed capacity.
 //
 // One reader thread per device pushes decoded samples; the event loop pops them. A push

@@ -41,8 +41,7 @@ class StreamingDevice : public Device {
   Result<void> set_rate(std::uint32_t rate_hz) override;
   Result<void> set_output_mode(OutputMode mode) override;
   Result<CalibrationState> read_calibration() override;
-  Result<CalibrationState> write_calibration(const Calibration& value,
-                                             std::uint32_t generation) override;
+  Result<CalibrationState> write_calibration(const Calibration& value, std::uint32_t generation) override;
 
  protected:
   StreamingDevice(std::unique_ptr<Transport> transport, std::string family);

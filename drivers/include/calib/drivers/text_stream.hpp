@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The "text-stream" device family: a generic line-based accelerometer stream
 // ("ax,ay,az" or "t,ax,ay,az" per line, or a hobby layout recognise_text_line() names;
 // comma, space, tab or semicolon separated; values
@@ -78,11 +79,11 @@ double text_counts_per_g(const TextFormat& format);
 
 struct TextStreamOptions {
   TextFormat format;
-  std::string serial;            // required: the stream carries no identity
+  std::string serial;  // required: the stream carries no identity
   std::string vendor = "generic";
   std::string model = "text-stream";
-  std::uint32_t rate_hz = 0;     // nominal rate if known (0 = unknown)
-  int probe_timeout_ms = 1000;   // wait this long for one parsable line; 0 = skip the check
+  std::uint32_t rate_hz = 0;    // nominal rate if known (0 = unknown)
+  int probe_timeout_ms = 1000;  // wait this long for one parsable line; 0 = skip the check
 };
 
 Result<std::unique_ptr<Device>> open_text_stream_device(std::unique_ptr<Transport> transport,

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The byte-stream transport every device family reads and writes through: serial ports
 // (termios), any already-open fd (socketpairs in tests), USB bulk and HID (via
 // packet_transport.hpp). One interface so the wire protocol runs unchanged over all of them.

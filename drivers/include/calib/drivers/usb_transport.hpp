@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // USB bulk transport via libusb-1.0: the wire protocol's byte stream as is over a bulk
 // IN/OUT endpoint pair. Several asynchronous bulk IN transfers stay in flight so the
 // device never waits for the host between packets; OUT uses synchronous bulk writes with
@@ -16,7 +17,7 @@ namespace calib::drivers {
 struct UsbBulkOptions {
   std::uint16_t vendor_id = 0;
   std::uint16_t product_id = 0;
-  std::string serial;                 // empty: first matching device
+  std::string serial;  // empty: first matching device
   int interface_number = 0;
   std::uint8_t endpoint_in = 0x81;
   std::uint8_t endpoint_out = 0x01;

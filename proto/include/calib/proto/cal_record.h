@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Calibration record: the bytes that live in a device's flash slot and travel in
  * CAL_STAGE / CAL_INFO messages. Plain C11, no heap, so real firmware can reuse it.
  *
@@ -40,17 +41,17 @@ enum cal_model_id {
 #define CAL_FLAG_TEMPERATURE 0x0002u
 
 typedef struct cal_record {
-  uint32_t generation;       /* strictly increasing per device */
-  uint16_t model_id;         /* enum cal_model_id */
-  uint16_t flags;            /* CAL_FLAG_* */
-  float matrix[9];           /* K, row-major, m/s² per count */
-  float bias[3];             /* b, counts */
-  float quadratic[3];        /* q, 1/count */
-  float bias_tc[3];          /* counts per °C */
-  float scale_tc[3];         /* 1/°C */
-  float ref_temp_c;          /* T0, °C */
-  float g_mps2;              /* gravity the fit assumed, m/s² */
-  uint64_t calibrated_unix_s;/* when the fit was made */
+  uint32_t generation;        /* strictly increasing per device */
+  uint16_t model_id;          /* enum cal_model_id */
+  uint16_t flags;             /* CAL_FLAG_* */
+  float matrix[9];            /* K, row-major, m/s² per count */
+  float bias[3];              /* b, counts */
+  float quadratic[3];         /* q, 1/count */
+  float bias_tc[3];           /* counts per °C */
+  float scale_tc[3];          /* 1/°C */
+  float ref_temp_c;           /* T0, °C */
+  float g_mps2;               /* gravity the fit assumed, m/s² */
+  uint64_t calibrated_unix_s; /* when the fit was made */
 } cal_record;
 
 enum cal_record_status {

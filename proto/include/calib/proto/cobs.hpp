@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Consistent Overhead Byte Stuffing (Cheshire & Baker, 1999): turns any byte string into
 // one without 0x00, so 0x00 can delimit frames and a receiver resynchronises on it.
 // Overhead is at most one byte per 254 input bytes plus one. These are the pure functions

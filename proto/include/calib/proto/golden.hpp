@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Golden frames: loading and writing the frozen example frames in proto/wire/examples/.
 // File format: lines starting with '#' are comments; every other line holds hex byte pairs
 // separated by whitespace. The bytes are one complete encoded frame (COBS, ending in 0x00).
@@ -28,7 +29,6 @@ Result<std::vector<std::uint8_t>> load_hex_file(const std::filesystem::path& pat
 Result<std::vector<std::uint8_t>> load_golden(std::string_view name);
 
 // Formats a .hex file: each comment line prefixed with "# ", then 16 bytes per line.
-std::string format_hex_file(std::span<const std::string> comment_lines,
-                            std::span<const std::uint8_t> bytes);
+std::string format_hex_file(std::span<const std::string> comment_lines, std::span<const std::uint8_t> bytes);
 
 }  // namespace calib::proto

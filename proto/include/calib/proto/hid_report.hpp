@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // HID transport of the wire protocol (spec: proto/wire/hid.md): the same COBS byte stream
 // as serial/USB bulk, carried in 64-byte reports
 //   [0] report id 0x01 | [1] length L (1..62) | [2 .. 2+L) stream bytes | zero padding.
@@ -40,8 +41,7 @@ Result<std::span<const std::uint8_t>> hid_unpack_report(std::span<const std::uin
 // being spliced with the bytes of the next report (its CRC would reject it anyway; the
 // reset makes the loss visible at once and keeps the next frame intact).
 template <typename Sink>
-Result<void> hid_feed_report(std::span<const std::uint8_t> report, FrameDecoder& decoder,
-                             Sink&& sink) {
+Result<void> hid_feed_report(std::span<const std::uint8_t> report, FrameDecoder& decoder, Sink&& sink) {
   auto data = hid_unpack_report(report);
   if (!data) {
     decoder.reset();

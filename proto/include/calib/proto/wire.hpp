@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The calibd device wire protocol, version 1 (spec: proto/wire/README.md).
 //
 // Frame on the wire:  COBS( header | payload | crc32c ) 0x00
@@ -28,7 +29,7 @@ inline constexpr std::size_t kMaxPayload = kMaxDecodedFrame - kHeaderSize - kCrc
 
 // Append-only. Host→device requests are answered by the listed reply or by kNak.
 enum class MsgType : std::uint8_t {
-  kGetInfo = 0x01,        // → kInfo
+  kGetInfo = 0x01,  // → kInfo
   kInfo = 0x02,
   kSetRate = 0x03,        // u32 rate_hz → kAck
   kStreamStart = 0x04,    // → kAck, then kSamples frames
@@ -79,12 +80,12 @@ struct DeviceInfo {
   std::string serial;
   std::string firmware;
   std::uint8_t protocol_version = kProtocolVersion;
-  std::uint16_t range_g = 0;          // full scale, ±g
-  float counts_per_g = 0.0F;          // nominal sensitivity
+  std::uint16_t range_g = 0;            // full scale, ±g
+  float counts_per_g = 0.0F;            // nominal sensitivity
   std::vector<std::uint32_t> rates_hz;  // available output data rates, ≤ kMaxRates
-  std::uint32_t rate_hz = 0;          // current output data rate
-  std::uint16_t capabilities = 0;     // kCap* bits
-  std::uint8_t flash_slots = 0;       // calibration slots in flash (2 for the reference design)
+  std::uint32_t rate_hz = 0;            // current output data rate
+  std::uint16_t capabilities = 0;       // kCap* bits
+  std::uint8_t flash_slots = 0;         // calibration slots in flash (2 for the reference design)
   bool operator==(const DeviceInfo&) const = default;
 };
 
@@ -94,11 +95,11 @@ inline constexpr std::uint8_t kSampleHasTemp = 0x02;
 inline constexpr std::uint8_t kSampleCalibrated = 0x04;  // accel in µm/s² instead of counts
 
 struct Sample {
-  std::uint32_t seq = 0;                 // per-device sample sequence number (wraps at 2^32)
-  std::uint64_t t_us = 0;                // device timestamp, µs since power-on
-  std::array<std::int32_t, 3> accel{};   // raw counts, or µm/s² when calibrated
-  std::array<std::int32_t, 3> gyro{};    // raw counts (valid with kSampleHasGyro)
-  std::int16_t temp_centi_c = 0;         // 0.01 °C (valid with kSampleHasTemp)
+  std::uint32_t seq = 0;                // per-device sample sequence number (wraps at 2^32)
+  std::uint64_t t_us = 0;               // device timestamp, µs since power-on
+  std::array<std::int32_t, 3> accel{};  // raw counts, or µm/s² when calibrated
+  std::array<std::int32_t, 3> gyro{};   // raw counts (valid with kSampleHasGyro)
+  std::int16_t temp_centi_c = 0;        // 0.01 °C (valid with kSampleHasTemp)
   std::uint8_t flags = 0;
   bool operator==(const Sample&) const = default;
 };
@@ -157,8 +158,7 @@ using EncodedFrame = std::array<std::uint8_t, kMaxEncodedFrame>;
 
 // Builds header+payload+CRC, COBS-encodes it and appends the 0x00 delimiter.
 // Returns the number of bytes written to `out`, or an error if the payload is too long.
-Result<std::size_t> encode_frame(MsgType type, std::uint16_t seq,
-                                 std::span<const std::uint8_t> payload,
+Result<std::size_t> encode_frame(MsgType type, std::uint16_t seq, std::span<const std::uint8_t> payload,
                                  std::span<std::uint8_t> out);
 
 // Streaming decoder. Feed it any chunk of bytes; it calls `on_frame` for every intact

@@ -66,9 +66,10 @@ TEST_P(MavlinkDevice, ProbedStreamsRawAndReadsParameters) {
               b.family, b.imu, got.size(), worst);
 }
 
-INSTANTIATE_TEST_SUITE_P(Boards, MavlinkDevice,
-                         ::testing::Values(Board{"mavlink-ardupilot", 0, "ArduPilot", {"INS_ACCOFFS_X", "INS_ACCSCAL_X"}},
-                                           Board{"mavlink-px4", 1, "PX4", {"CAL_ACC1_XOFF", "CAL_ACC1_XSCALE"}}));
+INSTANTIATE_TEST_SUITE_P(
+    Boards, MavlinkDevice,
+    ::testing::Values(Board{"mavlink-ardupilot", 0, "ArduPilot", {"INS_ACCOFFS_X", "INS_ACCSCAL_X"}},
+                      Board{"mavlink-px4", 1, "PX4", {"CAL_ACC1_XOFF", "CAL_ACC1_XSCALE"}}));
 
 }  // namespace
 }  // namespace calib::drivers
@@ -124,9 +125,10 @@ TEST_P(MavlinkWrite, ParamSetEchoedStoredAndRefusalKeepsOldValues) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Boards, MavlinkWrite,
-                         ::testing::Values(Board{"mavlink-ardupilot", 0, "ArduPilot", {"INS_ACCOFFS_X", "INS_ACCSCAL_X"}},
-                                           Board{"mavlink-px4", 1, "PX4", {"CAL_ACC1_XOFF", "CAL_ACC1_XSCALE"}}));
+INSTANTIATE_TEST_SUITE_P(
+    Boards, MavlinkWrite,
+    ::testing::Values(Board{"mavlink-ardupilot", 0, "ArduPilot", {"INS_ACCOFFS_X", "INS_ACCSCAL_X"}},
+                      Board{"mavlink-px4", 1, "PX4", {"CAL_ACC1_XOFF", "CAL_ACC1_XSCALE"}}));
 
 }  // namespace
 }  // namespace calib::drivers

@@ -62,20 +62,23 @@ class MavClient {
   }
   std::optional<ParamValue> read_param(const std::string& name, std::chrono::milliseconds timeout = 1000ms) {
     send(kParamRequestRead, *encode(ParamRequestRead{1, 1, name, -1}));
-    auto f = wait(timeout, [&](const Frame& f) { return f.msgid == kParamValue && decode_param_value(f)->param_id == name; });
+    auto f = wait(timeout,
+                  [&](const Frame& f) { return f.msgid == kParamValue && decode_param_value(f)->param_id == name; });
     if (!f) return std::nullopt;
     return *decode_param_value(*f);
   }
   std::optional<ParamValue> set_param(const std::string& name, float value, std::uint8_t type = kParamTypeReal32,
                                       std::chrono::milliseconds timeout = 1000ms) {
     send(kParamSet, *encode(ParamSet{1, 1, name, value, type}));
-    auto f = wait(timeout, [&](const Frame& f) { return f.msgid == kParamValue && decode_param_value(f)->param_id == name; });
+    auto f = wait(timeout,
+                  [&](const Frame& f) { return f.msgid == kParamValue && decode_param_value(f)->param_id == name; });
     if (!f) return std::nullopt;
     return *decode_param_value(*f);
   }
   std::optional<CommandAck> command(const CommandLong& c) {
     send(kCommandLong, encode(c));
-    auto f = wait(1000ms, [&](const Frame& f) { return f.msgid == kCommandAck && decode_command_ack(f)->command == c.command; });
+    auto f = wait(
+        1000ms, [&](const Frame& f) { return f.msgid == kCommandAck && decode_command_ack(f)->command == c.command; });
     if (!f) return std::nullopt;
     return *decode_command_ack(*f);
   }
@@ -163,8 +166,8 @@ TEST(MavlinkSim, ArduPilotProbeStreamZeroAndWriteBack) {
   samples = c.collect(kRawImu, 1000ms);
   ASSERT_GE(samples.size(), 50U);
   const auto m = mean(samples);
-  const Eigen::Vector3d u = test::expected_counts(truth, Eigen::Vector3d::UnitZ()) /
-                            truth["family"]["counts_per_raw_unit"].get<double>();
+  const Eigen::Vector3d u =
+      test::expected_counts(truth, Eigen::Vector3d::UnitZ()) / truth["family"]["counts_per_raw_unit"].get<double>();
   double worst = 0.0;
   for (std::size_t a = 0; a < 3; ++a) {
     EXPECT_NEAR(m[a], u[static_cast<Eigen::Index>(a)], 0.004) << a;  // mG quantum

@@ -18,8 +18,8 @@ namespace {
 using test::hex;
 
 const std::vector<std::uint8_t> kHeartbeatV1 = hex("FE 09 4E 01 01 00 00 00 00 00 02 03 51 04 03 1C 7F");
-const std::vector<std::uint8_t> kParamSetV2 = hex(
-    "FD 17 00 00 00 FF BE 17 00 00 CD CC CC 3D 01 01 49 4E 53 5F 41 43 43 4F 46 46 53 5F 58 00 00 00 09 E4 9F");
+const std::vector<std::uint8_t> kParamSetV2 =
+    hex("FD 17 00 00 00 FF BE 17 00 00 CD CC CC 3D 01 01 49 4E 53 5F 41 43 43 4F 46 46 53 5F 58 00 00 00 09 E4 9F");
 const std::vector<std::uint8_t> kParamValueV2 = hex(
     "FD 19 00 00 00 01 01 16 00 00 CD CC CC 3D E8 03 2A 00 49 4E 53 5F 41 43 43 4F 46 46 53 5F 58 00 00 00 09 11 31");
 const std::vector<std::uint8_t> kSetIntervalV2 =
@@ -171,8 +171,8 @@ TEST(MavlinkMessages, ImuMessagesRoundTripInV1AndV2) {
   hr.id = 2;
   for (int version : {1, 2}) {
     std::vector<std::uint8_t> stream;
-    for (auto [id, payload] : {std::pair{kRawImu, encode(raw)}, std::pair{kScaledImu2, encode(s2)},
-                               std::pair{kHighresImu, encode(hr)}}) {
+    for (auto [id, payload] :
+         {std::pair{kRawImu, encode(raw)}, std::pair{kScaledImu2, encode(s2)}, std::pair{kHighresImu, encode(hr)}}) {
       auto b = encode_frame({version, 1, 1, 1}, id, payload);
       ASSERT_TRUE(b);
       stream.insert(stream.end(), b->begin(), b->end());

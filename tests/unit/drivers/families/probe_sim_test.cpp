@@ -3,9 +3,8 @@
 // written to the port): each family is identified by its own probe and rejected by the
 // others within their byte budgets, and a silent port gives no verdict at all (the caller's
 // time budget decides). Measures the time to the right verdict.
-#include <gtest/gtest.h>
-
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <stdlib.h>
 #include <unistd.h>
 
@@ -72,8 +71,8 @@ TEST(FamilyProbes, EachSimulatorIsToldApartPassively) {
       EXPECT_NE(v.wit, witmotion::ProbeVerdict::kWitMotion) << family;
     } else {
       EXPECT_EQ(v.xio, family == "x-imu3" ? ximu3::ProbeVerdict::kXImu3 : ximu3::ProbeVerdict::kNotXImu3) << family;
-      EXPECT_EQ(v.wit, family == "witmotion" ? witmotion::ProbeVerdict::kWitMotion
-                                             : witmotion::ProbeVerdict::kNotWitMotion)
+      EXPECT_EQ(v.wit,
+                family == "witmotion" ? witmotion::ProbeVerdict::kWitMotion : witmotion::ProbeVerdict::kNotWitMotion)
           << family;
     }
     std::printf("[ figures  ] %-18s verdict ms: mavlink %.0f, x-imu3 %.0f, witmotion %.0f\n", family.c_str(), v.ms[0],

@@ -11,15 +11,14 @@
 #include <Eigen/Dense>
 #include <cerrno>
 #include <chrono>
-#include <thread>
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <span>
 #include <string>
+#include <thread>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 namespace calib::drivers::test {
 

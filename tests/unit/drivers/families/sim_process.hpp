@@ -12,8 +12,9 @@ namespace calib::drivers::test {
 
 struct FamilyProcess {
   FamilyProcess(const std::string& family, std::vector<std::string> extra = {}, const std::string& flash = "") {
-    std::vector<std::string> args{"--family", family, "--pty", dir / "pty", "--truth-out", dir / "truth.json",
-                                  "--seed", "5", "--flash", flash.empty() ? dir / "flash.json" : flash};
+    std::vector<std::string> args{
+        "--family",         family,   "--pty", dir / "pty", "--truth-out",
+        dir / "truth.json", "--seed", "5",     "--flash",   flash.empty() ? dir / "flash.json" : flash};
     args.insert(args.end(), extra.begin(), extra.end());
     proc = std::make_unique<mock::test::MockProcess>(args);
   }

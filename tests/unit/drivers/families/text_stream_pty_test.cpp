@@ -57,10 +57,14 @@ struct LayoutCase {
 TEST(TextStreamPty, HobbyLayoutsAreRecognisedNamedAndStreamed) {
   const LayoutCase cases[] = {
       {"0.01,-0.02,0.98,1.5,-2.5,0.25", "", "text-stream (ax,ay,az,gx,gy,gz)", {10'000, -20'000, 980'000}},
-      {"a/g:\t296\t-442\t17344\t-12\t7\t3", "&units=counts&counts_per_g=16384", "text-stream (i2cdevlib a/g)",
+      {"a/g:\t296\t-442\t17344\t-12\t7\t3",
+       "&units=counts&counts_per_g=16384",
+       "text-stream (i2cdevlib a/g)",
        {296, -442, 17344}},
-      {"ax:296 ay:-442 az:17344 gx:1 gy:2 gz:3", "&units=counts&counts_per_g=16384",
-       "text-stream (labelled ax:/ay:/az:)", {296, -442, 17344}},
+      {"ax:296 ay:-442 az:17344 gx:1 gy:2 gz:3",
+       "&units=counts&counts_per_g=16384",
+       "text-stream (labelled ax:/ay:/az:)",
+       {296, -442, 17344}},
   };
   for (const auto& c : cases) {
     testing::Pty pty;

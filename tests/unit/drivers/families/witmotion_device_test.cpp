@@ -54,8 +54,9 @@ TEST(WitMotionDevice, ProbedStreamsRawCountsAndReadsOffsets) {
     worst = std::max(worst, std::abs(m - want[static_cast<Eigen::Index>(a)]));
   }
   EXPECT_LT(worst, 4.0);  // int16 output + offset·unit rounding, plus noise
-  std::printf("[ figures  ] witmotion device: %zu samples, 0 gaps, de-calibrated mean vs truth raw: worst %.2f counts\n",
-              got.size(), worst);
+  std::printf(
+      "[ figures  ] witmotion device: %zu samples, 0 gaps, de-calibrated mean vs truth raw: worst %.2f counts\n",
+      got.size(), worst);
 }
 
 }  // namespace

@@ -22,7 +22,9 @@ namespace {
 
 using test::hex;
 
-std::vector<std::uint8_t> bytes(std::string_view s) { return {s.begin(), s.end()}; }
+std::vector<std::uint8_t> bytes(std::string_view s) {
+  return {s.begin(), s.end()};
+}
 
 std::vector<std::vector<std::uint8_t>> split(std::span<const std::uint8_t> stream, std::size_t chunk = 1) {
   MessageSplitter sp;
@@ -121,7 +123,8 @@ TEST(XImu3Vectors, PingReplySettingReadAndErrorObject) {
   EXPECT_EQ(p->serial, "01234567");
   EXPECT_EQ(ping_command(), bytes("{\"ping\":null}\n"));
   EXPECT_EQ(encode_command("accelerometer_offset"), bytes("{\"accelerometer_offset\":null}\n"));
-  EXPECT_EQ(encode_command("accelerometer_offset", {0.0, 0.0, 0.0}), bytes("{\"accelerometer_offset\":[0.0,0.0,0.0]}\n"));
+  EXPECT_EQ(encode_command("accelerometer_offset", {0.0, 0.0, 0.0}),
+            bytes("{\"accelerometer_offset\":[0.0,0.0,0.0]}\n"));
 
   auto read = parse_response(bytes(R"({"accelerometer_offset":[0.0,0.0,0.0]})"));
   ASSERT_TRUE(read);
@@ -227,8 +230,8 @@ TEST(XImu3Replay, RealRecordingSurvivesBothEncodings) {
 }
 
 TEST(XImu3Data, RejectsMalformedMessages) {
-  EXPECT_FALSE(parse_data(bytes("I,1000,1,2,3,4,5")));        // 5 args for Inertial
-  EXPECT_FALSE(parse_data(bytes("I,-5,1,2,3,4,5,6")));        // negative timestamp
+  EXPECT_FALSE(parse_data(bytes("I,1000,1,2,3,4,5")));  // 5 args for Inertial
+  EXPECT_FALSE(parse_data(bytes("I,-5,1,2,3,4,5,6")));  // negative timestamp
   EXPECT_FALSE(parse_data(bytes("I,1000,1,2,3,4,5,x")));
   EXPECT_FALSE(parse_data(bytes("i,1000,1,2,3,4,5,6")));
   EXPECT_FALSE(parse_data(hex("C9 40 42 0F 00 00 00 00 00 00 00 80 3F")));  // 1 float for Inertial

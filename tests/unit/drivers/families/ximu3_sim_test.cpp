@@ -50,7 +50,8 @@ class Client {
     });
     return got;
   }
-  std::vector<DataMessage> collect(std::chrono::milliseconds duration, char id = kInertial, std::size_t* ascii = nullptr) {
+  std::vector<DataMessage> collect(std::chrono::milliseconds duration, char id = kInertial,
+                                   std::size_t* ascii = nullptr) {
     std::vector<DataMessage> out;
     port_.read_until(duration, [&](std::span<const std::uint8_t> b) {
       splitter_.feed(b, [&](std::span<const std::uint8_t> m) {
@@ -128,7 +129,7 @@ TEST(XImu3Sim, PingProbeCalibrationReadAndRawRecovery) {
   EXPECT_LE(msgs.size(), 55U);
   const double cpg = truth["family"]["counts_per_raw_unit"].get<double>();
   const std::vector<std::pair<std::string, Eigen::Vector3d>> poses{{"+z", Eigen::Vector3d(0, 0, 1)},
-                                                                    {"-x", Eigen::Vector3d(-1, 0, 0)}};
+                                                                   {"-x", Eigen::Vector3d(-1, 0, 0)}};
   for (const auto& [pose, dir] : poses) {
     if (pose != "+z") {
       const nlohmann::json move = {{"cmd", "move"}, {"pose", pose}, {"duration_s", 0}};
@@ -206,8 +207,8 @@ TEST(XImu3Sim, ResetDuringSaveAndRefusedWrite) {
     before_value = (**c.command(std::string(kKeyOffset))).value;
     ASSERT_TRUE(c.command("factory"));
     ASSERT_TRUE(c.command(std::string(kKeyOffset), {0.1, 0.1, 0.1}));  // write 1
-    EXPECT_FALSE(c.command("save", nullptr, 300ms));                     // write 2: reset, no ack
-    EXPECT_TRUE(c.port().wait_hangup(1000ms));                           // the USB port vanishes
+    EXPECT_FALSE(c.command("save", nullptr, 300ms));                   // write 2: reset, no ack
+    EXPECT_TRUE(c.port().wait_hangup(1000ms));                         // the USB port vanishes
   }
   // Re-enumerated at the same --pty path after the reboot; retry like the driver will.
   ASSERT_TRUE(test::reopen(sim.path("pty"), 3000ms));

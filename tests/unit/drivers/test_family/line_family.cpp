@@ -35,11 +35,9 @@ class LineDevice final : public StreamingDevice {
     if (auto r = start_reader(); !r) return r;
     if (auto w = send(kQuery); !w) return w;
     std::unique_lock lock(mutex_);
-    if (!cv_.wait_for(lock, std::chrono::milliseconds(probe_ms_),
-                      [this] { return !serial_.empty() || gone(); }) ||
+    if (!cv_.wait_for(lock, std::chrono::milliseconds(probe_ms_), [this] { return !serial_.empty() || gone(); }) ||
         serial_.empty()) {
-      return fail(ErrorCode::kTimeout,
-                  name() + ": no LINEDEV answer within " + std::to_string(probe_ms_) + " ms");
+      return fail(ErrorCode::kTimeout, name() + ": no LINEDEV answer within " + std::to_string(probe_ms_) + " ms");
     }
     identity_.serial = serial_;
     return {};
@@ -47,9 +45,8 @@ class LineDevice final : public StreamingDevice {
 
  private:
   Result<void> send(std::string_view text) {
-    return transport().write(std::span<const std::uint8_t>(
-                                 reinterpret_cast<const std::uint8_t*>(text.data()), text.size()),
-                             200);
+    return transport().write(
+        std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()), 200);
   }
   Result<void> on_stream_start() override { return send("START\n"); }
   Result<void> on_stream_stop() override { return send("STOP\n"); }
@@ -89,8 +86,7 @@ class LineDevice final : public StreamingDevice {
     }
     Sample s;
     s.seq = static_cast<std::uint32_t>(v[0]);
-    s.accel = {static_cast<std::int32_t>(v[1]), static_cast<std::int32_t>(v[2]),
-               static_cast<std::int32_t>(v[3])};
+    s.accel = {static_cast<std::int32_t>(v[1]), static_cast<std::int32_t>(v[2]), static_cast<std::int32_t>(v[3])};
     push_sample(s);
   }
 
@@ -121,8 +117,7 @@ bool match(std::span<const std::uint8_t> received) {
   return at != std::string_view::npos && text.find('\n', at) != std::string_view::npos;
 }
 
-Result<std::unique_ptr<Device>> open(std::unique_ptr<Transport> transport,
-                                     const FamilyOptions& options) {
+Result<std::unique_ptr<Device>> open(std::unique_ptr<Transport> transport, const FamilyOptions& options) {
   auto dev = std::make_unique<LineDevice>(std::move(transport), options.integer("probe_ms"));
   if (auto r = dev->start(); !r) return std::unexpected(r.error());
   return std::unique_ptr<Device>(std::move(dev));

@@ -139,8 +139,7 @@ TEST(TestLineFamily, SpecNamingTheFamilyOpensItAndItsOptionsAreValidated) {
   ASSERT_TRUE(bad);  // a key some family declares parses; the named family refuses it
   auto refused = open_device(*bad, kFamilies);
   ASSERT_FALSE(refused);
-  EXPECT_NE(refused.error().message.find("unknown option 'units'"), std::string::npos)
-      << refused.error().message;
+  EXPECT_NE(refused.error().message.find("unknown option 'units'"), std::string::npos) << refused.error().message;
 }
 
 }  // namespace

@@ -13,8 +13,7 @@
 namespace calib::flash {
 
 // Fails for non-finite parameters or values a float32 record cannot hold (|v| ≥ 3e38).
-Result<drivers::Calibration> calibration_from_result(const solver::CalibrationResult& result,
-                                                     std::uint64_t unix_s);
+Result<drivers::Calibration> calibration_from_result(const solver::CalibrationResult& result, std::uint64_t unix_s);
 
 // io.calibd Calibration: {generation, model, matrix, bias, quadratic?, ref_temp_c?, bias_tc?,
 // scale_tc?, g_mps2, calibrated_unix_s}; null when the device has no calibration. "model"

@@ -64,10 +64,10 @@ struct CommitOutcome {
   std::optional<std::uint32_t> written_generation;   // committed by the flow (also when later reverted)
   std::optional<std::uint32_t> active_generation;    // active at the end (none: empty state)
   bool verified = false;
-  bool restored = false;                             // the previous state is active again
+  bool restored = false;  // the previous state is active again
   std::optional<VerifyCheck> check;
   std::optional<CommitFailure> failure;
-  std::string note;                                  // restore or raw-output trouble, for the operator
+  std::string note;  // restore or raw-output trouble, for the operator
   bool ok() const noexcept { return !failure; }
   // Operator text for a failed flow: the failure, then what is active now.
   std::string error_text() const;
@@ -77,7 +77,7 @@ struct CommitOutcome {
 };
 
 struct VerifySettings {
-  bool enabled = true;        // only used when the target can apply its calibration
+  bool enabled = true;  // only used when the target can apply its calibration
   double rate_hz = 100.0;
   double verify_s = 1.0;
   double block_s = 0.1;
@@ -87,8 +87,8 @@ struct VerifySettings {
 };
 
 struct CommitRequest {
-  drivers::Calibration value;          // the generation is assigned by the flow
-  solver::CalibrationResult result;    // the fit, for the verification tolerance
+  drivers::Calibration value;        // the generation is assigned by the flow
+  solver::CalibrationResult result;  // the fit, for the verification tolerance
   VerifySettings verify;
 };
 
@@ -109,9 +109,9 @@ class CommitFlow : public std::enable_shared_from_this<CommitFlow> {
   // Event-loop thread only.
   void start();
   void feed(std::span<const drivers::Sample> samples);  // samples of this device while verifying
-  void tick();                                         // verification timeout
-  void target_gone();                                  // unplugged: a running verification fails
-  void cancel(const std::string& reason);              // e.g. Abort: a running verification fails
+  void tick();                                          // verification timeout
+  void target_gone();                                   // unplugged: a running verification fails
+  void cancel(const std::string& reason);               // e.g. Abort: a running verification fails
   CommitPhase phase() const noexcept { return phase_; }
   const CommitOutcome& outcome() const noexcept { return outcome_; }
 

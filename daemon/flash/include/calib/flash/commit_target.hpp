@@ -26,8 +26,7 @@ class CommitTarget {
   // compare). The error message starts with the failing step: "stage: ", "readback: ",
   // "commit: " or "confirm: ". On a stage/readback/commit failure the device keeps its
   // previous record; after a confirm failure the new record may be active.
-  virtual Result<drivers::CalibrationState> write(const drivers::Calibration& value,
-                                                  std::uint32_t generation) = 0;
+  virtual Result<drivers::CalibrationState> write(const drivers::Calibration& value, std::uint32_t generation) = 0;
   // Drops the active record `generation`: the record active before it (or the empty state)
   // becomes active again. kUnsupported when the device cannot.
   virtual Result<drivers::CalibrationState> revert(std::uint32_t generation) = 0;

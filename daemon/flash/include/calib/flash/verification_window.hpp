@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The verification pose after a flash write: averages still, calibrated output (µm/s² on the
 // wire) and judges ‖ā‖ ≈ g with flash::check_verification.
 //
@@ -17,8 +18,7 @@ namespace calib::flash {
 class VerificationWindow {
  public:
   // still_ceiling_mps2: no block with a larger σ counts as still.
-  VerificationWindow(double rate_hz, double verify_s, double block_s, double still_factor,
-                     double still_ceiling_mps2);
+  VerificationWindow(double rate_hz, double verify_s, double block_s, double still_factor, double still_ceiling_mps2);
 
   // Feeds one sample; returns the verdict once verify_s of still calibrated output is in.
   std::optional<flash::VerifyCheck> push(const drivers::Sample& s, const solver::CalibrationResult& result);

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The daemon's devices: opens the --device specs (and, unless disabled, discovered ones),
 // keeps each streaming into its own SPSC ring, drains the rings on the event loop and
 // reports arrivals, departures and samples.
@@ -33,10 +34,10 @@ class DeviceDiscovery;
 namespace calib::pool {
 
 struct PoolDevice {
-  std::string id;         // stable id used by io.calibd (= the serial)
+  std::string id;  // stable id used by io.calibd (= the serial)
   std::string serial;
-  std::string spec;       // what it was opened from
-  std::string transport;  // for ListDevices
+  std::string spec;                         // what it was opened from
+  std::string transport;                    // for ListDevices
   std::shared_ptr<drivers::Device> device;  // owns its ring (aliasing holder)
   drivers::SampleRing* ring = nullptr;
 };
@@ -95,10 +96,10 @@ class DevicePool {
   std::mutex mutex_;
   std::condition_variable cv_;
   bool stopping_ = false;
-  std::set<std::string> open_specs_;                        // specs currently attached or being attached
-  std::deque<std::shared_ptr<drivers::Device>> to_start_;   // discovered, not yet streaming
+  std::set<std::string> open_specs_;                       // specs currently attached or being attached
+  std::deque<std::shared_ptr<drivers::Device>> to_start_;  // discovered, not yet streaming
   std::vector<std::shared_ptr<drivers::Device>> graveyard_;
-  std::map<std::string, std::string> last_error_;           // spec → last open error (log once)
+  std::map<std::string, std::string> last_error_;  // spec → last open error (log once)
   std::thread opener_;
 };
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The daemon's single event-loop thread: epoll over file descriptors, timers (timerfd),
 // cross-thread work (eventfd) and termination signals (signalfd).
 //
@@ -55,8 +56,7 @@ class EventLoop {
   void remove_fd(int fd);
 
   // One-shot or repeating timer; the first expiry is `delay` from now.
-  Result<TimerId> add_timer(std::chrono::milliseconds delay, TimerCallback callback,
-                            bool repeat = false);
+  Result<TimerId> add_timer(std::chrono::milliseconds delay, TimerCallback callback, bool repeat = false);
   void cancel_timer(TimerId id);
 
   // Blocks `signals` for the whole process (call before starting other threads) and

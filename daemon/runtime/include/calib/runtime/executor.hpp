@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Work off the event loop: a job runs on a worker thread and returns a continuation that
 // runs back on the event-loop thread. WorkerThread is the daemon's implementation (one
 // thread, FIFO, so blocking device requests are serialised as Device requires);

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Pose classifier: which planned pose is the device in?
 //
 // Problem: an uncalibrated sensor's mean output only approximates the gravity direction
@@ -28,7 +29,6 @@ struct Classification {
 // tolerance_deg: accept radius; should be below half of the plan's min separation.
 // min_norm_units: a mean shorter than this is not a gravity reading (e.g. free fall, zero data).
 Classification classify_pose(const Eigen::Vector3d& mean_units, const PosePlan& plan,
-                             const std::vector<PoseStatus>& status, double tolerance_deg,
-                             double min_norm_units);
+                             const std::vector<PoseStatus>& status, double tolerance_deg, double min_norm_units);
 
 }  // namespace calib::session

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Pose plans: the still orientations a session asks for, each with its expected gravity
 // direction in the device frame ("up" = where +a points when the device is still) and an
 // operator-readable label ("+Z up", "X down, tilted 45° about Y toward +Z").
@@ -18,8 +19,8 @@ namespace calib::session {
 
 struct PlannedPose {
   Eigen::Vector3d up = Eigen::Vector3d::UnitZ();  // unit vector, device frame
-  std::string label;                               // "+Z up"
-  std::string hint;                                // picture hint: "face", "edge", "corner", "custom"
+  std::string label;                              // "+Z up"
+  std::string hint;                               // picture hint: "face", "edge", "corner", "custom"
 };
 
 using PosePlan = std::vector<PlannedPose>;

@@ -55,13 +55,13 @@ class SessionObserver {
   virtual void on_pose_status(const std::string& session_id, int pose_index, PoseStatus status) = 0;
   virtual void on_outcome(const std::string& session_id, const DeviceOutcome& outcome) = 0;
   virtual void on_flash_write(const std::string& session_id, const std::string& serial, std::uint32_t uid,
-                              std::optional<std::uint32_t> old_generation,
-                              std::optional<std::uint32_t> new_generation, const std::string& error) = 0;
+                              std::optional<std::uint32_t> old_generation, std::optional<std::uint32_t> new_generation,
+                              const std::string& error) = 0;
   virtual void on_state(const std::string& session_id, SessionState state, double wall_s) = 0;
 };
 
-using SolveFn = std::function<Result<solver::CalibrationResult>(std::span<const solver::PoseWindow>,
-                                                              const solver::SolveOptions&)>;
+using SolveFn =
+    std::function<Result<solver::CalibrationResult>(std::span<const solver::PoseWindow>, const solver::SolveOptions&)>;
 
 struct SessionDeps {
   runtime::Executor* executor = nullptr;
@@ -124,11 +124,11 @@ class Session : public std::enable_shared_from_this<Session> {
     double units_per_g = 0.0;
     double rate_hz = 100.0;
     int collect_samples = 200;
-      // collection
+    // collection
     int collecting = -1;
     signal::BlockStats acc;
-    int hold_pose = -1;          // window just finished; suppress already_done until it moves
-    bool retry_sent = false;     // one retry per still episode
+    int hold_pose = -1;       // window just finished; suppress already_done until it moves
+    bool retry_sent = false;  // one retry per still episode
     bool moving_since_retry = true;
     std::optional<std::uint32_t> last_seq;
     double stillness = 0.0;

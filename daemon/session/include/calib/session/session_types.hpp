@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Session vocabulary shared by the FSM, the store and the io.calibd service: states (their
 // names cross the socket and the store, so they are append-only), options and outcomes.
 #pragma once
@@ -36,7 +37,7 @@ struct Thresholds {
   double still_threshold_mps2 = 0.05;  // ceiling on the block σ (per axis), m/s²
   double still_s = 0.5;                // a pose is accepted after this much still time
   double pose_tolerance_deg = 15.0;
-  double pose_timeout_s = 0.0;         // 0: no not_still_timeout retries
+  double pose_timeout_s = 0.0;  // 0: no not_still_timeout retries
 };
 
 struct SessionOptions {
@@ -44,7 +45,7 @@ struct SessionOptions {
   PosePlan plan;
   std::string model_text = "m9";  // as requested, e.g. "m9+t"
   std::string method_text = "autocal";
-  solver::SolveOptions solve;     // model, method, g, +t
+  solver::SolveOptions solve;  // model, method, g, +t
   Thresholds thresholds;
   double collect_s = 2.0;
   bool write = false;

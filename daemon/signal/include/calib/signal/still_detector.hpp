@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Noise-adaptive still detector.
 //
 // Problem: decide quickly and reliably whether a device is at rest, on any sensor, without
@@ -36,7 +37,7 @@ struct BlockStats {
   Eigen::Vector3d mean() const;
   Eigen::Matrix3d cov() const;  // per-sample (unbiased) covariance
   Eigen::Vector3d stddev() const;
-  double temp_c() const;        // NaN when no sample carried a temperature
+  double temp_c() const;  // NaN when no sample carried a temperature
 };
 
 struct StillDetectorConfig {
@@ -51,7 +52,7 @@ struct BlockVerdict {
   BlockStats stats;
   bool still = false;
   Eigen::Vector3d threshold = Eigen::Vector3d::Zero();  // per axis, input units
-  double stillness = 0.0;  // 1 = comfortably still, → 0 as motion grows
+  double stillness = 0.0;                               // 1 = comfortably still, → 0 as motion grows
 };
 
 class StillDetector {

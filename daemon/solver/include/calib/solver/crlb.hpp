@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Fisher information and Cramér–Rao bound of the pose-mean model.
 //
 // Each pose mean ū_i ~ N(μ_i, Σ_i/n_i) with a(θ, μ_i) = g d_i. Linearising,
@@ -26,8 +27,8 @@ struct FisherInput {
   std::vector<Eigen::Vector3d> directions;  // d_i (unit); used when known_directions
   std::vector<double> dtemp;                // T_i − T0
   bool known_directions = false;
-  std::vector<bool> use;                    // false = pose excluded (outlier); empty = all
-  double floor_var = 0.0;                   // per-pose floor σ_p², (m/s²)², added to every C_i as σ_p² I
+  std::vector<bool> use;   // false = pose excluded (outlier); empty = all
+  double floor_var = 0.0;  // per-pose floor σ_p², (m/s²)², added to every C_i as σ_p² I
 };
 
 Eigen::MatrixXd fisher_information(const FisherInput& in);

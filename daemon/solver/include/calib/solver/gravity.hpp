@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Local gravity: WGS-84 normal gravity on the ellipsoid (Somigliana closed form) with the
 // second-order free-air correction for height above the ellipsoid:
 //   γ(φ) = γe (1 + k sin²φ) / √(1 − e² sin²φ)

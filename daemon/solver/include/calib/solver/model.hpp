@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Parameter layout and evaluation of every calibration model in canonical form:
 //
 //   a = K(T) · (ũ + q∘ũ²),   ũ = u − b(T)
@@ -76,8 +77,7 @@ Eigen::Matrix<T, 3, 3> k_matrix_at(const ModelLayout& l, const T* theta, double 
 
 // ũ + q∘ũ² (the vector K(T) multiplies).
 template <typename T>
-Eigen::Matrix<T, 3, 1> pre_k(const ModelLayout& l, const T* theta, const Eigen::Vector3d& u,
-                             double dtemp) {
+Eigen::Matrix<T, 3, 1> pre_k(const ModelLayout& l, const T* theta, const Eigen::Vector3d& u, double dtemp) {
   Eigen::Matrix<T, 3, 1> ut;
   for (int i = 0; i < 3; ++i) {
     T bi = theta[l.b_offset + i];
@@ -89,15 +89,12 @@ Eigen::Matrix<T, 3, 1> pre_k(const ModelLayout& l, const T* theta, const Eigen::
 }
 
 template <typename T>
-Eigen::Matrix<T, 3, 1> apply_model(const ModelLayout& l, const T* theta, const Eigen::Vector3d& u,
-                                   double dtemp) {
+Eigen::Matrix<T, 3, 1> apply_model(const ModelLayout& l, const T* theta, const Eigen::Vector3d& u, double dtemp) {
   return k_matrix_at(l, theta, dtemp) * pre_k(l, theta, u, dtemp);
 }
 
 // ∂a/∂u at u: K(T)·diag(1 + 2 q ũ).
-Eigen::Matrix3d model_du(const ModelLayout& l, const Eigen::VectorXd& theta,
-                         const Eigen::Vector3d& u, double dtemp);
-Eigen::Vector3d apply_model(const ModelLayout& l, const Eigen::VectorXd& theta,
-                            const Eigen::Vector3d& u, double dtemp);
+Eigen::Matrix3d model_du(const ModelLayout& l, const Eigen::VectorXd& theta, const Eigen::Vector3d& u, double dtemp);
+Eigen::Vector3d apply_model(const ModelLayout& l, const Eigen::VectorXd& theta, const Eigen::Vector3d& u, double dtemp);
 
 }  // namespace calib::solver

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // JSON form of a CalibrationResult: the output of `calibctl solve --format json`, embedded by
 // the daemon in its results and read back by `calibctl write --from FILE.json`.
 // Field names and shapes are documented in docs/solver-json.md and are stable.

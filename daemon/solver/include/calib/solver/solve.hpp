@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Entry point of the solver: pose windows in, a calibration result value out (no I/O).
 //
 // Fits a = K(T)·(ũ + q∘ũ²), ũ = u − b(T) (see model.hpp) with the requested method, then

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Static-interval detection on a recording: finds the still poses and their statistics.
 //
 // Problem: a recording mixes still poses with hand/rig motion; the solver needs the still
@@ -29,42 +30,41 @@
 namespace calib::solver {
 
 struct Recording {
-  std::vector<double> t_s;                 // seconds, increasing
-  std::vector<Eigen::Vector3d> accel;      // input units
-  std::vector<double> temp_c;              // empty or one per sample
+  std::vector<double> t_s;             // seconds, increasing
+  std::vector<Eigen::Vector3d> accel;  // input units
+  std::vector<double> temp_c;          // empty or one per sample
 };
 
 struct StaticDetectorOptions {
-  double window_s = 1.0;             // variance window
-  double threshold_multiplier = 6.0; // × measured noise variance
-  double noise_quantile = 0.25;      // low quantile of the difference-based noise estimate
+  double window_s = 1.0;              // variance window
+  double threshold_multiplier = 6.0;  // × measured noise variance
+  double noise_quantile = 0.25;       // low quantile of the difference-based noise estimate
   double min_still_s = 1.0;
   double trim_s = 0.3;
-  double gap_factor = 5.0;           // a spacing above gap_factor × median is a gap
-  double range_units = 0.0;          // |u| ≥ range_units·(1 − 1e-3) counts as saturated; 0 = unknown
-  double max_tilt_deg = 2.0;         // direction change across one interval before it is split
-  bool collapse_repeats = true;      // treat repeated rows as one sensor update (see above)
+  double gap_factor = 5.0;       // a spacing above gap_factor × median is a gap
+  double range_units = 0.0;      // |u| ≥ range_units·(1 − 1e-3) counts as saturated; 0 = unknown
+  double max_tilt_deg = 2.0;     // direction change across one interval before it is split
+  bool collapse_repeats = true;  // treat repeated rows as one sensor update (see above)
 };
 
 struct DetectionReport {
   std::vector<PoseWindow> poses;
-  double noise_variance = 0.0;   // measured per-axis white-noise variance (sum of axes)
-  double threshold = 0.0;        // applied window-variance threshold
+  double noise_variance = 0.0;  // measured per-axis white-noise variance (sum of axes)
+  double threshold = 0.0;       // applied window-variance threshold
   double median_dt_s = 0.0;
-  int gaps = 0;                  // sample gaps found
-  int saturated_intervals = 0;   // dropped because an axis was saturated or pegged
+  int gaps = 0;                 // sample gaps found
+  int saturated_intervals = 0;  // dropped because an axis was saturated or pegged
   // Additions: timing and the logger's repeat pattern.
-  double mean_dt_s = 0.0;        // typical spacing of distinct samples (clipped mean)
-  std::size_t rows = 0;          // samples in the recording
-  std::size_t distinct = 0;      // samples used (repeats collapsed)
-  double repeat_factor = 1.0;    // rows per distinct update (1: no repeats collapsed)
-  double update_rate_hz = 0.0;   // 1 / mean_dt_s
-  int tilted_intervals = 0;      // intervals split because the direction drifted
+  double mean_dt_s = 0.0;       // typical spacing of distinct samples (clipped mean)
+  std::size_t rows = 0;         // samples in the recording
+  std::size_t distinct = 0;     // samples used (repeats collapsed)
+  double repeat_factor = 1.0;   // rows per distinct update (1: no repeats collapsed)
+  double update_rate_hz = 0.0;  // 1 / mean_dt_s
+  int tilted_intervals = 0;     // intervals split because the direction drifted
 };
 
 Result<DetectionReport> detect_static(const Recording& rec, const StaticDetectorOptions& opt);
 // Convenience: the windows only; an error when none is found.
-Result<std::vector<PoseWindow>> detect_static_intervals(const Recording& rec,
-                                                        const StaticDetectorOptions& opt);
+Result<std::vector<PoseWindow>> detect_static_intervals(const Recording& rec, const StaticDetectorOptions& opt);
 
 }  // namespace calib::solver

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Inputs and outputs of the calibration solver (daemon/solver, library calib_core).
 //
 // Canonical form of every model:  a = K · (ũ + q∘ũ²),  ũ = u − b(T)
@@ -46,22 +47,22 @@ struct SolveOptions {
   Method method = Method::kAutocal;
   bool temperature_terms = false;  // +t extension
   double g_mps2 = 9.80665;
-  bool robust = false;             // Cauchy loss; flags outlier poses instead of failing
+  bool robust = false;  // Cauchy loss; flags outlier poses instead of failing
   // Sensor description used for plausibility checks (0 = unknown, skip that check).
   double nominal_units_per_g = 0.0;  // e.g. 16384 counts/g, 1 for g, 9.80665 for m/s²
   double range_units = 0.0;          // full-scale in input units (saturation check)
 
   // Additions (solver engineer). All optional; defaults give the documented behaviour.
-  std::string g_source = "default";  // how g_mps2 was chosen: "default", "given", "wgs84"
-  double nominal_offset_units = 0.0; // raw zero used for rms_norm_error_before (e.g. 32768)
+  std::string g_source = "default";                              // how g_mps2 was chosen: "default", "given", "wgs84"
+  double nominal_offset_units = 0.0;                             // raw zero used for rms_norm_error_before (e.g. 32768)
   double ref_temp_c = std::numeric_limits<double>::quiet_NaN();  // T0 of +t; NaN = mean pose temperature
-  bool compute_lopo = true;          // leave-one-pose-out refits (cost: one refit per pose)
+  bool compute_lopo = true;                                      // leave-one-pose-out refits (cost: one refit per pose)
   // Acceptance: residual RMS threshold = residual_k · predicted RMS + residual_allowance_mps2.
   double residual_k = 3.0;
   double residual_allowance_mps2 = 1.0e-3;
-  double max_condition = 1.0e6;      // of the column-normalised weighted Jacobian
-  double scale_tolerance = 0.2;      // |scale / nominal − 1| allowed
-  double max_offset_fraction = 0.25; // |b − nominal offset| allowed, as a fraction of range
+  double max_condition = 1.0e6;           // of the column-normalised weighted Jacobian
+  double scale_tolerance = 0.2;           // |scale / nominal − 1| allowed
+  double max_offset_fraction = 0.25;      // |b − nominal offset| allowed, as a fraction of range
   double canonical_max_angle_deg = 20.0;  // known orientation from nearest canonical axis
   // Size of one quantisation step in input units (counts: 1). Used as the floor 1/12 step² of
   // a pose covariance that is singular (e.g. a quiet axis); 0 = unknown, a tiny relative floor.
@@ -108,7 +109,7 @@ struct CalibrationResult {
 
   Eigen::Matrix3d matrix_std = Eigen::Matrix3d::Zero();  // 1σ
   Eigen::Vector3d bias_std = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d matrix_crlb = Eigen::Matrix3d::Zero(); // Cramér–Rao 1σ bound
+  Eigen::Matrix3d matrix_crlb = Eigen::Matrix3d::Zero();  // Cramér–Rao 1σ bound
   Eigen::Vector3d bias_crlb = Eigen::Vector3d::Zero();
   Eigen::Vector3d quadratic_std = Eigen::Vector3d::Zero();
   Eigen::Vector3d bias_tc_std = Eigen::Vector3d::Zero();
@@ -116,14 +117,14 @@ struct CalibrationResult {
   Eigen::Vector3d quadratic_crlb = Eigen::Vector3d::Zero();
   Eigen::Vector3d bias_tc_crlb = Eigen::Vector3d::Zero();
   Eigen::Vector3d scale_tc_crlb = Eigen::Vector3d::Zero();
-  Eigen::MatrixXd covariance;                            // full, in parameter order below
-  std::vector<std::string> parameter_names;              // e.g. "K00", "b0", "q1"
+  Eigen::MatrixXd covariance;                // full, in parameter order below
+  std::vector<std::string> parameter_names;  // e.g. "K00", "b0", "q1"
 
   // Readable form (every model): rows of K⁻¹ are the sensor's sensitive axes.
-  Eigen::Vector3d scale_factors = Eigen::Vector3d::Zero();       // m/s² per input unit: 1/‖row‖
-  Eigen::Vector3d misalignment_deg = Eigen::Vector3d::Zero();    // non-orthogonality xy, xz, yz
-  Eigen::Vector3d scale_factors_std = Eigen::Vector3d::Zero();   // 1σ of scale_factors
-  Eigen::Vector3d misalignment_deg_std = Eigen::Vector3d::Zero();// 1σ of misalignment_deg
+  Eigen::Vector3d scale_factors = Eigen::Vector3d::Zero();         // m/s² per input unit: 1/‖row‖
+  Eigen::Vector3d misalignment_deg = Eigen::Vector3d::Zero();      // non-orthogonality xy, xz, yz
+  Eigen::Vector3d scale_factors_std = Eigen::Vector3d::Zero();     // 1σ of scale_factors
+  Eigen::Vector3d misalignment_deg_std = Eigen::Vector3d::Zero();  // 1σ of misalignment_deg
 
   std::vector<PoseResidual> poses;
   double rms_norm_error_before = 0.0;  // m/s², nominal scale
@@ -138,24 +139,24 @@ struct CalibrationResult {
 
   // Additions (solver engineer).
   std::string g_source = "default";
-  double predicted_rms_mps2 = 0.0;       // RMS(‖a‖ − g) the pose-mean noise alone explains
-  double residual_threshold_mps2 = 0.0;  // acceptance threshold actually applied
-  double chi2_scale = 1.0;               // factor applied to the covariance (≥ 1)
-  int redundancy = 0;                    // equations − parameters
-  bool orientations_known = false;       // directions used as known (known, six-position)
-  std::vector<Reason> warnings;          // do not reject, but worth reading
-  double error_floor_mg = 0.0;           // σ_p, per axis of a, mg (REML; 0 when white noise explains all)
-  bool error_floor_significant = false;  // the residuals fail the white-noise χ² test at 1 %
-  double predicted_error_mg = 0.0;       // worst-direction 1σ of the calibrated output at 1 g, mg
+  double predicted_rms_mps2 = 0.0;            // RMS(‖a‖ − g) the pose-mean noise alone explains
+  double residual_threshold_mps2 = 0.0;       // acceptance threshold actually applied
+  double chi2_scale = 1.0;                    // factor applied to the covariance (≥ 1)
+  int redundancy = 0;                         // equations − parameters
+  bool orientations_known = false;            // directions used as known (known, six-position)
+  std::vector<Reason> warnings;               // do not reject, but worth reading
+  double error_floor_mg = 0.0;                // σ_p, per axis of a, mg (REML; 0 when white noise explains all)
+  bool error_floor_significant = false;       // the residuals fail the white-noise χ² test at 1 %
+  double predicted_error_mg = 0.0;            // worst-direction 1σ of the calibrated output at 1 g, mg
   double tolerance_mg = kDefaultToleranceMg;  // the verdict's limit for predicted_error_mg
-  std::string suggested_model;           // richer model that lowers the LOPO error (empty: none)
-  double outlier_z_bound = 0.0;          // z above which a pose is an outlier (pose_outlier)
-  bool converged = true;                 // the iterative fit converged (not_converged otherwise)
+  std::string suggested_model;                // richer model that lowers the LOPO error (empty: none)
+  double outlier_z_bound = 0.0;               // z above which a pose is an outlier (pose_outlier)
+  bool converged = true;                      // the iterative fit converged (not_converged otherwise)
 };
 
-std::string_view model_name(Model m) noexcept;    // "m6", "m9", "m12", "m9q", "m12q"
-std::string_view method_name(Method m) noexcept;  // "six-position", "known", ...
-Result<Model> parse_model(std::string_view name);   // accepts "m9", "m9+t" sets nothing: see solve()
+std::string_view model_name(Model m) noexcept;     // "m6", "m9", "m12", "m9q", "m12q"
+std::string_view method_name(Method m) noexcept;   // "six-position", "known", ...
+Result<Model> parse_model(std::string_view name);  // accepts "m9", "m9+t" sets nothing: see solve()
 Result<Method> parse_method(std::string_view name);
 
 }  // namespace calib::solver

@@ -17,14 +17,14 @@ struct Verification {
   std::vector<double> error_mg;  // per pose: ‖a‖ − g in mg
   double rms_mg = 0.0;
   double max_abs_mg = 0.0;
-  double allowed_mg = 0.0;       // tolerance plus 3 σ of each pose mean's white noise (largest)
+  double allowed_mg = 0.0;  // tolerance plus 3 σ of each pose mean's white noise (largest)
   bool accepted = false;
-  std::vector<Reason> reasons;   // calibration_mismatch
+  std::vector<Reason> reasons;  // calibration_mismatch
 };
 
 // a = K(u − b) (+ q, +t terms of `cal`) on each pose mean; rejects when any |‖a‖ − g| exceeds
 // tolerance_mg + 3σ of that pose's mean. Error: no poses or a non-finite calibration.
-Result<Verification> verify_calibration(const CalibrationResult& cal, std::span<const PoseWindow> poses,
-                                        double g_mps2, double tolerance_mg);
+Result<Verification> verify_calibration(const CalibrationResult& cal, std::span<const PoseWindow> poses, double g_mps2,
+                                        double tolerance_mg);
 
 }  // namespace calib::solver

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The daemon's persistent store: SQLite in WAL mode, one connection owned by the event-loop
 // thread.
 //
@@ -39,8 +40,8 @@ struct DeviceRow {
 struct SessionRow {
   std::string id;
   std::string state;
-  nlohmann::json options;           // session::encode_options
-  std::vector<std::string> serials; // in slot order
+  nlohmann::json options;            // session::encode_options
+  std::vector<std::string> serials;  // in slot order
   std::vector<std::string> ids;
   double created_s = 0.0;
   std::optional<double> wall_s;

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Reading recordings for the offline solver: delimited text with or without a header.
 //
 // Problem: recordings come from many loggers and every logger spells its file differently.
@@ -37,17 +38,17 @@ struct CsvOptions {
 };
 
 struct CsvInfo {
-  char separator = ',';             // ',', ';', '\t' or ' ' (runs of whitespace)
+  char separator = ',';  // ',', ';', '\t' or ' ' (runs of whitespace)
   bool has_header = true;
-  int header_line = 0;              // 1-based line of the header (0: none)
-  int metadata_lines = 0;           // lines before the header that were skipped
-  std::vector<std::string> columns; // header fields as written (or generated names)
-  bool has_time = true;             // false: times are row / rate
-  std::string time_unit = "s";      // unit of the time column: s, ms, us, ns
-  std::string time_unit_source;     // "header", "inferred" or "rate" (no time column)
-  double rate_hz = 0.0;             // rate used without a time column (option or metadata)
-  std::string accel_unit;           // from the header: "g", "mps2", "counts" ("" = not stated)
-  bool accel_from_mg = false;       // the header said mg; values were divided by 1000 (now g)
+  int header_line = 0;               // 1-based line of the header (0: none)
+  int metadata_lines = 0;            // lines before the header that were skipped
+  std::vector<std::string> columns;  // header fields as written (or generated names)
+  bool has_time = true;              // false: times are row / rate
+  std::string time_unit = "s";       // unit of the time column: s, ms, us, ns
+  std::string time_unit_source;      // "header", "inferred" or "rate" (no time column)
+  double rate_hz = 0.0;              // rate used without a time column (option or metadata)
+  std::string accel_unit;            // from the header: "g", "mps2", "counts" ("" = not stated)
+  bool accel_from_mg = false;        // the header said mg; values were divided by 1000 (now g)
 };
 
 struct CsvRead {

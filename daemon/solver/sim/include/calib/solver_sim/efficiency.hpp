@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Monte-Carlo efficiency study: RMSE of each estimated parameter over many simulated runs,
 // divided by the Cramér–Rao 1σ bound at the truth (norm-only bound for the self-calibration
 // methods, known-direction bound for known/six-position). Efficiency 1 = the bound is met.
@@ -17,8 +18,8 @@ struct EfficiencyConfig {
   solver::Method method = solver::Method::kAutocal;
   int poses = 12;
   int samples = 200;
-  double noise_g = 0.003;       // per sample, per axis
-  double units_per_g = 1.0;     // simulate in g
+  double noise_g = 0.003;    // per sample, per axis
+  double units_per_g = 1.0;  // simulate in g
   int runs = 200;
   std::uint64_t seed = 1;
   double g_mps2 = 9.80665;

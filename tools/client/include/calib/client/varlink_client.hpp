@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // A small blocking varlink client (calibctl, tests, anything that talks to calibd):
 // connect to a Unix socket, send NUL-terminated JSON calls, read replies with deadlines.
 //
@@ -12,9 +13,8 @@
 #pragma once
 
 #include <cstddef>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "calib/result.hpp"
 
@@ -22,7 +22,7 @@ namespace calib::calibctl {
 
 struct VarlinkMessage {
   nlohmann::json parameters = nlohmann::json::object();
-  std::string error;      // fully qualified error name; empty for a reply
+  std::string error;  // fully qualified error name; empty for a reply
   bool continues = false;
 };
 
@@ -37,13 +37,12 @@ class VarlinkClient {
   VarlinkClient& operator=(const VarlinkClient&) = delete;
   ~VarlinkClient();
 
-  Result<void> send(const std::string& method, const nlohmann::json& parameters,
-                    bool more = false, bool oneway = false);
+  Result<void> send(const std::string& method, const nlohmann::json& parameters, bool more = false,
+                    bool oneway = false);
   // Next message; timeout_ms < 0 waits forever.
   Result<VarlinkMessage> receive(int timeout_ms = -1);
   // send + receive of a plain call.
-  Result<VarlinkMessage> call(const std::string& method, const nlohmann::json& parameters,
-                              int timeout_ms = 30000);
+  Result<VarlinkMessage> call(const std::string& method, const nlohmann::json& parameters, int timeout_ms = 30000);
   int fd() const noexcept { return fd_; }
 
  private:

@@ -1,7 +1,8 @@
+// SPDX-License-Identifier: MIT
 // Blocking varlink client over a Unix stream socket: NUL framing with a size bound and
 // poll()-based deadlines. Survives partial reads/writes and EINTR; reports EOF, timeouts,
 // oversize and malformed replies as errors instead of hanging or throwing.
-#include "varlink_client.hpp"
+#include "calib/client/varlink_client.hpp"
 
 #include <poll.h>
 #include <sys/socket.h>
@@ -18,7 +19,9 @@
 namespace calib::calibctl {
 namespace {
 
-std::string errno_text(const std::string& what) { return what + ": " + std::strerror(errno); }
+std::string errno_text(const std::string& what) {
+  return what + ": " + std::strerror(errno);
+}
 
 }  // namespace
 
@@ -39,8 +42,7 @@ Result<VarlinkClient> VarlinkClient::connect(const std::string& socket_path) {
   addr.sun_family = AF_UNIX;
   std::memcpy(addr.sun_path, socket_path.c_str(), socket_path.size() + 1);
   if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
-    auto err = fail(errno == ENOENT || errno == ECONNREFUSED ? ErrorCode::kNotFound
-                                                             : ErrorCode::kIo,
+    auto err = fail(errno == ENOENT || errno == ECONNREFUSED ? ErrorCode::kNotFound : ErrorCode::kIo,
                     errno_text("connect " + socket_path));
     ::close(fd);
     return err;
@@ -64,8 +66,7 @@ VarlinkClient::~VarlinkClient() {
   if (fd_ >= 0) ::close(fd_);
 }
 
-Result<void> VarlinkClient::send(const std::string& method, const nlohmann::json& parameters,
-                                 bool more, bool oneway) {
+Result<void> VarlinkClient::send(const std::string& method, const nlohmann::json& parameters, bool more, bool oneway) {
   nlohmann::json msg{{"method", method}};
   if (!parameters.is_null()) msg["parameters"] = parameters;
   if (more) msg["more"] = true;
@@ -128,8 +129,8 @@ Result<VarlinkMessage> VarlinkClient::receive(int timeout_ms) {
   }
 }
 
-Result<VarlinkMessage> VarlinkClient::call(const std::string& method,
-                                           const nlohmann::json& parameters, int timeout_ms) {
+Result<VarlinkMessage> VarlinkClient::call(const std::string& method, const nlohmann::json& parameters,
+                                           int timeout_ms) {
   if (auto sent = send(method, parameters); !sent) return std::unexpected(sent.error());
   return receive(timeout_ms);
 }
