@@ -19,8 +19,8 @@
 #include <string>
 #include <thread>
 
-#include "calib/runtime/event_loop.hpp"
 #include "calib/client/varlink_client.hpp"
+#include "calib/runtime/event_loop.hpp"
 #include "varlink_idl.hpp"
 #include "varlink_server.hpp"
 

@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "calib/result.hpp"
 #include "calib/client/varlink_client.hpp"
+#include "calib/result.hpp"
 
 namespace calib::calibctl {
 
