@@ -1,17 +1,20 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
 # Lint: licence lines, formatting and clang-tidy over the project's own sources.
-# Usage: tools/lint.sh [BUILD_DIR]   (BUILD_DIR holds compile_commands.json; default build/default)
-#        tools/lint.sh --fix          (rewrites the formatting in place instead of checking it)
-# clang-format-16 and clang-tidy-16 come from tools/install-deps.sh. clang-tidy runs the checks
-# in .clang-tidy; every one of them is an error (WarningsAsErrors), so a new finding fails CI.
+# Usage: tools/lint.sh [--tidy] [BUILD_DIR]  (BUILD_DIR holds compile_commands.json; default build/default)
+#        tools/lint.sh --fix                  (rewrites the formatting in place instead of checking it)
+# Always: SPDX lines and clang-format-16. With --tidy also clang-tidy-16 over the project's own
+# translation units with the checks of .clang-tidy. CI runs the default (no --tidy): a full
+# clang-tidy pass took over 8 minutes on the 2-core CI machine class, more than its budget allows.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 fix=0
+tidy=0
 build=build/default
 for arg in "$@"; do
   case "$arg" in
     --fix) fix=1 ;;
+    --tidy) tidy=1 ;;
     *) build=$arg ;;
   esac
 done
@@ -39,6 +42,7 @@ if ! clang-format-16 --dry-run --Werror "${sources[@]}" 2>/tmp/calib-lint-format
 fi
 rm -f /tmp/calib-lint-format.$$
 
+[ $tidy -eq 1 ] || exit $status
 [ -f "$build/compile_commands.json" ] || { echo "lint: $build/compile_commands.json missing; build first" >&2; exit 1; }
 mapfile -t tidy_units < <(printf '%s\n' "${sources[@]}" | grep -E '\.(c|cpp)$' | grep -v '^tests/')
 if ! run-clang-tidy-16 -quiet -p "$build" -j "$(nproc)" "${tidy_units[@]/#/$PWD/}" >/tmp/calib-lint-tidy.$$ 2>&1; then
