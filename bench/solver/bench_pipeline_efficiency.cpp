@@ -19,6 +19,7 @@
 #include "calib/solver/solve.hpp"
 #include "calib/solver/static_detector.hpp"
 #include "calib/solver_sim/simulate.hpp"
+#include "calib/solver_sim/streamed_recording.hpp"
 
 namespace {
 using namespace calib;
@@ -27,26 +28,7 @@ constexpr double kRateHz = 100.0, kStillS = 4.0, kMoveS = 1.5, kNoiseG = 0.003;
 
 solver::Recording stream(const solver_sim::Truth& t, const std::vector<Eigen::Vector3d>& dirs, double g,
                          std::mt19937_64& rng) {
-  std::normal_distribution<double> nd(0.0, kNoiseG);
-  const Eigen::Matrix3d m = t.k.inverse();
-  solver::Recording rec;
-  double time = 0.0;
-  auto push = [&](const Eigen::Vector3d& d) {
-    rec.t_s.push_back(time);
-    rec.accel.push_back(m * (g * d) + t.b + Eigen::Vector3d(nd(rng), nd(rng), nd(rng)));
-    time += 1.0 / kRateHz;
-  };
-  for (std::size_t i = 0; i < dirs.size(); ++i) {
-    for (int k = 0; k < static_cast<int>(kStillS * kRateHz); ++k) push(dirs[i]);
-    if (i + 1 == dirs.size()) break;
-    const Eigen::Quaterniond q = Eigen::Quaterniond::FromTwoVectors(dirs[i], dirs[i + 1]);
-    const int steps = static_cast<int>(kMoveS * kRateHz);
-    for (int k = 1; k <= steps; ++k) {
-      const double s = 0.5 - 0.5 * std::cos(std::numbers::pi * k / steps);
-      push(Eigen::Quaterniond::Identity().slerp(s, q) * dirs[i]);
-    }
-  }
-  return rec;
+  return solver_sim::streamed_recording(t, dirs, g, kNoiseG, kRateHz, kStillS, kMoveS, rng);
 }
 
 double bound_term(const solver::ModelLayout& l, const solver_sim::Truth& t, const std::vector<Eigen::Vector3d>& dirs,
