@@ -44,7 +44,7 @@ endfunction()
 # calib_write_test_target_lists(): writes BUILD/test-targets/LABEL.txt, one test executable per
 # line, so CI's sanitizer stages build only the executables of the labels they run.
 function(calib_write_test_target_lists)
-  foreach(label unit sim replay contract fuzz)
+  foreach(label unit study sim replay contract fuzz)
     get_property(targets GLOBAL PROPERTY CALIB_TEST_TARGETS_${label})
     list(JOIN targets "\n" text)
     file(WRITE ${PROJECT_BINARY_DIR}/test-targets/${label}.txt "${text}\n")

@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
 # Lint: licence lines, formatting and clang-tidy over the project's own sources.
-# Usage: tools/lint.sh [--tidy] [BUILD_DIR]  (BUILD_DIR holds compile_commands.json; default build/default)
-#        tools/lint.sh --fix                  (rewrites the formatting in place instead of checking it)
-# Always: SPDX lines and clang-format-16. With --tidy also clang-tidy-16 over the project's own
-# translation units with the checks of .clang-tidy. CI runs the default (no --tidy): a full
-# clang-tidy pass took over 8 minutes on the 2-core CI machine class, more than its budget allows.
+# Usage: tools/lint.sh [--tidy | --tidy-only] [BUILD_DIR]  (BUILD_DIR holds compile_commands.json of a
+#                                                         finished build; default build/default)
+#        tools/lint.sh --fix                              (rewrites the formatting in place)
+# Default: SPDX lines and clang-format-16. --tidy adds clang-tidy-16 over the project's own translation
+# units (not the tests) with the checks of .clang-tidy; --tidy-only runs clang-tidy alone. The checks
+# listed in WarningsAsErrors there are the ones the code passes: a finding of one of them fails the
+# lint, the others are reported as warnings. CI runs the format part and, in the background, --tidy-only.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 fix=0
@@ -15,6 +17,7 @@ for arg in "$@"; do
   case "$arg" in
     --fix) fix=1 ;;
     --tidy) tidy=1 ;;
+    --tidy-only) tidy=2 ;;
     *) build=$arg ;;
   esac
 done
@@ -22,33 +25,53 @@ done
 mapfile -t sources < <(git ls-files '*.c' '*.h' '*.cpp' '*.hpp' | grep -v '^tests/fixtures/')
 status=0
 
-missing_spdx=()
-for f in "${sources[@]}" $(git ls-files '*.py' '*.sh' 'CMakeLists.txt' '*/CMakeLists.txt' '*.cmake' '.ci/run'); do
-  head -n 3 "$f" | grep -q 'SPDX-License-Identifier:' || missing_spdx+=("$f")
-done
-if [ ${#missing_spdx[@]} -gt 0 ]; then
-  printf 'lint: no SPDX-License-Identifier line in the first 3 lines of %s\n' "${missing_spdx[@]}" >&2
-  status=1
-fi
+check_spdx() {
+  local missing=() f
+  for f in "${sources[@]}" $(git ls-files '*.py' '*.sh' 'CMakeLists.txt' '*/CMakeLists.txt' '*.cmake' '.ci/run'); do
+    head -n 3 "$f" | grep -q 'SPDX-License-Identifier:' || missing+=("$f")
+  done
+  if [ ${#missing[@]} -gt 0 ]; then
+    printf 'lint: no SPDX-License-Identifier line in the first 3 lines of %s\n' "${missing[@]}" >&2
+    status=1
+  fi
+}
+
+check_format() {
+  local log
+  log=$(mktemp)
+  if ! clang-format-16 --dry-run --Werror "${sources[@]}" 2>"$log"; then
+    head -n 40 "$log" >&2
+    echo "lint: formatting differs from .clang-format in $(grep -c 'error:' "$log") places; run tools/lint.sh --fix" >&2
+    status=1
+  fi
+  rm -f "$log"
+}
+
+check_tidy() {
+  [ -f "$build/compile_commands.json" ] || { echo "lint: $build/compile_commands.json missing; build first" >&2; exit 1; }
+  local units log start errors warnings
+  mapfile -t units < <(printf '%s\n' "${sources[@]}" | grep -E '\.(c|cpp)$' | grep -v '^tests/')
+  log=$(mktemp)
+  start=$(date +%s)
+  # run-clang-tidy's exit status also reflects plain warnings; the errors decide.
+  run-clang-tidy-16 -quiet -p "$build" -j "$(nproc)" "${units[@]/#/$PWD/}" >"$log" 2>&1 || true
+  errors=$(grep -E '^[^ ]+:[0-9]+:[0-9]+: error:' "$log" | sort -u || true)
+  warnings=$(grep -E '^[^ ]+:[0-9]+:[0-9]+: warning:' "$log" | sort -u | wc -l)
+  echo "lint: clang-tidy over ${#units[@]} translation units in $(($(date +%s) - start)) s:" \
+    "$(printf '%s' "$errors" | grep -c . || true) errors, $warnings warnings (checks not yet clean)"
+  if [ -n "$errors" ]; then
+    printf '%s\n' "$errors" | head -n 60 >&2
+    echo "lint: clang-tidy found problems of checks the code passes (WarningsAsErrors in .clang-tidy)" >&2
+    status=1
+  fi
+  rm -f "$log"
+}
 
 if [ $fix -eq 1 ]; then
+  check_spdx
   clang-format-16 -i "${sources[@]}"
   exit $status
 fi
-if ! clang-format-16 --dry-run --Werror "${sources[@]}" 2>/tmp/calib-lint-format.$$; then
-  head -n 40 /tmp/calib-lint-format.$$ >&2
-  echo "lint: formatting differs from .clang-format in $(grep -c 'error:' /tmp/calib-lint-format.$$) places; run tools/lint.sh --fix" >&2
-  status=1
-fi
-rm -f /tmp/calib-lint-format.$$
-
-[ $tidy -eq 1 ] || exit $status
-[ -f "$build/compile_commands.json" ] || { echo "lint: $build/compile_commands.json missing; build first" >&2; exit 1; }
-mapfile -t tidy_units < <(printf '%s\n' "${sources[@]}" | grep -E '\.(c|cpp)$' | grep -v '^tests/')
-if ! run-clang-tidy-16 -quiet -p "$build" -j "$(nproc)" "${tidy_units[@]/#/$PWD/}" >/tmp/calib-lint-tidy.$$ 2>&1; then
-  grep -E 'error:|warning:' /tmp/calib-lint-tidy.$$ | sort -u | head -n 60 >&2
-  echo "lint: clang-tidy found problems" >&2
-  status=1
-fi
-rm -f /tmp/calib-lint-tidy.$$
+[ $tidy -eq 2 ] || { check_spdx; check_format; }
+[ $tidy -eq 0 ] || check_tidy
 exit $status
