@@ -28,6 +28,7 @@
 #include "calib/runtime/event_loop.hpp"
 #include "calib/runtime/executor.hpp"
 #include "calib/session/options_codec.hpp"
+#include "calib/socket_path.hpp"
 #include "calib/store/store.hpp"
 #include "calibd_service.hpp"
 #include "service_manager.hpp"
@@ -50,12 +51,9 @@ struct Options {
   calib::session::SessionOptions defaults;
 };
 
+// The rule calibctl shares (common/include/calib/socket_path.hpp).
 std::string default_socket() {
-  if (geteuid() == 0) return "/run/calibd/calibd.sock";
-  if (const char* xdg = std::getenv("XDG_RUNTIME_DIR"); xdg != nullptr && *xdg != '\0') {
-    return std::string(xdg) + "/calibd/calibd.sock";
-  }
-  return "/tmp/calibd-" + std::to_string(geteuid()) + "/calibd.sock";
+  return calib::daemon_default_socket_path();
 }
 
 std::string default_db() {

@@ -14,6 +14,8 @@ add_executable(calibctl
   calibctl/daemon_commands.cpp
   calibctl/daemon_common.cpp
   calibctl/daemon_calibrate.cpp
+  calibctl/daemon_follow.cpp
+  calibctl/daemon_sessions.cpp
   calibctl/daemon_watch.cpp
   calibctl/daemon_rig.cpp
   calibctl/ui_args.cpp

@@ -212,7 +212,9 @@ Result<void> VarlinkServer::adopt_listen_socket(int fd) {
 void VarlinkServer::stop() {
   // Copy: Connection::close() erases itself from the map.
   auto connections = connections_;
+  stopping_ = true;
   for (auto& [id, conn] : connections) conn->close();
+  stopping_ = false;
   connections_.clear();
   if (accept_pause_timer_ != 0) {
     loop_.cancel_timer(accept_pause_timer_);
@@ -285,8 +287,13 @@ void VarlinkServer::pause_accepting() {
   accept_pause_timer_ = timer ? *timer : 0;
 }
 
+void VarlinkServer::on_client_closed(std::function<void(std::uint64_t)> callback) {
+  on_client_closed_ = std::move(callback);
+}
+
 void VarlinkServer::connection_closed(std::uint64_t client_id) {
   connections_.erase(client_id);
+  if (on_client_closed_ && !stopping_) on_client_closed_(client_id);
 }
 
 void VarlinkServer::dispatch(VarlinkCall call, std::shared_ptr<VarlinkReply> reply) {

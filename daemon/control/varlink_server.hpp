@@ -152,6 +152,9 @@ class VarlinkServer {
   // Register before or after start(); names are fully qualified.
   void add_interface(std::string name, std::string idl_text);
   void add_method(std::string fq_method, Handler handler, bool admin = false);
+  // Called on the loop thread with the client_id of every connection that closes (peer hung
+  // up, dropped, protocol error) — not for the connections stop() closes at shutdown.
+  void on_client_closed(std::function<void(std::uint64_t client_id)> callback);
 
   // Creates the directory, binds, listens and registers with the loop. A stale socket
   // file (nobody accepting) is replaced; a live one is kBusy. With inherited_listen_fd the
@@ -188,6 +191,8 @@ class VarlinkServer {
   std::map<std::string, Method> methods_;
   std::map<std::uint64_t, std::shared_ptr<Connection>> connections_;
   std::uint64_t next_client_id_ = 1;
+  std::function<void(std::uint64_t)> on_client_closed_;
+  bool stopping_ = false;
   ServerStats stats_;
 };
 

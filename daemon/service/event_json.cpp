@@ -59,6 +59,7 @@ json event_json(const std::string& session_id, const session::SessionEvent& e) {
   if (e.device) j["device"] = *e.device;
   if (e.outcome) j["outcome"] = outcome_json(*e.outcome);
   if (e.message) j["message"] = *e.message;
+  if (e.abort_reason) j["abort_reason"] = *e.abort_reason;
   return j;
 }
 

@@ -31,6 +31,25 @@ std::string new_session_id() {
   return std::string(buf) + tail;
 }
 
+// Session control (ConfirmPose, SkipPose, RedoPose, Abort) belongs to the session's owner
+// (the uid that started it) and to admins; anyone else gets PermissionDenied naming the owner.
+bool may_control(const VarlinkCall& call, std::uint32_t owner_uid, const ReplyPtr& reply) {
+  if (call.peer_is_admin || call.peer.uid == owner_uid) return true;
+  reply->error(idl_errors::kPermissionDenied,
+               {{"method", call.method}, {"uid", call.peer.uid}, {"owner_uid", owner_uid}});
+  return false;
+}
+
+// The abort reason a finished session of an earlier run recorded with its outcomes.
+json stored_abort_reason(store::Store& store, const std::string& id) {
+  auto results = store.results(id);
+  if (!results) return nullptr;
+  for (const auto& r : *results) {
+    if (r.contains("abort_reason") && r["abort_reason"].is_string()) return r["abort_reason"];
+  }
+  return nullptr;
+}
+
 void reply_session_error(const ReplyPtr& reply, const session::Session& s, const Error& e) {
   if (e.code == ErrorCode::kInvalidArgument) {
     invalid(reply, "pose_index", e.message);
@@ -52,6 +71,7 @@ void SessionMethods::register_methods(control::VarlinkServer& server) {
   bind_method(server, "io.calibd.GetResult", this, &SessionMethods::get_result);
   bind_method(server, "io.calibd.ListSessions", this, &SessionMethods::list_sessions);
   bind_method(server, "io.calibd.Export", this, &SessionMethods::export_session);
+  server.on_client_closed([this](std::uint64_t client_id) { sessions_.client_closed(client_id); });
 }
 
 void SessionMethods::start_session(const VarlinkCall& call, ReplyPtr reply) {
@@ -124,10 +144,19 @@ void SessionMethods::start_session(const VarlinkCall& call, ReplyPtr reply) {
     poses.push_back({{"gravity", {pose.up.x(), pose.up.y(), pose.up.z()}}, {"label", pose.label}});
   }
   const auto count = o.plan.size();
+  const bool detach = o.detach;
+  const double idle_timeout_s = o.idle_timeout_s;
   auto s = sessions_.create(id, std::move(o), std::move(slots));
+  sessions_.set_owner_connection(id, call.client_id);
   for (std::size_t i = 0; i < devices.size(); ++i) s->attach(s->serials()[i], devices[i]);
-  spdlog::info("session {} started by uid {} on {} device(s)", id, call.peer.uid, devices.size());
-  reply->reply({{"session", id}, {"pose_count", count}, {"poses", poses}});
+  spdlog::info("session {} started by uid {} on {} device(s){}", id, call.peer.uid, devices.size(),
+               detach ? " (detached)" : "");
+  reply->reply({{"session", id},
+                {"pose_count", count},
+                {"poses", poses},
+                {"owner_uid", call.peer.uid},
+                {"detach", detach},
+                {"idle_timeout_s", idle_timeout_s}});
   s->start();
 }
 
@@ -175,8 +204,7 @@ void SessionMethods::subscribe(const VarlinkCall& call, ReplyPtr reply) {
 }
 
 std::shared_ptr<session::Session> SessionMethods::pose_call_session(const VarlinkCall& call, const ReplyPtr& reply,
-                                                                    std::optional<int>& pose,
-                                                                    bool pose_required) const {
+                                                                    std::optional<int>& pose) const {
   std::string id;
   if (!get_string(call.parameters, "session", id, reply)) return nullptr;
   if (!get_opt(call.parameters, "pose_index", pose, reply)) return nullptr;
@@ -185,41 +213,60 @@ std::shared_ptr<session::Session> SessionMethods::pose_call_session(const Varlin
     reply->error(idl_errors::kSessionNotFound, {{"session", id}});
     return nullptr;
   }
-  if (pose_required && !pose) {
-    reply->error(control::kErrInvalidParameter, {{"parameter", "pose_index"}});
-    return nullptr;
-  }
+  if (!may_control(call, s->options().uid, reply)) return nullptr;
   return s;
 }
 
 void SessionMethods::confirm_pose(const VarlinkCall& call, ReplyPtr reply) {
   std::optional<int> pose;
-  auto s = pose_call_session(call, reply, pose, false);
+  auto s = pose_call_session(call, reply, pose);
   if (!s) return;
   if (auto ok = s->confirm(pose); !ok) {
     reply_session_error(reply, *s, ok.error());
     return;
   }
+  sessions_.touch(s->id());
   reply->reply(json::object());
 }
 
 void SessionMethods::skip_pose(const VarlinkCall& call, ReplyPtr reply) {
   std::optional<int> pose;
-  auto s = pose_call_session(call, reply, pose, true);
+  auto s = pose_call_session(call, reply, pose);
   if (!s) return;
-  reply->reply(json::object());  // answer first: the skip may complete the plan and start solving
+  if (!pose) pose = sessions_.prompted_pose(s->id());  // default: the pose on the operator's screen
+  if (!pose) {
+    reply->error(idl_errors::kWrongState,
+                 {{"session", s->id()}, {"state", session::state_name(s->state())}, {"reason", "no pose is prompted"}});
+    return;
+  }
+  const auto& status = s->pose_status();
+  if (*pose < 0 || static_cast<std::size_t>(*pose) >= status.size() ||
+      status[static_cast<std::size_t>(*pose)] != session::PoseStatus::kPending) {
+    invalid(reply, "pose_index", "pose_index is not a pending pose");
+    return;
+  }
+  sessions_.touch(s->id());
+  reply->reply({{"pose_index", *pose}});  // answer first: the skip may complete the plan and start solving
   if (auto ok = s->skip(*pose); !ok) spdlog::warn("SkipPose {}: {}", s->id(), ok.error().message);
 }
 
 void SessionMethods::redo_pose(const VarlinkCall& call, ReplyPtr reply) {
   std::optional<int> pose;
-  auto s = pose_call_session(call, reply, pose, true);
+  auto s = pose_call_session(call, reply, pose);
   if (!s) return;
+  if (!pose) pose = sessions_.last_done_pose(s->id());  // default: the pose collected last
+  if (!pose) {
+    reply->error(idl_errors::kWrongState, {{"session", s->id()},
+                                           {"state", session::state_name(s->state())},
+                                           {"reason", "no pose has been collected yet"}});
+    return;
+  }
   if (auto ok = s->redo(*pose); !ok) {
     reply_session_error(reply, *s, ok.error());
     return;
   }
-  reply->reply(json::object());
+  sessions_.touch(s->id());
+  reply->reply({{"pose_index", *pose}});
 }
 
 void SessionMethods::abort_session(const VarlinkCall& call, ReplyPtr reply) {
@@ -230,6 +277,7 @@ void SessionMethods::abort_session(const VarlinkCall& call, ReplyPtr reply) {
     auto row = ctx_.store.session(id);
     if (row && *row &&
         !session::is_terminal(session::parse_state((*row)->state).value_or(session::SessionState::kDone))) {
+      if (!may_control(call, (*row)->options.value("uid", 0U), reply)) return;
       log_store_error(ctx_.store.set_session_state(id, "aborted", std::nullopt), "abort");
       reply->reply(json::object());
       return;
@@ -237,11 +285,13 @@ void SessionMethods::abort_session(const VarlinkCall& call, ReplyPtr reply) {
     reply->error(idl_errors::kSessionNotFound, {{"session", id}});
     return;
   }
+  if (!may_control(call, s->options().uid, reply)) return;
   if (session::is_terminal(s->state())) {
     reply->error(idl_errors::kWrongState,
                  {{"session", id}, {"state", session::state_name(s->state())}, {"reason", "the session has ended"}});
     return;
   }
+  spdlog::info("session {} aborted by uid {}", id, call.peer.uid);
   s->abort();
   reply->reply(json::object());
 }
@@ -256,7 +306,10 @@ void SessionMethods::get_result(const VarlinkCall& call, ReplyPtr reply) {
     reply->reply({{"session", id},
                   {"state", session::state_name(s->state())},
                   {"wall_s", wall ? json(*wall) : json(nullptr)},
-                  {"devices", devices}});
+                  {"devices", devices},
+                  {"owner_uid", s->options().uid},
+                  {"detach", s->options().detach},
+                  {"abort_reason", s->abort_reason() ? json(*s->abort_reason()) : json(nullptr)}});
     return;
   }
   auto row = ctx_.store.session(id);
@@ -280,7 +333,10 @@ void SessionMethods::get_result(const VarlinkCall& call, ReplyPtr reply) {
   reply->reply({{"session", id},
                 {"state", (*row)->state},
                 {"wall_s", (*row)->wall_s ? json(*(*row)->wall_s) : json(nullptr)},
-                {"devices", devices}});
+                {"devices", devices},
+                {"owner_uid", (*row)->options.value("uid", 0U)},
+                {"detach", (*row)->options.value("detach", false)},
+                {"abort_reason", stored_abort_reason(ctx_.store, id)}});
 }
 
 void SessionMethods::list_sessions(const VarlinkCall& call, ReplyPtr reply) {
@@ -307,7 +363,10 @@ void SessionMethods::list_sessions(const VarlinkCall& call, ReplyPtr reply) {
                     {"poses_done", done},
                     {"pose_count", r.options.contains("poses") ? r.options["poses"].size() : 0},
                     {"created_s", r.created_s},
-                    {"wall_s", r.wall_s ? json(*r.wall_s) : json(nullptr)}});
+                    {"wall_s", r.wall_s ? json(*r.wall_s) : json(nullptr)},
+                    {"owner_uid", r.options.value("uid", 0U)},
+                    {"detach", r.options.value("detach", false)},
+                    {"abort_reason", r.state == "aborted" ? stored_abort_reason(ctx_.store, r.id) : json(nullptr)}});
   }
   reply->reply({{"sessions", list}});
 }

@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: MIT
 // io.calibd session methods: StartSession, Subscribe, ConfirmPose, SkipPose, RedoPose, Abort,
 // GetResult, ListSessions, Export. Live sessions come from the registry; finished ones of
-// earlier runs from the store.
+// earlier runs from the store. Controlling a session (ConfirmPose, SkipPose, RedoPose, Abort)
+// needs its owner's uid or an admin; reading (Subscribe, GetResult, ListSessions, Export) is
+// open to every peer that may connect.
 #pragma once
 
 #include <memory>
@@ -30,10 +32,11 @@ class SessionMethods {
   void get_result(const VarlinkCall& call, ReplyPtr reply);
   void list_sessions(const VarlinkCall& call, ReplyPtr reply);
   void export_session(const VarlinkCall& call, ReplyPtr reply);
-  // Reads "session" and "pose_index" of ConfirmPose/SkipPose/RedoPose and finds the live
-  // session; on any failure it has already replied with the error and returns null.
+  // Reads "session" and "pose_index" of ConfirmPose/SkipPose/RedoPose, finds the live
+  // session and checks the caller may control it (owner or admin); on any failure it has
+  // already replied with the error and returns null.
   std::shared_ptr<session::Session> pose_call_session(const VarlinkCall& call, const ReplyPtr& reply,
-                                                      std::optional<int>& pose, bool pose_required) const;
+                                                      std::optional<int>& pose) const;
 
   ServiceContext& ctx_;
   SessionRegistry& sessions_;

@@ -4,6 +4,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
+
 #include "calib/session/options_codec.hpp"
 #include "calib/solver/solve.hpp"
 #include "event_json.hpp"
@@ -21,7 +23,51 @@ std::shared_ptr<session::Session> SessionRegistry::create(const std::string& id,
   deps.now_s = now_s;
   auto s = std::make_shared<session::Session>(id, std::move(options), std::move(slots), std::move(deps));
   sessions_[id] = s;
+  tracking_[id] = Tracking{};
   return s;
+}
+
+void SessionRegistry::set_owner_connection(const std::string& id, std::uint64_t client_id) {
+  tracking_[id].owner_client = client_id;
+}
+
+void SessionRegistry::client_closed(std::uint64_t client_id) {
+  // Deferred: the server calls this from inside a connection's close, and aborting emits
+  // events to other connections.
+  std::weak_ptr<bool> alive = alive_;
+  ctx_.loop.post([this, alive, client_id] {
+    if (alive.expired()) return;
+    std::vector<std::shared_ptr<session::Session>> owned;
+    for (const auto& [id, t] : tracking_) {
+      if (t.owner_client != client_id) continue;
+      auto s = find(id);
+      if (s && !s->options().detach && !session::is_terminal(s->state())) owned.push_back(s);
+    }
+    for (const auto& s : owned) {
+      abort_session(s, "client_disconnected", "the connection that started it closed");
+    }
+  });
+}
+
+void SessionRegistry::abort_session(const std::shared_ptr<session::Session>& s, const std::string& reason,
+                                    const std::string& why) {
+  spdlog::info("session {} aborted ({}): {}", s->id(), reason, why);
+  s->abort(reason);
+}
+
+void SessionRegistry::touch(const std::string& id) {
+  if (auto it = tracking_.find(id); it != tracking_.end()) it->second.last_progress = MonoClock::now();
+}
+
+std::optional<int> SessionRegistry::prompted_pose(const std::string& id) const {
+  auto it = tracking_.find(id);
+  return it == tracking_.end() ? std::nullopt : it->second.prompted;
+}
+
+std::optional<int> SessionRegistry::last_done_pose(const std::string& id) const {
+  auto it = tracking_.find(id);
+  if (it == tracking_.end() || it->second.done.empty()) return std::nullopt;
+  return it->second.done.back();
 }
 
 std::shared_ptr<session::Session> SessionRegistry::find(const std::string& id) const {
@@ -68,7 +114,15 @@ Result<int> SessionRegistry::restore() {
     for (const auto& serial : s->serials()) {
       if (const auto* d = ctx_.device(serial)) s->attach(serial, d->device);
     }
+    for (std::size_t p = 0; p < st.status.size(); ++p) {
+      if (st.status[p] == session::PoseStatus::kDone) tracking_[row.id].done.push_back(static_cast<int>(p));
+    }
     s->start(std::move(st));
+    if (!s->options().detach) {
+      // Its owner's connection ended with the previous run: nobody can be driving it.
+      abort_session(s, "client_disconnected", "its owner's connection did not survive the daemon restart");
+      continue;
+    }
     spdlog::info("session {} restored ({} poses done, state {})", row.id, s->poses_done(),
                  session::state_name(s->state()));
     ++restored;
@@ -89,8 +143,24 @@ void SessionRegistry::samples(const std::string& serial, std::span<const drivers
 }
 
 void SessionRegistry::tick() {
+  const auto now = MonoClock::now();
+  std::vector<std::shared_ptr<session::Session>> idle;
   for (auto& [id, s] : sessions_) {
-    if (!session::is_terminal(s->state())) s->tick();
+    if (session::is_terminal(s->state())) continue;
+    s->tick();
+    const auto st = s->state();
+    const bool collecting = st == session::SessionState::kStarting || st == session::SessionState::kWaitingStill ||
+                            st == session::SessionState::kCollecting || st == session::SessionState::kPaused;
+    const auto it = tracking_.find(id);
+    if (!collecting || it == tracking_.end()) continue;
+    if (std::chrono::duration<double>(now - it->second.last_progress).count() > s->options().idle_timeout_s) {
+      idle.push_back(s);
+    }
+  }
+  for (const auto& s : idle) {
+    if (session::is_terminal(s->state())) continue;
+    abort_session(s, "idle_timeout",
+                  "no progress for " + std::to_string(static_cast<long long>(s->options().idle_timeout_s)) + " s");
   }
 }
 
@@ -107,6 +177,40 @@ void SessionRegistry::add_subscriber(const std::string& session_id, const ReplyP
 }
 
 void SessionRegistry::on_event(const std::string& session_id, const session::SessionEvent& event) {
+  using session::EventType;
+  if (auto t = tracking_.find(session_id); t != tracking_.end()) {
+    auto& track = t->second;
+    const int pose = event.pose_index.value_or(-1);
+    switch (event.type) {
+      case EventType::kPrompt:
+      case EventType::kProgress:
+        if (event.pose_index) track.prompted = event.pose_index;  // the pose on the operator's screen
+        break;
+      case EventType::kPoseDone:
+        std::erase(track.done, pose);
+        track.done.push_back(pose);
+        track.last_progress = MonoClock::now();
+        break;
+      case EventType::kPoseRedo:
+        std::erase(track.done, pose);
+        track.last_progress = MonoClock::now();
+        break;
+      case EventType::kRetry:
+      case EventType::kLog:
+      case EventType::kDevicePaused:
+        break;  // activity, not progress
+      case EventType::kState: {
+        const auto st = event.state;
+        const bool progress = st != session::SessionState::kWaitingStill && st != session::SessionState::kCollecting &&
+                              st != session::SessionState::kPaused;
+        if (progress) track.last_progress = MonoClock::now();
+        break;
+      }
+      default:
+        track.last_progress = MonoClock::now();
+        break;
+    }
+  }
   const nlohmann::json j = event_json(session_id, event);
   log_store_error(ctx_.store.add_event(session_id, event.seq, j), "event");
   auto it = subscribers_.find(session_id);
@@ -135,7 +239,9 @@ void SessionRegistry::on_pose_status(const std::string& session_id, int pose_ind
 }
 
 void SessionRegistry::on_outcome(const std::string& session_id, const session::DeviceOutcome& outcome) {
-  log_store_error(ctx_.store.put_result(session_id, outcome.serial, outcome_json(outcome)), "result");
+  nlohmann::json j = outcome_json(outcome);
+  if (auto s = find(session_id); s && s->abort_reason()) j["abort_reason"] = *s->abort_reason();
+  log_store_error(ctx_.store.put_result(session_id, outcome.serial, j), "result");
 }
 
 void SessionRegistry::on_flash_write(const std::string& session_id, const std::string& serial, std::uint32_t uid,

@@ -4,11 +4,21 @@
 // sessions after a restart, and — as the sessions' observer — persistence of everything they
 // report in the store *before* an event is fanned out to the subscribers, so a subscriber
 // never sees an event a later Subscribe could not replay.
+//
+// Ownership: a session belongs to the connection that started it (and the uid behind it).
+// When that connection closes, the session is aborted (reason "client_disconnected") unless
+// it was started detached; a restored session that was not detached has lost its owner's
+// connection with the previous daemon run and is aborted the same way instead of coming back
+// paused. Every session in a collecting state (starting, waiting_still, collecting, paused)
+// that makes no progress (a pose done, skipped or redone, an operator request, a device
+// back) for its idle_timeout_s, on the monotonic clock, is aborted ("idle_timeout").
 // Event-loop thread only.
 #pragma once
 
+#include <chrono>
 #include <map>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -24,6 +34,16 @@ class SessionRegistry final : public session::SessionObserver {
 
   std::shared_ptr<session::Session> create(const std::string& id, session::SessionOptions options,
                                            std::vector<session::SlotSpec> slots);
+  // The connection that started `id` (StartSession); its close aborts the session unless the
+  // session is detached.
+  void set_owner_connection(const std::string& id, std::uint64_t client_id);
+  // A varlink connection closed (VarlinkServer::on_client_closed).
+  void client_closed(std::uint64_t client_id);
+  // An accepted operator request (confirm, skip, redo) counts as progress for the idle timeout.
+  void touch(const std::string& id);
+  // The pose of the latest prompt, and the most recently completed pose still done.
+  std::optional<int> prompted_pose(const std::string& id) const;
+  std::optional<int> last_done_pose(const std::string& id) const;
   std::shared_ptr<session::Session> find(const std::string& id) const;
   // The unfinished session that uses the device, if any.
   std::shared_ptr<session::Session> active_of(const std::string& serial) const;
@@ -54,10 +74,20 @@ class SessionRegistry final : public session::SessionObserver {
     std::uint64_t token = 0;
     ReplyPtr reply;
   };
+  using MonoClock = std::chrono::steady_clock;
+  // What the registry follows of each live session beyond the FSM itself.
+  struct Tracking {
+    std::uint64_t owner_client = 0;  // 0: none (restored, detached)
+    MonoClock::time_point last_progress = MonoClock::now();
+    std::optional<int> prompted;
+    std::vector<int> done;  // completed poses, in completion order
+  };
+  void abort_session(const std::shared_ptr<session::Session>& s, const std::string& reason, const std::string& why);
 
   ServiceContext& ctx_;
   std::map<std::string, std::shared_ptr<session::Session>> sessions_;  // this run's sessions
   std::map<std::string, std::vector<Subscriber>> subscribers_;
+  std::map<std::string, Tracking> tracking_;
   std::uint64_t next_token_ = 1;
   std::shared_ptr<bool> alive_ = std::make_shared<bool>(true);
 };

@@ -223,7 +223,10 @@ class FakeCalibd : public ::testing::Test {
     emit("pose_done", "waiting_still", {{"pose_index", done_}});
     ++done_;
     if (done_ == 1) {
-      emit("retry", "waiting_still", {{"retry", {{"reason", "moved_during_collection"}, {"detail", "test"}}}});
+      emit("retry", "waiting_still",
+           {{"retry",
+             {{"reason", "moved_during_collection"},
+              {"detail", "the fixture moved during collection; hold it still"}}}});
       prompt(1);
       return;
     }

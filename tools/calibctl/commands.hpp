@@ -9,7 +9,8 @@ namespace calib::calibctl {
 
 // solve, compare, ... : work on recordings, no daemon needed.
 void add_offline_commands(CLI::App& app, int& exit_code);
-// devices, calibrate, device-info, write, watch, result, export: talk to calibd.
+// devices, calibrate, attach, device-info, write, watch, result, export, sessions, abort,
+// skip, redo, confirm: talk to calibd.
 void add_daemon_commands(CLI::App& app, int& exit_code);
 
 }  // namespace calib::calibctl

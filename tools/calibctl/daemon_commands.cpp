@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
-// calibctl's daemon commands: registration of devices, calibrate, device-info, write,
-// watch, result, export, and the short request/reply ones. calibrate and watch live in
-// daemon_calibrate.cpp / daemon_watch.cpp.
+// calibctl's daemon commands: registration of devices, calibrate, attach, device-info,
+// write, watch, result, export, sessions, abort, skip, redo, confirm, and the short
+// request/reply ones. calibrate/attach, watch and the session commands live in
+// daemon_calibrate.cpp, daemon_watch.cpp and daemon_sessions.cpp.
 #include <fmt/format.h>
 #include <unistd.h>
 
@@ -9,10 +10,12 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include "commands.hpp"
 #include "daemon_common.hpp"
+#include "daemon_sessions.hpp"
 #include "ui_args.hpp"
 #include "ui_render.hpp"
 
@@ -190,6 +193,10 @@ void add_daemon_commands(CLI::App& app, int& exit_code) {
     bool yes = false;
     bool no_verify = false;
     CalibrateArgs calibrate;
+    AttachArgs attach;
+    SessionsArgs sessions;
+    std::string sessions_format = "table";
+    std::optional<int> pose;    // 1-based
     std::string global_socket;  // --socket given before the sub-command
     const std::string& socket_path() {
       if (socket.empty()) socket = global_socket;
@@ -217,7 +224,13 @@ void add_daemon_commands(CLI::App& app, int& exit_code) {
   cal->add_option("--plan", ca.plan, "6, 12, 18, 26 or FILE with poses")->capture_default_str();
   cal->add_option("--model", ca.model, "m6, m9, m12, m9q, m12q (+t); daemon default m9");
   cal->add_option("--method", ca.method, "six-position, known, ellipsoid, autocal, mle; daemon default autocal");
-  cal->add_option("--g", ca.g_mps2, "local gravity, m/s²");
+  auto* g_opt = cal->add_option("--g", ca.g_mps2, "local gravity, m/s²");
+  auto* lat_opt = cal->add_option("--latitude", ca.latitude_deg, "latitude, degrees: g from WGS-84 normal gravity")
+                      ->check(CLI::Range(-90.0, 90.0))
+                      ->excludes(g_opt);
+  cal->add_option("--height,--altitude", ca.height_m, "height above the ellipsoid in m (with --latitude)")
+      ->check(CLI::Range(-1000.0, 20000.0))
+      ->needs(lat_opt);
   cal->add_option("--tolerance-mg", ca.tolerance_mg, "reject a result whose predicted output error exceeds this, mg")
       ->check(CLI::Range(0.001, 1000.0));
   cal->add_option("--collect-s", ca.collect_s, "seconds of still data per pose");
@@ -229,10 +242,69 @@ void add_daemon_commands(CLI::App& app, int& exit_code) {
   cal->add_option("--rig-speed-dps", ca.rig_speed_dps, "rig rotation speed used for move durations, deg/s")
       ->capture_default_str();
   cal->add_flag("--json", ca.json, "print one JSON object at the end (no pictures)");
+  cal->add_flag("--detach", ca.detach,
+                "the session survives calibctl (its exit, a signal, a closed terminal): see attach");
+  cal->add_option("--idle-timeout-s", ca.idle_timeout_s,
+                  "abort when no pose is done for this long, s (daemon default 600)")
+      ->check(CLI::Range(0.001, 604800.0));
   cal->callback([st, &exit_code] {
     if (st->calibrate.socket.empty()) st->calibrate.socket = st->global_socket;
     exit_code = run_calibrate(st->calibrate);
   });
+
+  auto* attach = app.add_subcommand("attach", "Follow a running (e.g. detached) session like calibrate does");
+  AttachArgs& aa = st->attach;
+  add_socket_option(attach, aa.socket);
+  attach->add_option("SESSION", aa.session, "session id (see sessions)")->required();
+  attach->add_option("--rig", aa.rig, "drive an automated rig: unix:PATH");
+  attach->add_option("--rig-speed-dps", aa.rig_speed_dps, "rig rotation speed used for move durations, deg/s")
+      ->capture_default_str();
+  attach->add_flag("--json", aa.json, "print one JSON object at the end (no pictures)");
+  attach->callback([st, &exit_code] {
+    if (st->attach.socket.empty()) st->attach.socket = st->global_socket;
+    exit_code = run_attach(st->attach);
+  });
+
+  auto* sessions = app.add_subcommand("sessions", "List sessions, newest first");
+  add_socket_option(sessions, st->socket);
+  sessions->add_option("--state", st->sessions.state, "only this state (waiting_still, paused, done, aborted, ...)");
+  sessions->add_option("--limit", st->sessions.limit, "at most this many")
+      ->check(CLI::Range(1, 10000))
+      ->capture_default_str();
+  sessions->add_option("--format", st->sessions_format, "table or json")
+      ->check(CLI::IsMember({"table", "json"}))
+      ->capture_default_str();
+  sessions->add_flag("--json", st->json, "same as --format json");
+  sessions->callback([st, &exit_code] {
+    st->sessions.socket = st->socket_path();
+    st->sessions.json = st->json || st->sessions_format == "json";
+    exit_code = cmd_sessions(st->sessions);
+  });
+
+  struct Control {
+    const char* name;
+    const char* help;
+    SessionAction action;
+    const char* pose_help;  // null: no POSE argument
+  };
+  for (const Control& c :
+       {Control{"abort", "Abort a session (its owner or an admin)", SessionAction::kAbort, nullptr},
+        Control{"skip", "Skip a pending pose (default: the prompted one)", SessionAction::kSkip,
+                "pose number, 1-based as shown (default: the prompted pose)"},
+        Control{"redo", "Collect a completed pose again (default: the last one)", SessionAction::kRedo,
+                "pose number, 1-based as shown (default: the pose collected last)"},
+        Control{"confirm", "Collect the pose the fixture is in now, without waiting", SessionAction::kConfirm,
+                "pose number, 1-based as shown (default: whichever pending pose matches)"}}) {
+    auto* cmd = app.add_subcommand(c.name, c.help);
+    add_socket_option(cmd, st->socket);
+    cmd->add_option("SESSION", st->session, "session id (see sessions)")->required();
+    if (c.pose_help != nullptr) cmd->add_option("POSE", st->pose, c.pose_help)->check(CLI::Range(1, 100000));
+    cmd->add_flag("--json", st->json, "JSON reply");
+    const SessionAction action = c.action;
+    cmd->callback([st, &exit_code, action] {
+      exit_code = cmd_session_action(st->socket_path(), action, st->session, st->pose, st->json);
+    });
+  }
 
   auto* write = app.add_subcommand("write", "Write a calibration (solve JSON) to a device's flash (admin)");
   add_socket_option(write, st->socket);

@@ -41,6 +41,10 @@ std::string describe_error(const std::string& fq_error, const nlohmann::json& p)
   if (fq_error == "io.calibd.SessionNotFound") return "no such session: " + s("session");
   if (fq_error == "io.calibd.InvalidParameter") return "invalid " + s("parameter") + ": " + s("reason");
   if (fq_error == "io.calibd.PermissionDenied") {
+    if (p.contains("owner_uid") && !p["owner_uid"].is_null()) {
+      return "permission denied: " + s("method") + ": the session belongs to uid " + s("owner_uid") +
+             "; only its owner or an admin may control it (your uid " + s("uid") + ")";
+    }
     return "permission denied: " + s("method") + " needs admin rights (your uid " + s("uid") + ")";
   }
   if (fq_error == "io.calibd.DeviceBusy") return "device " + s("id") + " is busy (session " + s("session") + ")";

@@ -38,8 +38,11 @@ struct CalibrateArgs {
   std::string model;
   std::string method;
   std::optional<double> g_mps2;
+  std::optional<double> latitude_deg;  // g from WGS-84 normal gravity instead of --g
+  std::optional<double> height_m;
   std::optional<double> tolerance_mg;
   std::optional<double> collect_s;
+  std::optional<double> idle_timeout_s;
   std::optional<double> pose_tolerance_deg;
   bool write = false;
   bool yes = false;
@@ -47,10 +50,22 @@ struct CalibrateArgs {
   std::string rig;              // "unix:PATH" or empty
   double rig_speed_dps = 90.0;  // rig rotation speed used to choose move durations
   bool json = false;
+  bool detach = false;  // the session survives this process (StartSession detach: true)
 };
 int run_calibrate(const CalibrateArgs& args);
 
-// Follows a session's events (newest running session when `session` is empty).
+struct AttachArgs {
+  std::string socket;
+  std::string session;
+  std::string rig;
+  double rig_speed_dps = 90.0;
+  bool json = false;
+};
+// Follows a running (e.g. detached) session like calibrate does, without owning it.
+int run_attach(const AttachArgs& args);
+
+// Follows a session's events (newest running session when `session` is empty); human mode
+// ends with the result table.
 int run_watch(const std::string& socket, const std::string& session, bool json);
 
 }  // namespace calib::calibctl

@@ -1,11 +1,13 @@
 // SPDX-License-Identifier: MIT
 // `calibctl watch [SESSION]`: follows a session's event stream (the newest running
-// session when none is given) until it finishes; human lines or one JSON event per line.
+// session when none is given) until it finishes; human lines ending with the result table,
+// or one JSON event per line.
 #include <unistd.h>
 
 #include <cstdio>
 
 #include "daemon_common.hpp"
+#include "daemon_follow.hpp"
 #include "ui_events.hpp"
 
 namespace calib::calibctl {
@@ -58,6 +60,9 @@ int run_watch(const std::string& socket, const std::string& session_arg, bool js
     if (!msg->continues) break;
   }
   printer.end_bar();
+  // The stream has ended, so the connection is free for the outcome; watch only observes,
+  // so the session's verdict does not change its exit status.
+  if (!json_mode) (void)print_session_outcome(*client, session, false, 0.0, nullptr);
   return kExitOk;
 }
 

@@ -4,6 +4,7 @@
 #include <exception>
 
 #include "commands.hpp"
+#include "daemon_common.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"calibctl: calibrate MEMS accelerometers with calibd, or offline from recordings"};
@@ -14,7 +15,10 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // CLI11 prints the message (or the help); its own codes (105, 106, 109, ...) become the
+    // documented usage status.
+    const int cli_code = app.exit(e);
+    return cli_code == 0 ? 0 : calib::calibctl::kExitUsage;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "calibctl: %s\n", e.what());
     return 1;

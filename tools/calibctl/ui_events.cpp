@@ -41,6 +41,13 @@ std::string describe_retry_reason(const std::string& reason) {
   return reason;
 }
 
+std::string retry_text(const json& retry) {
+  // The daemon's detail is a whole sentence that already says what happened (and usually
+  // what to do); the generic description is only for a retry without one.
+  const std::string detail = retry.value("detail", "");
+  return detail.empty() ? describe_retry_reason(retry.value("reason", "?")) : detail;
+}
+
 void EventPrinter::end_bar() {
   if (bar_open_) {
     std::fputc('\n', out_);
@@ -97,10 +104,7 @@ void EventPrinter::on_event(const json& ev) {
     return;
   }
   if (type == "retry") {
-    const json retry = ev.value("retry", json::object());
-    std::string line = "  ↻ retry: " + describe_retry_reason(retry.value("reason", "?"));
-    if (const std::string detail = retry.value("detail", ""); !detail.empty()) line += " — " + detail;
-    print_line(line);
+    print_line("  ↻ retry: " + retry_text(ev.value("retry", json::object())));
     last_plain_still_ = last_plain_progress_ = -1;
     return;
   }

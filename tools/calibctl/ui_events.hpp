@@ -13,6 +13,9 @@ namespace calib::calibctl {
 
 // "moved_during_collection" → "the fixture moved while collecting: hold it still".
 std::string describe_retry_reason(const std::string& reason);
+// What a retry line says: the daemon's detail when it sent one (it names the reason and the
+// numbers), else describe_retry_reason — never both, which said the same thing twice.
+std::string retry_text(const nlohmann::json& retry);
 
 class EventPrinter {
  public:

@@ -5,7 +5,9 @@
 #include <array>
 #include <cmath>
 #include <optional>
+#include <utility>
 
+#include "calib/solver/gravity.hpp"
 #include "calib/solver/solve.hpp"
 
 namespace calib::session {
@@ -35,13 +37,14 @@ struct NumberField {
   const char* range_text;
 };
 
-constexpr std::array<NumberField, 10> kNumbers = {{
+constexpr std::array<NumberField, 11> kNumbers = {{
     {"collect_s", &SessionOptions::collect_s, nullptr, 0.0, 600.0, true, kAll, "must be in (0, 600] s"},
     {"verify_s", &SessionOptions::verify_s, nullptr, 0.0, 60.0, true, kConfig | kStored, "must be in (0, 60] s"},
     {"verify_timeout_s", &SessionOptions::verify_timeout_s, nullptr, 0.0, 3600.0, true, kConfig | kStored,
      "must be in (0, 3600] s"},
     {"block_s", &SessionOptions::block_s, nullptr, 0.01, 1.0, false, kConfig | kStored, "must be in [0.01, 1] s"},
     {"drift_k", &SessionOptions::drift_k, nullptr, 1.0, 100.0, false, kConfig | kStored, "must be in [1, 100]"},
+    {"idle_timeout_s", &SessionOptions::idle_timeout_s, nullptr, 0.0, 604800.0, true, kAll, "must be in (0, 604800] s"},
     {"still_factor", nullptr, &Thresholds::still_factor, 1.0, 100.0, false, kAll, "out of range"},
     {"still_threshold_mps2", nullptr, &Thresholds::still_threshold_mps2, 1e-5, 10.0, false, kAll, "out of range"},
     {"still_s", nullptr, &Thresholds::still_s, 0.0, 60.0, false, kAll, "out of range"},
@@ -136,10 +139,14 @@ std::expected<SessionOptions, OptionsError> decode_options(const json& j, Sessio
         if (!v) return Unexpected(v.error());
         if (*v) (std::string_view(key) == "model" ? o.model_text : o.method_text) = **v;
       }
-      for (const char* key : {"write", "verify"}) {
+      constexpr std::array<std::pair<const char*, bool SessionOptions::*>, 3> kFlags = {
+          {{"write", &SessionOptions::write},
+           {"verify", &SessionOptions::verify},
+           {"detach", &SessionOptions::detach}}};
+      for (const auto& [key, field] : kFlags) {
         auto v = typed<bool>(j, key, key);
         if (!v) return Unexpected(v.error());
-        if (*v) (std::string_view(key) == "write" ? o.write : o.verify) = **v;
+        if (*v) o.*field = **v;
       }
     }
     if (stored) {
@@ -158,6 +165,21 @@ std::expected<SessionOptions, OptionsError> decode_options(const json& j, Sessio
       }
       o.solve.g_mps2 = **g;
       o.solve.g_source = stored ? j.value("g_source", std::string("given")) : "given";
+    }
+    if (request) {
+      // Local gravity from the site: WGS-84 normal gravity at latitude (and height).
+      auto lat = typed<double>(j, "latitude_deg", "latitude_deg");
+      if (!lat) return Unexpected(lat.error());
+      auto height = typed<double>(j, "height_m", "height_m");
+      if (!height) return Unexpected(height.error());
+      if (*lat && *g) return Unexpected(OptionsError{"latitude_deg", "give g_mps2 or latitude_deg, not both"});
+      if (*height && !*lat) return Unexpected(OptionsError{"height_m", "needs latitude_deg"});
+      if (*lat) {
+        auto wgs = solver::wgs84_gravity_mps2(**lat, height->value_or(0.0));
+        if (!wgs) return Unexpected(OptionsError{*height ? "height_m" : "latitude_deg", wgs.error().message});
+        o.solve.g_mps2 = *wgs;
+        o.solve.g_source = "wgs84";
+      }
     }
     auto tolerance = typed<double>(j, "tolerance_mg", "tolerance_mg");
     if (!tolerance) return Unexpected(tolerance.error());
@@ -221,6 +243,8 @@ json encode_options(const SessionOptions& o) {
       {"block_s", o.block_s},
       {"drift_k", o.drift_k},
       {"uid", o.uid},
+      {"detach", o.detach},
+      {"idle_timeout_s", o.idle_timeout_s},
   };
 }
 

@@ -294,14 +294,15 @@ Result<void> Session::redo(int pose_index) {
   return {};
 }
 
-void Session::abort() {
+void Session::abort(const std::string& reason) {
   if (is_terminal(state_)) return;
+  abort_reason_ = reason;
   for (std::size_t i = 0; i < slots_.size(); ++i) {
     auto& s = slots_[i];
     // An unverified calibration does not stay: the flow restores the previous one.
     if (s.phase == Phase::kVerifying) s.commit->cancel("aborted during the verification pose");
     if (s.phase != Phase::kFinal) {
-      if (!s.outcome.error) s.outcome.error = "aborted";
+      if (!s.outcome.error) s.outcome.error = reason == "requested" ? "aborted" : "aborted: " + reason;
       s.phase = Phase::kFinal;
       s.outcome.final = true;
       deps_.observer->on_outcome(id_, s.outcome);
@@ -330,6 +331,7 @@ SessionEvent Session::new_event(EventType type) const {
 void Session::emit(SessionEvent ev) {
   ev.seq = ++seq_;
   ev.state = state_;
+  ev.abort_reason = abort_reason_;
   ev.time_s = deps_.now_s();
   deps_.observer->on_event(id_, ev);
 }

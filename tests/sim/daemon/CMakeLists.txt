@@ -13,3 +13,5 @@ endfunction()
 
 calib_daemon_sim_test(daemon_sim_tests daemon_sim_test.cpp)
 calib_daemon_sim_test(flash_commit_sim_tests flash_commit_sim_test.cpp)
+calib_daemon_sim_test(session_control_sim_tests session_control_sim_test.cpp)
+calib_daemon_sim_test(operator_sim_tests operator_sim_test.cpp)

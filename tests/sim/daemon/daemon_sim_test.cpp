@@ -205,8 +205,10 @@ TEST(DaemonSim, KillNineMidSessionResumesWithCompletedPoses) {
   auto serials = wait_devices(dir, 1);
   ASSERT_EQ(serials.size(), 1U);
   Varlink ctl(dir / "calibd.sock");
+  // Detached: only a detached session outlives its owner's connection, which dies with calibd.
   auto started =
-      ctl.call("io.calibd.StartSession", {{"devices", serials}, {"plan", "12"}, {"model", "m9"}, {"collect_s", 1.0}});
+      ctl.call("io.calibd.StartSession",
+               {{"devices", serials}, {"plan", "12"}, {"model", "m9"}, {"collect_s", 1.0}, {"detach", true}});
   ASSERT_TRUE(started.contains("parameters")) << started.dump();
   InTestDriver drv(dir, started["parameters"]["session"].get<std::string>());
   ASSERT_TRUE(drv.connect_rig());

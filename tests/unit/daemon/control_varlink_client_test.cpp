@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "calib/client/varlink_client.hpp"
+#include "calib/socket_path.hpp"
 
 namespace calib::calibctl {
 namespace {
@@ -144,13 +145,24 @@ TEST(VarlinkClient, ConnectToMissingSocketIsNotFound) {
   EXPECT_EQ(c.error().code, ErrorCode::kNotFound);
 }
 
-TEST(VarlinkClient, DefaultSocketFollowsXdgRuntimeDir) {
+TEST(VarlinkClient, DefaultSocketIsTheDaemonsRuleThenTheSystemSocket) {
   const char* old = std::getenv("XDG_RUNTIME_DIR");
   const std::string saved = old ? old : "";
-  ::setenv("XDG_RUNTIME_DIR", "/run/user/1234", 1);
-  EXPECT_EQ(default_socket_path(), "/run/user/1234/calibd/calibd.sock");
+  const bool root = ::geteuid() == 0;
+  ::setenv("XDG_RUNTIME_DIR", "/nonexistent-run/user/1234", 1);
+  EXPECT_EQ(calib::daemon_default_socket_path(),
+            root ? "/run/calibd/calibd.sock" : "/nonexistent-run/user/1234/calibd/calibd.sock");
   ::unsetenv("XDG_RUNTIME_DIR");
-  EXPECT_EQ(default_socket_path(), "/run/calibd/calibd.sock");
+  const std::string user_path = "/tmp/calibd-" + std::to_string(::geteuid()) + "/calibd.sock";
+  EXPECT_EQ(calib::daemon_default_socket_path(), root ? "/run/calibd/calibd.sock" : user_path);
+  const auto candidates = calib::client_socket_candidates();
+  ASSERT_FALSE(candidates.empty());
+  EXPECT_EQ(candidates.front(), calib::daemon_default_socket_path());
+  EXPECT_EQ(candidates.back(), "/run/calibd/calibd.sock");
+  EXPECT_EQ(candidates.size(), root ? 1U : 2U);
+  // The first existing socket, else where this user's daemon would be.
+  const std::string chosen = default_socket_path();
+  EXPECT_TRUE(chosen == candidates.front() || chosen == candidates.back()) << chosen;
   if (old) ::setenv("XDG_RUNTIME_DIR", saved.c_str(), 1);
 }
 

@@ -12,9 +12,10 @@
 #include <array>
 #include <cerrno>
 #include <chrono>
-#include <cstdlib>
 #include <cstring>
 #include <utility>
+
+#include "calib/socket_path.hpp"
 
 namespace calib::calibctl {
 namespace {
@@ -26,10 +27,7 @@ std::string errno_text(const std::string& what) {
 }  // namespace
 
 std::string default_socket_path() {
-  if (const char* xdg = std::getenv("XDG_RUNTIME_DIR"); xdg != nullptr && *xdg != '\0') {
-    return std::string(xdg) + "/calibd/calibd.sock";
-  }
-  return "/run/calibd/calibd.sock";
+  return client_default_socket_path();
 }
 
 Result<VarlinkClient> VarlinkClient::connect(const std::string& socket_path) {

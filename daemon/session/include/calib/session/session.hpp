@@ -9,7 +9,8 @@
 // FSM (session level):
 //   starting → waiting_still ⇄ collecting → … → solving → [writing → verifying] → done
 //   any running state → paused (a device gone) → back where it was when all are attached
-//   any → aborted (Abort) ; solving/writing/verifying → failed when every device failed.
+//   any → aborted (Abort, the owner's connection closed, idle timeout: abort(reason)) ; solving/writing/verifying →
+//   failed when every device failed.
 // Per device: each still block (StillDetector) is classified (classify_pose); an accepted,
 // pending pose starts a collection that later still blocks extend as long as their mean
 // stays within drift_k·σ of the collection's mean; a moving block, a drifting mean or a
@@ -100,7 +101,9 @@ class Session : public std::enable_shared_from_this<Session> {
   Result<void> confirm(std::optional<int> pose_index);
   Result<void> skip(int pose_index);
   Result<void> redo(int pose_index);
-  void abort();
+  // Ends the session (aborted). `reason` is recorded: "requested" (Abort), "client_disconnected",
+  // "idle_timeout"; every event from here on and the outcomes carry it.
+  void abort(const std::string& reason = "requested");
 
   const std::string& id() const noexcept { return id_; }
   SessionState state() const noexcept { return state_; }
@@ -113,6 +116,7 @@ class Session : public std::enable_shared_from_this<Session> {
   double created_s() const noexcept { return created_s_; }
   std::optional<double> wall_s() const;
   std::uint64_t last_seq() const noexcept { return seq_; }
+  const std::optional<std::string>& abort_reason() const noexcept { return abort_reason_; }
 
  private:
   enum class Phase { kCollect, kSolving, kSolved, kWriting, kVerifying, kRestoring, kFinal };
@@ -188,6 +192,7 @@ class Session : public std::enable_shared_from_this<Session> {
   double prompt_since_s_ = 0.0;
   std::uint64_t last_progress_us_ = 0;
   int last_prompted_ = -1;
+  std::optional<std::string> abort_reason_;
 };
 
 }  // namespace calib::session

@@ -67,6 +67,7 @@ struct SessionEvent {
   std::optional<std::string> device;  // slot id
   std::optional<DeviceOutcome> outcome;
   std::optional<std::string> message;
+  std::optional<std::string> abort_reason;  // set once the session was aborted (Session::abort)
 };
 
 }  // namespace calib::session

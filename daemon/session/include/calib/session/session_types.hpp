@@ -54,7 +54,9 @@ struct SessionOptions {
   double verify_timeout_s = 20.0;  // to get that window
   double block_s = 0.1;            // still-detector block
   double drift_k = 6.0;            // a block whose mean moved > k·σ restarts the collection
-  std::uint32_t uid = 0;           // who started it (flash audit trail)
+  std::uint32_t uid = 0;           // who started it: the owner (rights, flash audit trail)
+  bool detach = false;             // survives the close of the connection that started it
+  double idle_timeout_s = 600.0;   // no progress for this long while collecting → aborted
 };
 
 // JSON form and validation: options_codec.hpp.

@@ -51,8 +51,8 @@ class VarlinkClient {
   std::string in_;
 };
 
-// The socket calibctl uses without --socket: $XDG_RUNTIME_DIR/calibd/calibd.sock when
-// XDG_RUNTIME_DIR is set, else /run/calibd/calibd.sock.
+// The socket calibctl uses without --socket: the shared rule of calib/socket_path.hpp (the
+// socket calibd of this user binds by default, else the system daemon's).
 std::string default_socket_path();
 
 }  // namespace calib::calibctl

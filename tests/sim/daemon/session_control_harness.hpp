@@ -1,0 +1,145 @@
+// SPDX-License-Identifier: MIT
+// Helpers of the session-control sim tests (on top of sim_harness.hpp): the mock device with
+// its rig, calibd with extra arguments, child processes run as another uid (fork, setgid,
+// setuid, exec: the tests run as root and need a second and third user on the socket), and
+// small queries of the daemon's session list.
+#pragma once
+
+#include <grp.h>
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <csignal>
+
+#include "sim_harness.hpp"
+
+namespace calib::simtest {
+
+inline std::unique_ptr<Process> start_rigged_mock(const TempDir& dir, const std::string& log = "mock.log") {
+  std::vector<std::string> args = {Binaries{}.mock,   "--pty", dir / "imu", "--rig",           dir / "rig.sock",
+                                   "--seed",          "7",     "--flash",   dir / "flash.bin", "--truth-out",
+                                   dir / "truth.json"};
+  auto p = std::make_unique<Process>(args, dir / log);
+  wait_for([&] { return p->output().find("ready") != std::string::npos; }, 10.0);
+  return p;
+}
+
+// calibd on dir/calibd.sock and dir/calibd.db with one mock device and `extra` arguments.
+inline std::unique_ptr<Process> start_calibd_with(const TempDir& dir, std::vector<std::string> extra,
+                                                  const std::string& log = "calibd.log") {
+  std::vector<std::string> args = {Binaries{}.calibd, "--socket",      dir / "calibd.sock", "--db",
+                                   dir / "calibd.db", "--no-discover", "--device",          dir / "imu"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  auto p = std::make_unique<Process>(args, dir / log);
+  wait_for([&] { return Varlink(dir / "calibd.sock").ok(); }, 10.0);
+  return p;
+}
+
+// A child process run as `uid` (gid = uid, no supplementary groups) with a minimal
+// environment; stdout and stderr go to `out_file`.
+class UidProcess {
+ public:
+  UidProcess(uid_t uid, std::vector<std::string> args, const std::string& out_file,
+             std::vector<std::string> env = {"PATH=/usr/bin:/bin"})
+      : out_file_(out_file) {
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      const int fd = ::open(out_file.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0666);
+      if (fd >= 0) {
+        ::dup2(fd, 1);
+        ::dup2(fd, 2);
+      }
+      if (::setgroups(0, nullptr) != 0 || ::setgid(uid) != 0 || ::setuid(uid) != 0) _exit(126);
+      std::vector<char*> argv;
+      for (auto& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      std::vector<char*> envp;
+      for (auto& e : env) envp.push_back(e.data());
+      envp.push_back(nullptr);
+      ::execve(argv[0], argv.data(), envp.data());
+      _exit(127);
+    }
+  }
+  ~UidProcess() { kill(SIGKILL); }
+  UidProcess(const UidProcess&) = delete;
+  UidProcess& operator=(const UidProcess&) = delete;
+  void signal(int sig) const {
+    if (pid_ > 0) ::kill(pid_, sig);
+  }
+  void kill(int sig) {
+    if (pid_ <= 0) return;
+    ::kill(pid_, sig);
+    ::waitpid(pid_, &status_, 0);
+    pid_ = -1;
+  }
+  // Exit status (128 + n after signal n), or -1 on timeout (then killed).
+  int wait(double timeout_s) {
+    const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
+    while (Clock::now() < deadline) {
+      if (::waitpid(pid_, &status_, WNOHANG) == pid_) {
+        pid_ = -1;
+        return WIFEXITED(status_) ? WEXITSTATUS(status_) : 128 + WTERMSIG(status_);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    kill(SIGKILL);
+    return -1;
+  }
+  std::string output() const { return read_file(out_file_); }
+
+ private:
+  std::string out_file_;
+  pid_t pid_ = -1;
+  int status_ = 0;
+};
+
+// Runs calibctl as `uid` to completion: {exit status, output}.
+inline std::pair<int, std::string> run_calibctl_as(uid_t uid, const TempDir& dir, std::vector<std::string> args,
+                                                   const std::string& out_name, double timeout_s = 20.0) {
+  args.insert(args.begin(), Binaries{}.calibctl);
+  UidProcess p(uid, args, dir / out_name);
+  const int rc = p.wait(timeout_s);
+  return {rc, p.output()};
+}
+
+// Lets every uid reach the daemon's socket (the daemon makes it 0660 in a 0750 directory).
+inline void open_socket_to_everyone(const TempDir& dir) {
+  ::chmod(dir.path.c_str(), 0755);
+  ::chmod((dir / "calibd.sock").c_str(), 0666);
+}
+
+inline json session_summary(const TempDir& dir, const std::string& id) {
+  Varlink v(dir / "calibd.sock");
+  auto r = v.call("io.calibd.ListSessions", json::object());
+  for (const auto& s : r["parameters"]["sessions"]) {
+    if (s["session"] == id) return s;
+  }
+  return json();
+}
+
+// The newest session's id, once there is one (empty on timeout).
+inline std::string wait_newest_session(const TempDir& dir, double timeout_s = 10.0) {
+  std::string id;
+  wait_for(
+      [&] {
+        Varlink v(dir / "calibd.sock");
+        auto r = v.call("io.calibd.ListSessions", json::object());
+        if (!r.contains("parameters") || r["parameters"]["sessions"].empty()) return false;
+        id = r["parameters"]["sessions"][0]["session"].get<std::string>();
+        return true;
+      },
+      timeout_s);
+  return id;
+}
+
+inline bool is_terminal_state(const json& state) {
+  return state == "done" || state == "aborted" || state == "failed";
+}
+
+inline json device_entry(const TempDir& dir) {
+  Varlink v(dir / "calibd.sock");
+  auto r = v.call("io.calibd.ListDevices", json::object());
+  return r["parameters"]["devices"].empty() ? json() : r["parameters"]["devices"][0];
+}
+
+}  // namespace calib::simtest
