@@ -36,12 +36,11 @@ TEST(SessionRights, OnlyTheOwnerOrAnAdminMayAbortSkipRedoOrConfirm) {
   open_socket_to_everyone(dir);
   const std::string sock = dir / "calibd.sock";
 
-  UidProcess owner(kOwnerUid,
-                   {Binaries{}.calibctl, "calibrate", "--socket", sock, serials[0], "--plan", "12", "--collect-s",
-                    "0.5", "--detach"},
-                   dir / "owner.out");
-  const std::string id = wait_newest_session(dir);
-  ASSERT_FALSE(id.empty()) << owner.output();
+  // The owner starts a detached session and goes away (its connection closes at once).
+  const json started = varlink_call_as(kOwnerUid, sock, "io.calibd.StartSession",
+                                       {{"devices", serials}, {"plan", "12"}, {"collect_s", 0.5}, {"detach", true}});
+  ASSERT_TRUE(started.contains("parameters")) << started.dump();
+  const std::string id = started["parameters"]["session"];
   EXPECT_EQ(session_summary(dir, id)["owner_uid"], kOwnerUid);
 
   for (const std::vector<std::string>& cmd :
@@ -53,6 +52,11 @@ TEST(SessionRights, OnlyTheOwnerOrAnAdminMayAbortSkipRedoOrConfirm) {
     EXPECT_NE(out.find("permission denied"), std::string::npos) << out;
     EXPECT_NE(out.find("belongs to uid " + std::to_string(kOwnerUid)), std::string::npos) << out;
   }
+  // The same on the socket itself, for every control method.
+  for (const char* method : {"io.calibd.Abort", "io.calibd.SkipPose", "io.calibd.RedoPose", "io.calibd.ConfirmPose"}) {
+    const json r = varlink_call_as(kOtherUid, sock, method, {{"session", id}, {"pose_index", 11}});
+    EXPECT_EQ(r.value("error", ""), "io.calibd.PermissionDenied") << method << " " << r.dump();
+  }
   EXPECT_FALSE(is_terminal_state(session_summary(dir, id)["state"]));
 
   auto [orc, oout] = run_calibctl_as(kOwnerUid, dir, {"skip", "--socket", sock, id, "12"}, "owner-skip.out");
@@ -60,8 +64,6 @@ TEST(SessionRights, OnlyTheOwnerOrAnAdminMayAbortSkipRedoOrConfirm) {
   auto [arc, aout] = run_calibctl_as(kConfiguredAdminUid, dir, {"abort", "--socket", sock, id}, "admin-abort.out");
   EXPECT_EQ(arc, 0) << aout;
   EXPECT_TRUE(wait_for([&] { return session_summary(dir, id)["state"] == "aborted"; }, 5));
-  owner.signal(SIGINT);
-  EXPECT_NE(owner.wait(15), -1);
 
   // root is an admin too.
   Varlink v(sock);

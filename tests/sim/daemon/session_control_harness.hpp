@@ -102,6 +102,33 @@ inline std::pair<int, std::string> run_calibctl_as(uid_t uid, const TempDir& dir
   return {rc, p.output()};
 }
 
+// One varlink call made as `uid` from a forked child; its reply ({"parameters"} or
+// {"error"}), or {"error": "no reply"} when the call failed.
+inline json varlink_call_as(uid_t uid, const std::string& socket, const std::string& method, const json& params) {
+  int fds[2];
+  if (::pipe(fds) != 0) return {{"error", "pipe failed"}};
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::close(fds[0]);
+    json r = {{"error", "setuid failed"}};
+    if (::setgroups(0, nullptr) == 0 && ::setgid(uid) == 0 && ::setuid(uid) == 0) {
+      Varlink v(socket);
+      r = v.ok() ? v.call(method, params) : json{{"error", "no reply"}};
+    }
+    const std::string text = r.dump();
+    (void)!::write(fds[1], text.data(), text.size());
+    _exit(0);
+  }
+  ::close(fds[1]);
+  std::string out;
+  char buf[4096];
+  for (ssize_t n; (n = ::read(fds[0], buf, sizeof buf)) > 0;) out.append(buf, static_cast<std::size_t>(n));
+  ::close(fds[0]);
+  ::waitpid(pid, nullptr, 0);
+  const json r = json::parse(out, nullptr, false);
+  return r.is_object() ? r : json{{"error", "no reply"}};
+}
+
 // Lets every uid reach the daemon's socket (the daemon makes it 0660 in a 0750 directory).
 inline void open_socket_to_everyone(const TempDir& dir) {
   ::chmod(dir.path.c_str(), 0755);

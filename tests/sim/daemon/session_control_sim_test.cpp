@@ -153,6 +153,10 @@ struct SignalCase {
   bool detach;
 };
 
+void PrintTo(const SignalCase& c, std::ostream* os) {
+  *os << sigabbrev_np(c.sig) << (c.detach ? " --detach" : "") << " → " << c.status;
+}
+
 class CalibctlSignals : public ::testing::TestWithParam<SignalCase> {};
 
 TEST_P(CalibctlSignals, SignalEndsCalibrateAsDocumented) {
