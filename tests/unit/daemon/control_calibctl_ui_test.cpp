@@ -131,9 +131,12 @@ TEST(EventPrinter, PlainModeRateLimitsProgressAndExplainsRetries) {
       prompt["stillness"] = i / 100.0;
       p.on_event({{"type", "progress"}, {"state", "waiting_still"}, {"prompt", prompt}});
     }
-    p.on_event({{"type", "retry"},
-                {"state", "collecting"},
-                {"retry", {{"reason", "moved_during_collection"}, {"detail", "d"}}}});
+    p.on_event(
+        {{"type", "retry"},
+         {"state", "collecting"},
+         {"retry",
+          {{"reason", "moved_during_collection"}, {"detail", "the fixture moved during collection; hold it still"}}}});
+    p.on_event({{"type", "retry"}, {"state", "waiting_still"}, {"retry", {{"reason", "too_noisy"}}}});
     p.on_event({{"type", "device_done"}, {"device", "d1"}, {"outcome", {{"id", "d1"}, {"error", nullptr}}}});
     EXPECT_EQ(p.outcomes().size(), 1u);
   }
@@ -145,7 +148,10 @@ TEST(EventPrinter, PlainModeRateLimitsProgressAndExplainsRetries) {
   EXPECT_GE(bars, 4u);
   EXPECT_LE(bars, 6u) << "plain mode must not print a line per progress event";
   EXPECT_EQ(out.find('\r'), std::string::npos) << "no in-place redraw without a tty";
-  EXPECT_NE(out.find("the fixture moved while collecting"), std::string::npos);
+  // The daemon's detail alone (not the generic description too); the description without one.
+  EXPECT_NE(out.find("retry: the fixture moved during collection; hold it still\n"), std::string::npos) << out;
+  EXPECT_EQ(out.find("the fixture moved while collecting"), std::string::npos) << out;
+  EXPECT_NE(out.find("retry: still, but vibrating"), std::string::npos) << out;
   EXPECT_NE(out.find("any pending pose is accepted: 6 left"), std::string::npos);
 }
 
