@@ -13,7 +13,7 @@
 # calib_core bundles them for tests and benchmarks; calibd is main.cpp on top.
 add_subdirectory(solver)
 
-add_library(calib_runtime STATIC runtime/src/event_loop.cpp runtime/src/worker_thread.cpp)
+add_library(calib_runtime STATIC runtime/src/event_loop.cpp runtime/src/worker_thread.cpp runtime/src/clock.cpp)
 target_include_directories(calib_runtime PUBLIC runtime/include)
 target_link_libraries(calib_runtime PUBLIC calib_common Threads::Threads)
 calib_target_defaults(calib_runtime)
@@ -23,7 +23,8 @@ target_include_directories(calib_signal PUBLIC signal/include)
 target_link_libraries(calib_signal PUBLIC calib_drivers Eigen3::Eigen)
 calib_target_defaults(calib_signal)
 
-add_library(calib_store STATIC store/src/store.cpp)
+add_library(calib_store STATIC store/src/store.cpp store/src/store_events.cpp store/src/store_flash.cpp
+  store/src/store_lock.cpp)
 target_include_directories(calib_store PUBLIC store/include)
 target_link_libraries(calib_store PUBLIC calib_solver nlohmann_json::nlohmann_json SQLite::SQLite3)
 calib_target_defaults(calib_store)

@@ -6,6 +6,18 @@
 // socket, store and device list need a restart. Under systemd (docs/install.md) it serves the
 // socket passed by calibd.socket, reports READY/RELOADING/STOPPING and pings the watchdog.
 //
+// Storage and shutdown (docs/operations.md): before anything is read or written calibd takes
+// the database's lock (one daemon per database; a second one exits 1 before it touches the
+// database, the socket or a device), creates the state directory 0750 and opens the
+// database 0640 after `PRAGMA integrity_check` (a damaged file: exit 1, nothing changed).
+// Once a second it checks that the database file is still the one it opened; a deleted or
+// replaced file, or a flash write the store could not record, stops the daemon with exit
+// status 1. SIGTERM / SIGINT (and such a halt) stop gracefully: new flash writes are
+// refused, running verifications are cancelled so the previous record comes back, and the
+// loop runs on (at most kStopWait) until every flash flow has finished its step, recorded
+// its outcome and put its device back on raw output. Progress events of sessions finished
+// more than event_retention_days ago are pruned at start and daily.
+//
 // Threads: the event loop (this thread) owns all device and session state; the drivers'
 // reader threads only fill ring buffers; one worker runs the solver and blocking device
 // requests; the pool's opener thread opens and releases devices. Every thread entry point
@@ -22,13 +34,17 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <optional>
 #include <nlohmann/json.hpp>
 
+#include "calib/flash/commit_flow.hpp"
 #include "calib/pool/device_pool.hpp"
+#include "calib/runtime/clock.hpp"
 #include "calib/runtime/event_loop.hpp"
 #include "calib/runtime/executor.hpp"
 #include "calib/session/options_codec.hpp"
 #include "calib/store/store.hpp"
+#include "calib/store/store_lock.hpp"
 #include "calibd_service.hpp"
 #include "service_manager.hpp"
 #include "varlink_idl.hpp"
@@ -48,7 +64,12 @@ struct Options {
   std::string admin_group;
   std::vector<uid_t> admin_uids;
   calib::session::SessionOptions defaults;
+  double event_retention_days = 30.0;       // 0: keep progress events forever
+  double stored_progress_interval_s = 1.0;  // at most one stored progress event per session per interval
 };
+
+// How long a stop waits for running flash flows (write step, restore, raw output).
+constexpr double kStopWait_s = 15.0;
 
 std::string default_socket() {
   if (geteuid() == 0) return "/run/calibd/calibd.sock";
@@ -87,6 +108,13 @@ bool apply_config(const std::string& path, Options& o) {
     o.socket_group = j.value("socket_group", o.socket_group);
     o.admin_group = j.value("admin_group", o.admin_group);
     if (j.contains("admin_uids")) o.admin_uids = j["admin_uids"].get<std::vector<uid_t>>();
+    o.event_retention_days = j.value("event_retention_days", o.event_retention_days);
+    o.stored_progress_interval_s = j.value("stored_progress_interval_s", o.stored_progress_interval_s);
+    if (o.event_retention_days < 0 || o.stored_progress_interval_s < 0) {
+      std::fprintf(stderr, "calibd: config %s: event_retention_days and stored_progress_interval_s are >= 0\n",
+                   path.c_str());
+      return false;
+    }
     if (j.contains("session")) {
       auto d = calib::session::decode_options(j["session"], o.defaults, calib::session::OptionsSource::kConfig);
       if (!d) {
@@ -116,16 +144,46 @@ int run(Options& o) {
   }
   // Set by the SIGHUP handler once the service exists.
   std::function<void()> reload;
+  // The graceful stop (see the top of this file); exit_status is what run() returns.
+  int exit_status = 0;
+  bool stopping = false;
+  double stop_deadline_s = 0.0;
+  std::function<void()> poll_stop;
+  auto begin_stop = [&](int status, const std::string& why) {
+    exit_status = std::max(exit_status, status);
+    if (stopping) return;
+    stopping = true;
+    service_manager::notify_stopping();
+    flash::CommitFlow::begin_shutdown("calibd is stopping (" + why + ")");
+    stop_deadline_s = runtime::mono_s() + kStopWait_s;
+    if (flash::CommitFlow::running() > 0) {
+      spdlog::info("waiting up to {:.0f} s for {} flash write(s) to finish their step", kStopWait_s,
+                   flash::CommitFlow::running());
+    }
+    auto poll = loop.add_timer(
+        std::chrono::milliseconds(50), [&] { poll_stop(); }, true);
+    if (!poll) loop.stop();
+  };
+  poll_stop = [&] {
+    const int running = flash::CommitFlow::running();
+    if (running == 0) {
+      loop.stop();
+    } else if (runtime::mono_s() > stop_deadline_s) {
+      spdlog::error("{} flash write(s) still running after {:.0f} s; stopping without their outcome", running,
+                    kStopWait_s);
+      exit_status = 1;
+      loop.stop();
+    }
+  };
   // Before any other thread starts, so every thread has the signals blocked.
   if (auto ok = loop.watch_signals({SIGTERM, SIGINT, SIGHUP},
-                                   [&loop, &reload](int signo) {
+                                   [&reload, &begin_stop](int signo) {
                                      if (signo == SIGHUP) {
                                        if (reload) reload();
                                        return;
                                      }
                                      spdlog::info("signal {}: shutting down", signo);
-                                     service_manager::notify_stopping();
-                                     loop.stop();
+                                     begin_stop(0, "signal " + std::to_string(signo));
                                    });
       !ok) {
     std::fprintf(stderr, "calibd: signals: %s\n", ok.error().message.c_str());
@@ -133,14 +191,41 @@ int run(Options& o) {
   }
   std::signal(SIGPIPE, SIG_IGN);
 
-  std::error_code ec;
-  const auto db_dir = std::filesystem::path(o.db).parent_path();
-  if (!db_dir.empty()) std::filesystem::create_directories(db_dir, ec);
-  auto store = store::Store::open(o.db);
-  if (!store) {
-    std::fprintf(stderr, "calibd: store: %s\n", store.error().message.c_str());
+  if (auto ok = store::prepare_directory(o.db); !ok) {
+    std::fprintf(stderr, "calibd: store: %s\n", ok.error().message.c_str());
     return 1;
   }
+  auto lock = store::StoreLock::acquire(o.db);
+  if (!lock) {
+    std::fprintf(stderr, "calibd: %s\n", lock.error().message.c_str());
+    return 1;
+  }
+  store::StoreOptions store_options;
+  store_options.progress_interval_s = o.stored_progress_interval_s;
+  auto store = store::Store::open(o.db, store_options);
+  if (!store) {
+    std::fprintf(stderr, "calibd: %s\n", store.error().message.c_str());
+    return 1;
+  }
+  if (auto settled = (*store)->settle_interrupted_flash_writes(); !settled) {
+    std::fprintf(stderr, "calibd: store: %s\n", settled.error().message.c_str());
+    return 1;
+  } else if (*settled > 0) {
+    spdlog::warn("{} flash write(s) of an earlier run were interrupted and their outcome is not recorded; "
+                 "the audit trail marks them (calibctl device-info shows what the devices hold)",
+                 *settled);
+  }
+  auto prune = [&o, st = store->get()] {
+    if (o.event_retention_days <= 0) return;
+    auto pruned = st->prune_progress_events(runtime::wall_s() - o.event_retention_days * 86400.0);
+    if (!pruned) {
+      spdlog::error("store: pruning old progress events: {}", pruned.error().message);
+    } else if (*pruned > 0) {
+      spdlog::info("store: pruned {} progress event(s) of sessions finished more than {} day(s) ago", *pruned,
+                   o.event_retention_days);
+    }
+  };
+  prune();
 
   auto passed = service_manager::take_listen_socket();
   if (!passed) {
@@ -189,8 +274,20 @@ int run(Options& o) {
   }
   auto tick = loop.add_timer(
       std::chrono::milliseconds(100), [svc] { svc->tick(); }, true);
-  if (!tick) {
-    std::fprintf(stderr, "calibd: timer: %s\n", tick.error().message.c_str());
+  auto* st = store->get();
+  auto health = loop.add_timer(
+      std::chrono::seconds(1),
+      [st, &begin_stop, &stopping] {
+        (void)st->check_file();  // a failure sets halt_reason()
+        if (const auto& why = st->halt_reason(); why && !stopping) {
+          spdlog::critical("store: {}; calibd stops (docs/operations.md)", *why);
+          begin_stop(1, "store failure");
+        }
+      },
+      true);
+  auto daily = loop.add_timer(std::chrono::hours(24), prune, true);
+  if (!tick || !health || !daily) {
+    std::fprintf(stderr, "calibd: timer: cannot create\n");
     return 1;
   }
   reload = [&o, svc] {
@@ -232,7 +329,7 @@ int run(Options& o) {
     return 1;
   }
   spdlog::info("calibd stopped");
-  return 0;
+  return exit_status;
 }
 
 }  // namespace
@@ -256,6 +353,10 @@ int main(int argc, char** argv) {
                  "text:PATH?...");
   app.add_flag("--no-discover", no_discover, "only use the --device specs");
   app.add_option("--config", o.config, "JSON configuration file (docs/daemon.md)");
+  std::optional<double> retention_days;
+  app.add_option("--event-retention-days", retention_days,
+                 "prune progress events of sessions finished more than this many days ago (0: never; default 30)")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--log-level", level, "trace, debug, info, warn, error, critical, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
   CLI11_PARSE(app, argc, argv);
@@ -265,6 +366,7 @@ int main(int argc, char** argv) {
     if (!db.empty()) o.db = db;
     if (!devices.empty()) o.devices = devices;
     if (no_discover) o.no_discover = true;
+    if (retention_days) o.event_retention_days = *retention_days;
     if (!level.empty()) o.log_level = o.cli_log_level = level;
     if (o.socket.empty()) o.socket = default_socket();
     if (o.db.empty()) o.db = default_db();

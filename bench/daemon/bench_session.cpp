@@ -42,13 +42,21 @@ BENCHMARK(BM_StillDetector);
 
 struct NullObserver final : session::SessionObserver {
   std::size_t events = 0;
-  void on_event(const std::string&, const session::SessionEvent&) override { ++events; }
-  void on_pose_window(const std::string&, const std::string&, int, const solver::PoseWindow&) override {}
-  void on_pose_status(const std::string&, int, session::PoseStatus) override {}
-  void on_outcome(const std::string&, const session::DeviceOutcome&) override {}
-  void on_flash_write(const std::string&, const std::string&, std::uint32_t, std::optional<std::uint32_t>,
-                      std::optional<std::uint32_t>, const std::string&) override {}
-  void on_state(const std::string&, session::SessionState, double) override {}
+  Result<void> on_event(const std::string&, const session::SessionEvent&) override {
+    ++events;
+    return {};
+  }
+  Result<void> on_pose_window(const std::string&, const std::string&, int, const solver::PoseWindow&) override {
+    return {};
+  }
+  Result<void> on_pose_status(const std::string&, int, session::PoseStatus) override { return {}; }
+  Result<void> on_outcome(const std::string&, const session::DeviceOutcome&) override { return {}; }
+  Result<void> on_flash_begin(const std::string&, const std::string&, std::uint32_t) override { return {}; }
+  Result<void> on_flash_write(const std::string&, const std::string&, std::uint32_t, std::optional<std::uint32_t>,
+                              std::optional<std::uint32_t>, const std::string&) override {
+    return {};
+  }
+  Result<void> on_state(const std::string&, session::SessionState, double) override { return {}; }
 };
 
 struct DropExecutor final : runtime::Executor {
@@ -107,6 +115,7 @@ void BM_SessionFourDevices(benchmark::State& state) {
     deps.executor = &exec;
     deps.observer = &obs;
     deps.now_s = [] { return 0.0; };
+    deps.mono_s = [] { return 0.0; };
     auto s = std::make_shared<session::Session>("bench", o, slots, deps);
     for (auto& d : devs) s->attach(d->ident.serial, d);
     s->start();

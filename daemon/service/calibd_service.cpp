@@ -2,6 +2,8 @@
 // Assembly and device routing of the io.calibd service (see calibd_service.hpp).
 #include "calibd_service.hpp"
 
+#include <spdlog/spdlog.h>
+
 namespace calib::service {
 
 CalibdService::CalibdService(runtime::EventLoop& loop, control::VarlinkServer& server, store::Store& store,
@@ -20,6 +22,16 @@ void CalibdService::register_methods() {
 
 void CalibdService::on_attached(const pool::PoolDevice& device) {
   devices_.attached(device);
+  if (device.device->capabilities().calibrated_output) {
+    auto dev = device.device;
+    const std::string serial = device.serial;
+    ctx_.executor.submit([dev, serial]() -> runtime::Continuation {
+      auto raw = dev->set_output_mode(drivers::OutputMode::kRaw);
+      return [serial, raw] {
+        if (!raw) spdlog::warn("device {}: cannot switch to raw output: {}", serial, raw.error().message);
+      };
+    });
+  }
   sessions_.attached(device);
 }
 

@@ -28,7 +28,9 @@ class CalibdService {
   // SIGHUP: sessions started from now on use these defaults; running sessions keep theirs.
   void set_defaults(session::SessionOptions defaults) { ctx_.defaults = std::move(defaults); }
 
-  // DevicePool callbacks.
+  // DevicePool callbacks. An attached device is put on raw output (a daemon that stopped or
+  // died during a verification pose may have left it on calibrated output, and sessions
+  // only collect raw samples).
   void on_attached(const pool::PoolDevice& device);
   void on_detached(const std::string& serial);
   void on_samples(const std::string& serial, std::span<const drivers::Sample> samples);

@@ -8,6 +8,7 @@
 
 #include "calib/flash/calibration_value.hpp"
 #include "calib/flash/device_commit_target.hpp"
+#include "calib/runtime/clock.hpp"
 #include "calib/solver/result_json.hpp"
 #include "method_binding.hpp"
 
@@ -93,13 +94,19 @@ void FlashMethods::write_calibration(const VarlinkCall& call, ReplyPtr reply) {
   const std::uint32_t uid = call.peer.uid;
   std::weak_ptr<bool> alive = alive_;
   flash::CommitCallbacks callbacks;
-  callbacks.now_s = now_s;
+  callbacks.mono_s = runtime::mono_s;
   callbacks.audit = [this, alive, serial, uid](const flash::AuditEntry& a) {
-    if (!alive.expired()) sessions_.on_flash_write("", serial, uid, a.old_generation, a.new_generation, a.text);
+    // A failure is logged and halts the daemon (Store::halt_reason): the device holds a record the store does not.
+    if (!alive.expired()) (void)sessions_.on_flash_write("", serial, uid, a.old_generation, a.new_generation, a.text);
   };
   callbacks.done = [this, alive, serial, id, reply](const flash::CommitOutcome& o) {
     if (!alive.expired()) finish(serial, id, reply, o);
   };
+  if (auto begun = sessions_.on_flash_begin("", serial, uid); !begun) {
+    reply->error(idl_errors::kInternalError,
+                 {{"message", "nothing written: the store cannot record the write: " + begun.error().message}});
+    return;
+  }
   auto flow = std::make_shared<flash::CommitFlow>(std::make_shared<flash::DeviceCommitTarget>(d->device), ctx_.executor,
                                                   std::move(request), std::move(callbacks));
   writes_[serial] = flow;

@@ -4,13 +4,12 @@
 
 #include <spdlog/spdlog.h>
 
-#include <chrono>
+#include "calib/runtime/clock.hpp"
 
 namespace calib::service {
 
 double now_s() {
-  using namespace std::chrono;
-  return duration<double>(system_clock::now().time_since_epoch()).count();
+  return runtime::wall_s();
 }
 
 std::string error_text(const Error& e) {
@@ -19,6 +18,11 @@ std::string error_text(const Error& e) {
 
 void log_store_error(const Result<void>& r, const char* what) {
   if (!r) spdlog::error("store: {}: {}", what, r.error().message);
+}
+
+Result<void> logged(Result<void> r, const char* what) {
+  log_store_error(r, what);
+  return r;
 }
 
 void invalid(const ReplyPtr& reply, const std::string& parameter, const std::string& reason) {

@@ -38,6 +38,7 @@ struct ServiceContext {
 double now_s();                          // wall clock, seconds since the epoch
 std::string error_text(const Error& e);  // "Timeout: no reply"
 void log_store_error(const Result<void>& r, const char* what);
+Result<void> logged(Result<void> r, const char* what);  // log_store_error, then r
 
 void invalid(const ReplyPtr& reply, const std::string& parameter, const std::string& reason);
 // DeviceGone for a device the store knows (by id or serial), else DeviceNotFound.

@@ -4,6 +4,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "calib/runtime/clock.hpp"
 #include "calib/session/options_codec.hpp"
 #include "calib/solver/solve.hpp"
 #include "event_json.hpp"
@@ -18,7 +19,8 @@ std::shared_ptr<session::Session> SessionRegistry::create(const std::string& id,
   deps.solve = [](std::span<const solver::PoseWindow> poses, const solver::SolveOptions& opt) {
     return solver::solve(poses, opt);
   };
-  deps.now_s = now_s;
+  deps.now_s = runtime::wall_s;
+  deps.mono_s = runtime::mono_s;
   auto s = std::make_shared<session::Session>(id, std::move(options), std::move(slots), std::move(deps));
   sessions_[id] = s;
   return s;
@@ -106,50 +108,60 @@ void SessionRegistry::add_subscriber(const std::string& session_id, const ReplyP
   });
 }
 
-void SessionRegistry::on_event(const std::string& session_id, const session::SessionEvent& event) {
+Result<void> SessionRegistry::on_event(const std::string& session_id, const session::SessionEvent& event) {
   const nlohmann::json j = event_json(session_id, event);
-  log_store_error(ctx_.store.add_event(session_id, event.seq, j), "event");
+  // An event the store could not hold still goes out: the session stops on it (store_failed)
+  // and its subscribers must hear why.
+  auto stored = logged(ctx_.store.add_event(session_id, event.seq, j), "event");
   auto it = subscribers_.find(session_id);
-  if (it == subscribers_.end()) return;
+  if (it == subscribers_.end()) return stored;
   const bool last = event.type == session::EventType::kFinished;
   auto subs = it->second;  // a reply may close and unsubscribe while we iterate
   for (auto& sub : subs) {
     if (sub.reply->open()) sub.reply->reply({{"event", j}}, !last);
   }
   if (last) subscribers_.erase(session_id);
+  return stored;
 }
 
-void SessionRegistry::on_pose_window(const std::string& session_id, const std::string& serial, int pose_index,
-                                     const solver::PoseWindow& window) {
-  log_store_error(ctx_.store.put_pose_window(session_id, serial, pose_index, window), "pose window");
+Result<void> SessionRegistry::on_pose_window(const std::string& session_id, const std::string& serial,
+                                             int pose_index, const solver::PoseWindow& window) {
+  return logged(ctx_.store.put_pose_window(session_id, serial, pose_index, window), "pose window");
 }
 
-void SessionRegistry::on_pose_status(const std::string& session_id, int pose_index, session::PoseStatus status) {
+Result<void> SessionRegistry::on_pose_status(const std::string& session_id, int pose_index,
+                                             session::PoseStatus status) {
   const char* text = status == session::PoseStatus::kDone      ? "done"
                      : status == session::PoseStatus::kSkipped ? "skipped"
                                                                : "pending";
   if (status == session::PoseStatus::kPending) {
-    log_store_error(ctx_.store.delete_pose_windows(session_id, pose_index), "redo pose");
+    if (auto ok = logged(ctx_.store.delete_pose_windows(session_id, pose_index), "redo pose"); !ok) return ok;
   }
-  log_store_error(ctx_.store.set_pose_status(session_id, pose_index, text), "pose status");
+  return logged(ctx_.store.set_pose_status(session_id, pose_index, text), "pose status");
 }
 
-void SessionRegistry::on_outcome(const std::string& session_id, const session::DeviceOutcome& outcome) {
-  log_store_error(ctx_.store.put_result(session_id, outcome.serial, outcome_json(outcome)), "result");
+Result<void> SessionRegistry::on_outcome(const std::string& session_id, const session::DeviceOutcome& outcome) {
+  return logged(ctx_.store.put_result(session_id, outcome.serial, outcome_json(outcome)), "result");
 }
 
-void SessionRegistry::on_flash_write(const std::string& session_id, const std::string& serial, std::uint32_t uid,
-                                     std::optional<std::uint32_t> old_generation,
-                                     std::optional<std::uint32_t> new_generation, const std::string& text) {
-  log_store_error(ctx_.store.add_flash_write({session_id, serial, uid, now_s(), old_generation, new_generation, text}),
-                  "flash write audit");
+Result<void> SessionRegistry::on_flash_begin(const std::string& session_id, const std::string& serial,
+                                             std::uint32_t uid) {
+  return logged(ctx_.store.begin_flash_write(session_id, serial, uid, runtime::wall_s()), "flash write begins");
 }
 
-void SessionRegistry::on_state(const std::string& session_id, session::SessionState state, double wall_s) {
+Result<void> SessionRegistry::on_flash_write(const std::string& session_id, const std::string& serial,
+                                             std::uint32_t uid, std::optional<std::uint32_t> old_generation,
+                                             std::optional<std::uint32_t> new_generation, const std::string& text) {
+  return logged(
+      ctx_.store.add_flash_write({session_id, serial, uid, runtime::wall_s(), old_generation, new_generation, text}),
+      "flash write audit");
+}
+
+Result<void> SessionRegistry::on_state(const std::string& session_id, session::SessionState state, double wall_s) {
   std::optional<double> wall;
   if (session::is_terminal(state)) wall = wall_s;
-  log_store_error(ctx_.store.set_session_state(session_id, std::string(session::state_name(state)), wall),
-                  "session state");
+  return logged(ctx_.store.set_session_state(session_id, std::string(session::state_name(state)), wall),
+                "session state");
 }
 
 }  // namespace calib::service

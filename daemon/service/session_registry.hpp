@@ -38,16 +38,17 @@ class SessionRegistry final : public session::SessionObserver {
   // Live events of `session_id` go to `reply` until the session finishes or it closes.
   void add_subscriber(const std::string& session_id, const ReplyPtr& reply);
 
-  // SessionObserver
-  void on_event(const std::string& session_id, const session::SessionEvent& event) override;
-  void on_pose_window(const std::string& session_id, const std::string& serial, int pose_index,
-                      const solver::PoseWindow& window) override;
-  void on_pose_status(const std::string& session_id, int pose_index, session::PoseStatus status) override;
-  void on_outcome(const std::string& session_id, const session::DeviceOutcome& outcome) override;
-  void on_flash_write(const std::string& session_id, const std::string& serial, std::uint32_t uid,
-                      std::optional<std::uint32_t> old_generation, std::optional<std::uint32_t> new_generation,
-                      const std::string& text) override;
-  void on_state(const std::string& session_id, session::SessionState state, double wall_s) override;
+  // SessionObserver: every store write's result goes back to the session (logged here)
+  Result<void> on_event(const std::string& session_id, const session::SessionEvent& event) override;
+  Result<void> on_pose_window(const std::string& session_id, const std::string& serial, int pose_index,
+                              const solver::PoseWindow& window) override;
+  Result<void> on_pose_status(const std::string& session_id, int pose_index, session::PoseStatus status) override;
+  Result<void> on_outcome(const std::string& session_id, const session::DeviceOutcome& outcome) override;
+  Result<void> on_flash_begin(const std::string& session_id, const std::string& serial, std::uint32_t uid) override;
+  Result<void> on_flash_write(const std::string& session_id, const std::string& serial, std::uint32_t uid,
+                              std::optional<std::uint32_t> old_generation, std::optional<std::uint32_t> new_generation,
+                              const std::string& text) override;
+  Result<void> on_state(const std::string& session_id, session::SessionState state, double wall_s) override;
 
  private:
   struct Subscriber {

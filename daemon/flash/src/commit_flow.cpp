@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <vector>
 
 namespace calib::flash {
 namespace {
@@ -38,7 +39,40 @@ std::string strip_step(const std::string& message) {
   return message.substr(colon + 2);
 }
 
+// Every started, unfinished flow (event-loop thread only) and whether the daemon stops.
+std::vector<std::weak_ptr<CommitFlow>>& live_flows() {
+  static std::vector<std::weak_ptr<CommitFlow>> flows;
+  return flows;
+}
+bool& shutting_down() {
+  static bool stopping = false;
+  return stopping;
+}
+
+CommitFailure stopping_failure() {
+  return CommitFailure{CommitStep::kVerify,
+                       Error{ErrorCode::kState, "calibd is stopping before the verification pose"}, std::nullopt};
+}
+
 }  // namespace
+
+void CommitFlow::begin_shutdown(const std::string& reason) {
+  shutting_down() = true;
+  auto flows = live_flows();  // cancel() may finish a flow, which edits the list
+  for (auto& weak : flows) {
+    if (auto flow = weak.lock()) flow->cancel(reason);
+  }
+}
+
+bool CommitFlow::stopping() noexcept {
+  return shutting_down();
+}
+
+int CommitFlow::running() noexcept {
+  auto& flows = live_flows();
+  std::erase_if(flows, [](const std::weak_ptr<CommitFlow>& w) { return w.expired(); });
+  return static_cast<int>(flows.size());
+}
 
 std::string_view step_name(CommitStep step) noexcept {
   switch (step) {
@@ -113,6 +147,14 @@ void CommitFlow::enter(CommitPhase p) {
 }
 
 void CommitFlow::start() {
+  if (shutting_down()) {
+    outcome_.failure = CommitFailure{
+        CommitStep::kRead, Error{ErrorCode::kState, "calibd is stopping; the device was not touched"}, std::nullopt};
+    enter(CommitPhase::kDone);
+    if (callbacks_.done) callbacks_.done(outcome_);
+    return;
+  }
+  live_flows().push_back(weak_from_this());
   enter(CommitPhase::kWriting);
   auto self = shared_from_this();
   auto target = target_;
@@ -188,6 +230,10 @@ void CommitFlow::on_written(Written w) {
     finish({});
     return;
   }
+  if (shutting_down()) {
+    restore(stopping_failure(), w.generation);  // an unverified record does not stay
+    return;
+  }
   auto self = shared_from_this();
   auto target = target_;
   executor_.submit([self, target]() -> runtime::Continuation {
@@ -197,6 +243,10 @@ void CommitFlow::on_written(Written w) {
 }
 
 void CommitFlow::on_output(Result<void> r) {
+  if (r && shutting_down()) {
+    restore(stopping_failure(), *outcome_.written_generation);
+    return;
+  }
   if (!r) {
     restore(CommitFailure{CommitStep::kOutput, Error{r.error().code, "set calibrated output: " + r.error().message},
                           std::nullopt},
@@ -206,7 +256,7 @@ void CommitFlow::on_output(Result<void> r) {
   const auto& v = request_.verify;
   window_ =
       std::make_unique<VerificationWindow>(v.rate_hz, v.verify_s, v.block_s, v.still_factor, v.still_ceiling_mps2);
-  deadline_s_ = callbacks_.now_s() + v.timeout_s;
+  deadline_s_ = callbacks_.mono_s() + v.timeout_s;
   enter(CommitPhase::kVerifying);
 }
 
@@ -226,7 +276,7 @@ void CommitFlow::feed(std::span<const drivers::Sample> samples) {
 }
 
 void CommitFlow::tick() {
-  if (phase_ == CommitPhase::kVerifying && callbacks_.now_s() > deadline_s_) {
+  if (phase_ == CommitPhase::kVerifying && callbacks_.mono_s() > deadline_s_) {
     end_verification(CommitFailure{
         CommitStep::kVerify, Error{ErrorCode::kTimeout, "no still calibrated output within the verification timeout"},
         std::nullopt});
@@ -303,6 +353,10 @@ void CommitFlow::finish(const Result<void>& raw) {
     outcome_.note = outcome_.note.empty() ? text : outcome_.note + "; " + text;
   }
   enter(CommitPhase::kDone);
+  std::erase_if(live_flows(), [this](const std::weak_ptr<CommitFlow>& w) {
+    auto flow = w.lock();
+    return !flow || flow.get() == this;
+  });
   if (callbacks_.done) callbacks_.done(outcome_);
 }
 

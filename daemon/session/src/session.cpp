@@ -21,6 +21,7 @@ Session::Session(std::string id, SessionOptions options, std::vector<SlotSpec> s
     slots_.push_back(std::move(s));
   }
   created_s_ = deps_.now_s();
+  started_mono_s_ = deps_.mono_s();
 }
 
 void Session::start(std::optional<RestoredState> restored) {
@@ -28,6 +29,9 @@ void Session::start(std::optional<RestoredState> restored) {
     if (restored->status.size() == status_.size()) status_ = restored->status;
     seq_ = restored->last_seq;
     created_s_ = restored->created_s;
+    // The time the daemon was down is only known from the wall clock; what runs from here
+    // on is measured on the monotonic one.
+    started_mono_s_ = deps_.mono_s() - std::max(0.0, deps_.now_s() - created_s_);
     for (auto& slot : slots_) {
       auto it = restored->windows.find(slot.spec.serial);
       if (it == restored->windows.end()) continue;
@@ -49,7 +53,7 @@ void Session::start(std::optional<RestoredState> restored) {
     ev.message = "session restored after a daemon restart with " + std::to_string(poses_done()) + " completed poses";
     emit(std::move(ev));
   }
-  prompt_since_s_ = deps_.now_s();
+  prompt_since_s_ = deps_.mono_s();
   resume_state_ = SessionState::kWaitingStill;
   const bool all_attached =
       std::all_of(slots_.begin(), slots_.end(), [](const Slot& s) { return s.device != nullptr; });
@@ -90,7 +94,7 @@ std::vector<DeviceOutcome> Session::outcomes() const {
 
 std::optional<double> Session::wall_s() const {
   if (!is_terminal(state_)) return std::nullopt;
-  return finished_s_ - created_s_;
+  return finished_mono_s_ - started_mono_s_;
 }
 
 void Session::configure_slot(Slot& slot) {
@@ -156,7 +160,7 @@ void Session::resume_if_attached() {
                                [](const Slot& s) { return s.device != nullptr || s.phase == Phase::kFinal; });
   if (!all) return;
   set_state(resume_state_);
-  prompt_since_s_ = deps_.now_s();
+  prompt_since_s_ = deps_.mono_s();
   last_prompted_ = -1;
   after_pose_change();
 }
@@ -263,7 +267,9 @@ Result<void> Session::skip(int pose_index) {
       s.acc = signal::BlockStats{};
     }
   }
-  deps_.observer->on_pose_status(id_, pose_index, PoseStatus::kSkipped);
+  if (!stored(deps_.observer->on_pose_status(id_, pose_index, PoseStatus::kSkipped), "pose status")) {
+    return fail(ErrorCode::kState, "the session stopped: the store failed");
+  }
   SessionEvent ev = new_event(EventType::kPoseSkipped);
   ev.pose_index = pose_index;
   emit(std::move(ev));
@@ -286,7 +292,9 @@ Result<void> Session::redo(int pose_index) {
     s.windows.erase(pose_index);
     if (s.hold_pose == pose_index) s.hold_pose = -1;
   }
-  deps_.observer->on_pose_status(id_, pose_index, PoseStatus::kPending);
+  if (!stored(deps_.observer->on_pose_status(id_, pose_index, PoseStatus::kPending), "pose status")) {
+    return fail(ErrorCode::kState, "the session stopped: the store failed");
+  }
   SessionEvent ev = new_event(EventType::kPoseRedo);
   ev.pose_index = pose_index;
   emit(std::move(ev));
@@ -304,20 +312,54 @@ void Session::abort() {
       if (!s.outcome.error) s.outcome.error = "aborted";
       s.phase = Phase::kFinal;
       s.outcome.final = true;
-      deps_.observer->on_outcome(id_, s.outcome);
+      // A failure is logged by the observer; the session is aborted either way.
+      (void)deps_.observer->on_outcome(id_, s.outcome);
     }
   }
-  finished_s_ = deps_.now_s();
+  finished_mono_s_ = deps_.mono_s();
   set_state(SessionState::kAborted);
   emit(new_event(EventType::kFinished));
+}
+
+// ---------------------------------------------------------------- store failures
+
+bool Session::stored(const Result<void>& r, const char* what) {
+  if (r) return true;
+  store_failed("store_failed: " + std::string(what) + ": " + r.error().message);
+  return false;
+}
+
+void Session::store_failed(const std::string& reason) {
+  if (store_failing_) return;
+  store_failing_ = true;  // from here on store errors are expected and change nothing
+  if (is_terminal(state_)) return;
+  for (auto& s : slots_) {
+    // An unverified calibration does not stay: the flow restores the previous one.
+    if (s.phase == Phase::kVerifying) s.commit->cancel(reason);
+    if (s.phase != Phase::kFinal) {
+      s.outcome.error = reason;
+      s.phase = Phase::kFinal;
+      s.outcome.final = true;
+      (void)deps_.observer->on_outcome(id_, s.outcome);  // best effort: the store just failed
+    }
+  }
+  finished_mono_s_ = deps_.mono_s();
+  set_state(SessionState::kFailed);
+  SessionEvent ev = new_event(EventType::kFinished);
+  ev.message = reason;
+  emit(std::move(ev));
+  stopped_ = true;
 }
 
 // ---------------------------------------------------------------- events
 
 void Session::set_state(SessionState s) {
-  if (s == state_ && s != SessionState::kStarting) return;
+  if (stopped_ || (s == state_ && s != SessionState::kStarting)) return;
   state_ = s;
-  deps_.observer->on_state(id_, s, is_terminal(s) ? finished_s_ - created_s_ : 0.0);
+  if (!stored(deps_.observer->on_state(id_, s, is_terminal(s) ? finished_mono_s_ - started_mono_s_ : 0.0),
+              "session state")) {
+    return;
+  }
   emit(new_event(EventType::kState));
 }
 
@@ -328,10 +370,11 @@ SessionEvent Session::new_event(EventType type) const {
 }
 
 void Session::emit(SessionEvent ev) {
+  if (stopped_) return;  // store_failed() sent the last event
   ev.seq = ++seq_;
   ev.state = state_;
   ev.time_s = deps_.now_s();
-  deps_.observer->on_event(id_, ev);
+  (void)stored(deps_.observer->on_event(id_, ev), "event");
 }
 
 void Session::emit_retry(const std::string& reason, const std::string& detail, int closest, double angle_deg) {

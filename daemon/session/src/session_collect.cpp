@@ -134,9 +134,10 @@ void Session::check_pose_complete(int pose) {
   status_[static_cast<std::size_t>(pose)] = PoseStatus::kDone;
   for (const auto& s : slots_) {
     auto it = s.windows.find(pose);
-    if (it != s.windows.end()) deps_.observer->on_pose_window(id_, s.spec.serial, pose, it->second);
+    if (it == s.windows.end()) continue;
+    if (!stored(deps_.observer->on_pose_window(id_, s.spec.serial, pose, it->second), "pose window")) return;
   }
-  deps_.observer->on_pose_status(id_, pose, PoseStatus::kDone);
+  if (!stored(deps_.observer->on_pose_status(id_, pose, PoseStatus::kDone), "pose status")) return;
   SessionEvent ev = new_event(EventType::kPoseDone);
   ev.pose_index = pose;
   ev.message =
@@ -146,7 +147,8 @@ void Session::check_pose_complete(int pose) {
       std::none_of(slots_.begin(), slots_.end(), [](const Slot& s) { return s.collecting >= 0; })) {
     set_state(SessionState::kWaitingStill);
   }
-  prompt_since_s_ = deps_.now_s();
+  if (stopped_) return;
+  prompt_since_s_ = deps_.mono_s();
   after_pose_change();
 }
 
@@ -222,7 +224,7 @@ void Session::progress(const Slot& slot, std::uint64_t t_us) {
 }
 
 void Session::tick() {
-  const double now = deps_.now_s();
+  const double now = deps_.mono_s();
   if ((state_ == SessionState::kWaitingStill || state_ == SessionState::kCollecting) &&
       options_.thresholds.pose_timeout_s > 0 && now - prompt_since_s_ > options_.thresholds.pose_timeout_s) {
     prompt_since_s_ = now;

@@ -73,12 +73,22 @@ void Session::on_solved(std::size_t i, Result<solver::CalibrationResult> result)
 }
 
 void Session::begin_write(std::size_t i) {
+  if (stopped_ || is_terminal(state_)) return;  // e.g. the solved event could not be stored
   auto& slot = slots_[i];
   if (!slot.device) {
     slot.outcome.error = "write: device unplugged before the write; nothing written";
     finalize(i);
     return;
   }
+  if (flash::CommitFlow::stopping()) {
+    slot.outcome.error = "write: calibd is stopping; nothing written";
+    finalize(i);
+    return;
+  }
+  // Nothing is written for a result the store does not hold, nor without the record that a
+  // write begins (so a write that happens is in the audit trail, or the daemon halts).
+  if (!stored(deps_.observer->on_outcome(id_, slot.outcome), "result")) return;
+  if (!stored(deps_.observer->on_flash_begin(id_, slot.spec.serial, options_.uid), "flash write record")) return;
   auto value = flash::calibration_from_result(*slot.outcome.result, static_cast<std::uint64_t>(deps_.now_s()));
   if (!value) {
     slot.outcome.error = "write failed at stage: " + error_text(value.error()) + "; nothing written";
@@ -100,11 +110,12 @@ void Session::begin_write(std::size_t i) {
   std::weak_ptr<Session> weak = weak_from_this();
   const std::string serial = slot.spec.serial;
   flash::CommitCallbacks callbacks;
-  callbacks.now_s = deps_.now_s;
+  callbacks.mono_s = deps_.mono_s;
   callbacks.audit = [weak, serial](const flash::AuditEntry& a) {
     if (auto self = weak.lock()) {
-      self->deps_.observer->on_flash_write(self->id_, serial, self->options_.uid, a.old_generation, a.new_generation,
-                                           a.text);
+      (void)self->stored(self->deps_.observer->on_flash_write(self->id_, serial, self->options_.uid, a.old_generation,
+                                                              a.new_generation, a.text),
+                         "flash write record");
     }
   };
   callbacks.phase = [weak, i](flash::CommitPhase p, const flash::CommitOutcome& o) {
@@ -159,7 +170,8 @@ void Session::on_commit_done(std::size_t i, const flash::CommitOutcome& o) {
     slot.outcome.error = o.note;
   }
   if (is_terminal(state_)) {
-    deps_.observer->on_outcome(id_, slot.outcome);  // aborted meanwhile: the store gets the final state
+    // Aborted or stopped meanwhile: the store gets the final state (a failure is logged).
+    (void)deps_.observer->on_outcome(id_, slot.outcome);
     return;
   }
   emit_outcome_event(slot.written_reported ? EventType::kVerified : EventType::kWritten, slot);
@@ -177,7 +189,7 @@ void Session::finalize(std::size_t i) {
   auto& slot = slots_[i];
   slot.phase = Phase::kFinal;
   slot.outcome.final = true;
-  deps_.observer->on_outcome(id_, slot.outcome);
+  if (!stored(deps_.observer->on_outcome(id_, slot.outcome), "result")) return;
   if (is_terminal(state_)) return;
   emit_outcome_event(EventType::kDeviceDone, slot);
   maybe_finish();
@@ -199,7 +211,7 @@ void Session::maybe_finish() {
     return;
   }
   const bool any_ok = std::any_of(slots_.begin(), slots_.end(), [](const Slot& s) { return !s.outcome.error; });
-  finished_s_ = deps_.now_s();
+  finished_mono_s_ = deps_.mono_s();
   set_state(any_ok ? SessionState::kDone : SessionState::kFailed);
   emit(new_event(EventType::kFinished));
 }

@@ -2,13 +2,21 @@
 // SQLite implementation of the daemon store (schema and guarantees in store.hpp).
 #include "calib/store/store.hpp"
 
+#include <fcntl.h>
 #include <sqlite3.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
-#include <cmath>
-#include <limits>
+#include <cerrno>
+#include <cstring>
+
+#include "sqlite_stmt.hpp"
 
 namespace calib::store {
 namespace {
+
+using detail::parse_json;
+using detail::Stmt;
 
 constexpr const char* kSchema = R"sql(
 PRAGMA journal_mode=WAL;
@@ -44,81 +52,23 @@ CREATE TABLE IF NOT EXISTS events (
   event TEXT NOT NULL, PRIMARY KEY (session, seq));
 )sql";
 
-// One prepared statement; binds by position (1-based), finalizes on destruction.
-class Stmt {
- public:
-  Stmt(sqlite3* db, const char* sql) : db_(db) { rc_ = sqlite3_prepare_v2(db, sql, -1, &stmt_, nullptr); }
-  ~Stmt() { sqlite3_finalize(stmt_); }
-  Stmt(const Stmt&) = delete;
-  Stmt& operator=(const Stmt&) = delete;
-
-  bool ok() const { return rc_ == SQLITE_OK; }
-  Stmt& text(int i, const std::string& v) {
-    sqlite3_bind_text(stmt_, i, v.c_str(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
-    return *this;
-  }
-  Stmt& real(int i, double v) {
-    if (std::isfinite(v)) {
-      sqlite3_bind_double(stmt_, i, v);
-    } else {
-      sqlite3_bind_null(stmt_, i);
-    }
-    return *this;
-  }
-  Stmt& integer(int i, std::int64_t v) {
-    sqlite3_bind_int64(stmt_, i, v);
-    return *this;
-  }
-  template <typename T>
-  Stmt& opt_integer(int i, const std::optional<T>& v) {
-    if (v) {
-      sqlite3_bind_int64(stmt_, i, static_cast<std::int64_t>(*v));
-    } else {
-      sqlite3_bind_null(stmt_, i);
-    }
-    return *this;
-  }
-  Stmt& opt_real(int i, const std::optional<double>& v) { return v ? real(i, *v) : null(i); }
-  Stmt& null(int i) {
-    sqlite3_bind_null(stmt_, i);
-    return *this;
-  }
-  // SQLITE_ROW, SQLITE_DONE or an error code.
-  int step() { return rc_ = sqlite3_step(stmt_); }
-  Result<void> run() {
-    if (!ok()) return error("prepare");
-    if (step() != SQLITE_DONE) return error("step");
-    return {};
-  }
-  std::string col_text(int c) const {
-    const auto* p = sqlite3_column_text(stmt_, c);
-    return p ? std::string(reinterpret_cast<const char*>(p)) : std::string();
-  }
-  double col_real(int c) const {
-    return sqlite3_column_type(stmt_, c) == SQLITE_NULL ? std::numeric_limits<double>::quiet_NaN()
-                                                        : sqlite3_column_double(stmt_, c);
-  }
-  std::int64_t col_int(int c) const { return sqlite3_column_int64(stmt_, c); }
-  bool col_null(int c) const { return sqlite3_column_type(stmt_, c) == SQLITE_NULL; }
-  std::unexpected<Error> error(const char* what) const {
-    return std::unexpected(Error{ErrorCode::kIo, std::string("sqlite ") + what + ": " + sqlite3_errmsg(db_)});
-  }
-
- private:
-  sqlite3* db_;
-  sqlite3_stmt* stmt_ = nullptr;
-  int rc_ = SQLITE_OK;
-};
-
-Result<nlohmann::json> parse_json(const std::string& text) {
-  auto j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded()) return fail(ErrorCode::kCorrupt, "store: unreadable JSON column");
-  return j;
-}
-
 }  // namespace
 
-Result<std::unique_ptr<Store>> Store::open(const std::string& path) {
+Store::Store(sqlite3* db, std::string path, const StoreOptions& options)
+    : db_(db), path_(std::move(path)), options_(options) {}
+
+Result<std::unique_ptr<Store>> Store::open(const std::string& path, const StoreOptions& options) {
+  const bool file = path != ":memory:" && !path.empty();
+  if (file) {
+    // Created 0640 before SQLite sees it (its -wal and -shm files take the database's mode);
+    // an existing file with wider rights is narrowed.
+    const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0640);
+    if (fd < 0) return fail(ErrorCode::kIo, "open " + path + ": " + std::strerror(errno));
+    struct stat st{};
+    if (::fstat(fd, &st) == 0 && (st.st_mode & 07777) != 0640) (void)::fchmod(fd, 0640);
+    ::close(fd);
+    for (const char* suffix : {"-wal", "-shm"}) (void)::chmod((path + suffix).c_str(), 0640);
+  }
   sqlite3* db = nullptr;
   const int rc =
       sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX, nullptr);
@@ -127,10 +77,56 @@ Result<std::unique_ptr<Store>> Store::open(const std::string& path) {
     sqlite3_close(db);
     return fail(ErrorCode::kIo, "open " + path + ": " + msg);
   }
-  sqlite3_busy_timeout(db, 2000);
-  std::unique_ptr<Store> store(new Store(db));
+  sqlite3_busy_timeout(db, options.busy_timeout_ms);
+  std::unique_ptr<Store> store(new Store(db, path, options));
+  if (file) {
+    struct stat st{};
+    if (::stat(path.c_str(), &st) != 0) return fail(ErrorCode::kIo, "stat " + path + ": " + std::strerror(errno));
+    store->identity_ = {static_cast<std::uint64_t>(st.st_dev), static_cast<std::uint64_t>(st.st_ino)};
+  }
+  if (auto ok = store->check_integrity(); !ok) return std::unexpected(ok.error());
   if (auto ok = store->exec(kSchema); !ok) return std::unexpected(ok.error());
   return store;
+}
+
+Result<void> Store::check_integrity() {
+  const std::string refusal = "store " + path_ +
+                              " is damaged; calibd refuses to use it (recovery: docs/operations.md, "
+                              "\"Recovering a damaged database\"): ";
+  Stmt s(db_, "PRAGMA integrity_check(8)");
+  if (!s.ok()) return fail(ErrorCode::kCorrupt, refusal + sqlite3_errmsg(db_));
+  std::string problems;
+  int rc = SQLITE_ROW;
+  while ((rc = s.step()) == SQLITE_ROW) {
+    const std::string line = s.col_text(0);
+    if (line != "ok") problems += (problems.empty() ? "" : "; ") + line;
+  }
+  if (rc != SQLITE_DONE) return fail(ErrorCode::kCorrupt, refusal + sqlite3_errmsg(db_));
+  if (!problems.empty()) return fail(ErrorCode::kCorrupt, refusal + "integrity check: " + problems);
+  return {};
+}
+
+Result<void> Store::check_file() {
+  if (file_error_) return fail(ErrorCode::kIo, *file_error_);
+  if (!identity_) return {};
+  struct stat st{};
+  std::string what;
+  if (::stat(path_.c_str(), &st) != 0) {
+    what = errno == ENOENT ? "was deleted" : std::string("cannot be checked: ") + std::strerror(errno);
+  } else if (static_cast<std::uint64_t>(st.st_dev) != identity_->first ||
+             static_cast<std::uint64_t>(st.st_ino) != identity_->second) {
+    what = "was replaced by another file";
+  }
+  if (!what.empty()) {
+    file_error_ = "the database file " + path_ + " " + what + " while calibd was running; nothing more can be stored";
+    if (!halt_) halt_ = file_error_;
+    return fail(ErrorCode::kIo, *file_error_);
+  }
+  return {};
+}
+
+Result<void> Store::writable() {
+  return check_file();
 }
 
 Store::~Store() {
@@ -148,6 +144,7 @@ Result<void> Store::exec(const char* sql) {
 }
 
 Result<void> Store::upsert_device(const DeviceRow& d, double now_s) {
+  if (auto ok = writable(); !ok) return ok;
   Stmt s(db_,
          "INSERT INTO devices(serial,id,family,vendor,model,firmware,transport,first_seen_s,last_seen_s) "
          "VALUES(?1,?2,?3,?4,?5,?6,?7,?8,?8) ON CONFLICT(serial) DO UPDATE SET id=?2,family=?3,vendor=?4,"
@@ -169,6 +166,7 @@ Result<std::vector<DeviceRow>> Store::devices() {
 }
 
 Result<void> Store::create_session(const SessionRow& row) {
+  if (auto ok = writable(); !ok) return ok;
   if (auto ok = exec("BEGIN"); !ok) return ok;
   auto body = [&]() -> Result<void> {
     Stmt s(db_, "INSERT INTO sessions(id,state,options,created_s,wall_s) VALUES(?1,?2,?3,?4,NULL)");
@@ -188,6 +186,7 @@ Result<void> Store::create_session(const SessionRow& row) {
 }
 
 Result<void> Store::set_session_state(const std::string& id, const std::string& state, std::optional<double> wall_s) {
+  if (auto ok = writable(); !ok) return ok;
   Stmt s(db_, "UPDATE sessions SET state=?2, wall_s=?3 WHERE id=?1");
   s.text(1, id).text(2, state).opt_real(3, wall_s);
   return s.run();
@@ -245,6 +244,7 @@ Result<std::vector<SessionRow>> Store::unfinished_sessions() {
 }
 
 Result<void> Store::set_pose_status(const std::string& session, int pose, const std::string& status) {
+  if (auto ok = writable(); !ok) return ok;
   Stmt s(db_,
          "INSERT INTO pose_status(session,pose,status) VALUES(?1,?2,?3) "
          "ON CONFLICT(session,pose) DO UPDATE SET status=?3");
@@ -263,6 +263,7 @@ Result<std::map<int, std::string>> Store::pose_status(const std::string& session
 
 Result<void> Store::put_pose_window(const std::string& session, const std::string& serial, int pose,
                                     const solver::PoseWindow& w) {
+  if (auto ok = writable(); !ok) return ok;
   nlohmann::json cov = nlohmann::json::array();
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 3; ++j) cov.push_back(w.cov(i, j));
@@ -281,6 +282,7 @@ Result<void> Store::put_pose_window(const std::string& session, const std::strin
 }
 
 Result<void> Store::delete_pose_windows(const std::string& session, int pose) {
+  if (auto ok = writable(); !ok) return ok;
   Stmt s(db_, "DELETE FROM pose_windows WHERE session=?1 AND pose=?2");
   s.text(1, session).integer(2, pose);
   return s.run();
@@ -314,6 +316,7 @@ Result<std::map<std::string, std::map<int, solver::PoseWindow>>> Store::pose_win
 }
 
 Result<void> Store::put_result(const std::string& session, const std::string& serial, const nlohmann::json& outcome) {
+  if (auto ok = writable(); !ok) return ok;
   Stmt s(db_, "INSERT OR REPLACE INTO results(session,serial,outcome) VALUES(?1,?2,?3)");
   s.text(1, session).text(2, serial).text(3, outcome.dump());
   return s.run();
@@ -332,68 +335,6 @@ Result<std::vector<nlohmann::json>> Store::results(const std::string& session) {
     out.push_back(std::move(*j));
   }
   return out;
-}
-
-Result<void> Store::add_flash_write(const FlashWriteRow& w) {
-  Stmt s(db_,
-         "INSERT INTO flash_writes(session,serial,uid,time_s,old_generation,new_generation,error) "
-         "VALUES(?1,?2,?3,?4,?5,?6,?7)");
-  if (w.session.empty()) {
-    s.null(1);
-  } else {
-    s.text(1, w.session);
-  }
-  s.text(2, w.serial).integer(3, w.uid).real(4, w.time_s).opt_integer(5, w.old_generation);
-  s.opt_integer(6, w.new_generation).text(7, w.error);
-  return s.run();
-}
-
-Result<std::vector<FlashWriteRow>> Store::flash_writes(const std::string& serial) {
-  Stmt s(db_,
-         "SELECT session,serial,uid,time_s,old_generation,new_generation,error FROM flash_writes "
-         "WHERE serial=?1 ORDER BY id");
-  if (!s.ok()) return s.error("prepare");
-  s.text(1, serial);
-  std::vector<FlashWriteRow> out;
-  while (s.step() == SQLITE_ROW) {
-    FlashWriteRow w;
-    w.session = s.col_text(0);
-    w.serial = s.col_text(1);
-    w.uid = static_cast<std::uint32_t>(s.col_int(2));
-    w.time_s = s.col_real(3);
-    if (!s.col_null(4)) w.old_generation = static_cast<std::uint32_t>(s.col_int(4));
-    if (!s.col_null(5)) w.new_generation = static_cast<std::uint32_t>(s.col_int(5));
-    w.error = s.col_text(6);
-    out.push_back(std::move(w));
-  }
-  return out;
-}
-
-Result<void> Store::add_event(const std::string& session, std::uint64_t seq, const nlohmann::json& event) {
-  Stmt s(db_, "INSERT OR REPLACE INTO events(session,seq,event) VALUES(?1,?2,?3)");
-  s.text(1, session).integer(2, static_cast<std::int64_t>(seq)).text(3, event.dump());
-  return s.run();
-}
-
-Result<std::vector<nlohmann::json>> Store::events(const std::string& session, std::uint64_t after_seq) {
-  Stmt s(db_, "SELECT event FROM events WHERE session=?1 AND seq>?2 ORDER BY seq");
-  if (!s.ok()) return s.error("prepare");
-  s.text(1, session).integer(2, static_cast<std::int64_t>(after_seq));
-  std::vector<nlohmann::json> out;
-  while (s.step() == SQLITE_ROW) {
-    auto j = parse_json(s.col_text(0));
-    if (!j) return std::unexpected(j.error());
-    out.push_back(std::move(*j));
-  }
-  return out;
-}
-
-Result<std::uint64_t> Store::last_event_seq(const std::string& session) {
-  Stmt s(db_, "SELECT COALESCE(MAX(seq),0) FROM events WHERE session=?1");
-  if (!s.ok()) return s.error("prepare");
-  s.text(1, session);
-  if (s.step() != SQLITE_ROW) return s.error("step");
-  return static_cast<std::uint64_t>(s.col_int(0));
 }
 
 }  // namespace calib::store

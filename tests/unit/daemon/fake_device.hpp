@@ -172,19 +172,31 @@ struct Recorder final : session::SessionObserver {
   std::vector<session::SessionState> states;
 
   // Kept as io.calibd JSON, so the tests see what a subscriber sees.
-  void on_event(const std::string& id, const session::SessionEvent& e) override {
+  Result<void> on_event(const std::string& id, const session::SessionEvent& e) override {
     events.push_back(service::event_json(id, e));
+    return {};
   }
-  void on_pose_window(const std::string&, const std::string& serial, int pose, const solver::PoseWindow& w) override {
+  Result<void> on_pose_window(const std::string&, const std::string& serial, int pose,
+                              const solver::PoseWindow& w) override {
     windows[serial][pose] = w;
+    return {};
   }
-  void on_pose_status(const std::string&, int, session::PoseStatus) override {}
-  void on_outcome(const std::string&, const session::DeviceOutcome& o) override { outcomes.push_back(o); }
-  void on_flash_write(const std::string&, const std::string& serial, std::uint32_t, std::optional<std::uint32_t> o,
-                      std::optional<std::uint32_t> n, const std::string& err) override {
+  Result<void> on_pose_status(const std::string&, int, session::PoseStatus) override { return {}; }
+  Result<void> on_outcome(const std::string&, const session::DeviceOutcome& o) override {
+    outcomes.push_back(o);
+    return {};
+  }
+  Result<void> on_flash_begin(const std::string&, const std::string&, std::uint32_t) override { return {}; }
+  Result<void> on_flash_write(const std::string&, const std::string& serial, std::uint32_t,
+                              std::optional<std::uint32_t> o, std::optional<std::uint32_t> n,
+                              const std::string& err) override {
     writes.push_back({serial, o, n, err});
+    return {};
   }
-  void on_state(const std::string&, session::SessionState s, double) override { states.push_back(s); }
+  Result<void> on_state(const std::string&, session::SessionState s, double) override {
+    states.push_back(s);
+    return {};
+  }
 
   int count(const std::string& type) const {
     int n = 0;

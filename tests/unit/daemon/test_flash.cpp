@@ -105,7 +105,7 @@ struct FlowRun {
     flash::CommitCallbacks cb;
     cb.audit = [this](const flash::AuditEntry& a) { audit.push_back(a); };
     cb.done = [this](const flash::CommitOutcome& o) { done = o; };
-    cb.now_s = [this] { return clock_s; };
+    cb.mono_s = [this] { return clock_s; };
     flow = std::make_shared<flash::CommitFlow>(target, exec, std::move(req), std::move(cb));
     flow->start();
     exec.run_all();

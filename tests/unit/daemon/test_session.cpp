@@ -31,6 +31,7 @@ struct Rig {
     d.observer = &rec;
     d.solve = [](std::span<const solver::PoseWindow> p, const solver::SolveOptions& o) { return solver::solve(p, o); };
     d.now_s = [this] { return clock_s; };
+    d.mono_s = [this] { return clock_s; };
     return d;
   }
 

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <fstream>
 
 #include "calib/store/store.hpp"
 
@@ -140,4 +141,73 @@ TEST(Store, OpenFailureIsAValue) {
   auto store = Store::open("/nonexistent-dir/x/y.db");
   ASSERT_FALSE(store);
   EXPECT_EQ(store.error().code, ErrorCode::kIo);
+}
+
+TEST(Store, ProgressEventsCoalesceAndTheLastSeqIsKept) {
+  StoreOptions opt;
+  opt.progress_interval_s = 60.0;
+  auto store = Store::open(":memory:", opt);
+  ASSERT_TRUE(store);
+  auto& s = **store;
+  ASSERT_TRUE(s.create_session(session_row("a", 1.0)));
+  ASSERT_TRUE(s.add_event("a", 1, {{"seq", 1}, {"type", "prompt"}}));
+  for (std::uint64_t seq = 2; seq <= 6; ++seq) ASSERT_TRUE(s.add_event("a", seq, {{"seq", seq}, {"type", "progress"}}));
+  ASSERT_TRUE(s.add_event("a", 7, {{"seq", 7}, {"type", "retry"}}));
+  ASSERT_TRUE(s.add_event("a", 8, {{"seq", 8}, {"type", "progress"}}));
+  auto events = s.events("a", 0);
+  ASSERT_TRUE(events);
+  std::vector<int> seqs;
+  for (const auto& e : *events) seqs.push_back(e["seq"].get<int>());
+  EXPECT_EQ(seqs, (std::vector<int>{1, 6, 7, 8})) << "progress 2..5 were replaced by 6; a retry closes the row";
+  EXPECT_EQ(*s.last_event_seq("a"), 8U);
+}
+
+TEST(Store, FlashWriteIsBegunThenCompletedAndAnInterruptedOneIsSettled) {
+  auto store = Store::open(":memory:");
+  ASSERT_TRUE(store);
+  auto& s = **store;
+  ASSERT_TRUE(s.create_session(session_row("a", 1.0)));
+  ASSERT_TRUE(s.begin_flash_write("a", "S1", 1000, 10.0));
+  ASSERT_TRUE(s.begin_flash_write("", "S2", 0, 11.0));
+  ASSERT_EQ(s.flash_writes("S1")->size(), 1U);
+  EXPECT_EQ((*s.flash_writes("S1"))[0].error, kFlashWriteInProgress);
+  ASSERT_TRUE(s.add_flash_write({"a", "S1", 1000, 12.0, std::nullopt, 1U, ""}));    // completes the begun row
+  ASSERT_TRUE(s.add_flash_write({"a", "S1", 1000, 13.0, 1U, std::nullopt, "restore"}));  // a new row
+  auto w1 = s.flash_writes("S1");
+  ASSERT_EQ(w1->size(), 2U);
+  EXPECT_EQ((*w1)[0].new_generation, 1U);
+  EXPECT_EQ((*w1)[0].error, "");
+  EXPECT_EQ((*w1)[1].error, "restore");
+  // S2's write never completed (the daemon died): settled at the next start.
+  auto settled = s.settle_interrupted_flash_writes();
+  ASSERT_TRUE(settled);
+  EXPECT_EQ(*settled, 1);
+  EXPECT_NE((*s.flash_writes("S2"))[0].error.find("interrupted"), std::string::npos);
+  EXPECT_FALSE(s.halt_reason());
+}
+
+TEST(Store, ADeletedDatabaseFailsEveryWriteAndHalts) {
+  TempDir dir;
+  const std::string db = (dir.path / "calibd.db").string();
+  auto store = Store::open(db);
+  ASSERT_TRUE(store);
+  auto& s = **store;
+  ASSERT_TRUE(s.create_session(session_row("a", 1.0)));
+  std::filesystem::remove(db);
+  auto w = s.set_pose_status("a", 0, "done");
+  ASSERT_FALSE(w);
+  EXPECT_NE(w.error().message.find("was deleted"), std::string::npos) << w.error().message;
+  ASSERT_TRUE(s.halt_reason());
+  std::ofstream(db) << "";  // a new file at the path is not the database either
+  EXPECT_FALSE(s.set_pose_status("a", 0, "done"));
+}
+
+TEST(Store, ADamagedFileIsRefusedAtOpen) {
+  TempDir dir;
+  const std::string db = (dir.path / "calibd.db").string();
+  std::ofstream(db) << std::string(8192, 'x');
+  auto store = Store::open(db);
+  ASSERT_FALSE(store);
+  EXPECT_EQ(store.error().code, ErrorCode::kCorrupt);
+  EXPECT_NE(store.error().message.find("docs/operations.md"), std::string::npos) << store.error().message;
 }

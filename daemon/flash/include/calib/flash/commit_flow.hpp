@@ -21,6 +21,14 @@
 // failure before it (read, stage, readback, commit) leaves the device's previous record
 // active, which the flow checks by reading it back. Every change to the active record and
 // every failure is reported once through `audit`, in one format (docs/daemon.md §audit).
+// Deadlines use the monotonic clock (callbacks.mono_s), so a step of the system clock
+// neither fails nor stretches a verification.
+//
+// Daemon shutdown (SIGTERM): begin_shutdown() refuses new flows (a flow started afterwards
+// fails at once, before touching the device, without an audit row) and cancels every
+// running verification, which restores the previous record; the daemon then waits
+// (bounded) until running() is 0, so the step in flight finishes, its outcome is recorded
+// and the device is back on raw output before the process exits.
 #pragma once
 
 #include <functional>
@@ -98,7 +106,7 @@ struct CommitCallbacks {
   std::function<void(const AuditEntry&)> audit;
   std::function<void(CommitPhase, const CommitOutcome&)> phase;  // entering a phase (not kDone)
   std::function<void(const CommitOutcome&)> done;
-  std::function<double()> now_s;
+  std::function<double()> mono_s;  // monotonic seconds (verification deadline)
 };
 
 class CommitFlow : public std::enable_shared_from_this<CommitFlow> {
@@ -113,6 +121,11 @@ class CommitFlow : public std::enable_shared_from_this<CommitFlow> {
   void target_gone();                                   // unplugged: a running verification fails
   void cancel(const std::string& reason);               // e.g. Abort: a running verification fails
   CommitPhase phase() const noexcept { return phase_; }
+
+  // Process-wide, event-loop thread only (see the shutdown note above).
+  static void begin_shutdown(const std::string& reason);
+  static bool stopping() noexcept;
+  static int running() noexcept;  // flows started and not yet done
   const CommitOutcome& outcome() const noexcept { return outcome_; }
 
  private:

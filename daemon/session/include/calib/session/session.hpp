@@ -9,7 +9,11 @@
 // FSM (session level):
 //   starting → waiting_still ⇄ collecting → … → solving → [writing → verifying] → done
 //   any running state → paused (a device gone) → back where it was when all are attached
-//   any → aborted (Abort) ; solving/writing/verifying → failed when every device failed.
+//   any → aborted (Abort) ; solving/writing/verifying → failed when every device failed;
+//   any → failed when the store cannot hold a change (store_failed: the first failed
+//   write stops the session; a running verification is cancelled so the device gets its
+//   previous record back; nothing is written to a device for a session whose result or
+//   flash-write record could not be stored).
 // Per device: each still block (StillDetector) is classified (classify_pose); an accepted,
 // pending pose starts a collection that later still blocks extend as long as their mean
 // stays within drift_k·σ of the collection's mean; a moving block, a drifting mean or a
@@ -45,19 +49,25 @@
 namespace calib::session {
 
 // What the session reports to the outside world (the service persists and broadcasts).
+// Every call that persists returns its failure: the session then stops with store_failed
+// before anything irreversible (see Session::store_failed), so it never goes on with, or
+// writes a device's flash for, state the store does not hold.
 class SessionObserver {
  public:
   virtual ~SessionObserver() = default;
   // Every event, numbered; the control layer serializes it (io.calibd Event).
-  virtual void on_event(const std::string& session_id, const SessionEvent& event) = 0;
-  virtual void on_pose_window(const std::string& session_id, const std::string& serial, int pose_index,
-                              const solver::PoseWindow& window) = 0;
-  virtual void on_pose_status(const std::string& session_id, int pose_index, PoseStatus status) = 0;
-  virtual void on_outcome(const std::string& session_id, const DeviceOutcome& outcome) = 0;
-  virtual void on_flash_write(const std::string& session_id, const std::string& serial, std::uint32_t uid,
-                              std::optional<std::uint32_t> old_generation, std::optional<std::uint32_t> new_generation,
-                              const std::string& error) = 0;
-  virtual void on_state(const std::string& session_id, SessionState state, double wall_s) = 0;
+  virtual Result<void> on_event(const std::string& session_id, const SessionEvent& event) = 0;
+  virtual Result<void> on_pose_window(const std::string& session_id, const std::string& serial, int pose_index,
+                                      const solver::PoseWindow& window) = 0;
+  virtual Result<void> on_pose_status(const std::string& session_id, int pose_index, PoseStatus status) = 0;
+  virtual Result<void> on_outcome(const std::string& session_id, const DeviceOutcome& outcome) = 0;
+  // Before a device's flash is touched: the record that a write begins.
+  virtual Result<void> on_flash_begin(const std::string& session_id, const std::string& serial,
+                                      std::uint32_t uid) = 0;
+  virtual Result<void> on_flash_write(const std::string& session_id, const std::string& serial, std::uint32_t uid,
+                                      std::optional<std::uint32_t> old_generation,
+                                      std::optional<std::uint32_t> new_generation, const std::string& error) = 0;
+  virtual Result<void> on_state(const std::string& session_id, SessionState state, double wall_s) = 0;
 };
 
 using SolveFn =
@@ -67,7 +77,8 @@ struct SessionDeps {
   runtime::Executor* executor = nullptr;
   SessionObserver* observer = nullptr;
   SolveFn solve;
-  std::function<double()> now_s;  // wall clock, seconds since the epoch
+  std::function<double()> now_s;   // wall clock, seconds since the epoch: timestamps only
+  std::function<double()> mono_s;  // monotonic seconds: every timeout and duration
 };
 
 struct SlotSpec {
@@ -167,6 +178,10 @@ class Session : public std::enable_shared_from_this<Session> {
   bool collecting_phase() const;
   void reset_all_collections();
 
+  // store failures: false (and the session stopped with store_failed) when `r` failed
+  bool stored(const Result<void>& r, const char* what);
+  void store_failed(const std::string& reason);
+
   // events
   SessionEvent new_event(EventType type) const;
   void emit(SessionEvent event);
@@ -183,9 +198,12 @@ class Session : public std::enable_shared_from_this<Session> {
   SessionState state_ = SessionState::kStarting;
   SessionState resume_state_ = SessionState::kWaitingStill;
   std::uint64_t seq_ = 0;
-  double created_s_ = 0.0;
-  double finished_s_ = 0.0;
-  double prompt_since_s_ = 0.0;
+  double created_s_ = 0.0;       // wall clock (stored, shown)
+  double started_mono_s_ = 0.0;  // monotonic: wall_s = finished_mono_s_ - started_mono_s_
+  double finished_mono_s_ = 0.0;
+  double prompt_since_s_ = 0.0;  // monotonic
+  bool store_failing_ = false;   // store_failed() runs or ran: later store errors change nothing
+  bool stopped_ = false;         // store_failed() sent the finished event: nothing more goes out
   std::uint64_t last_progress_us_ = 0;
   int last_prompted_ = -1;
 };

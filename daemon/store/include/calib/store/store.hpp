@@ -5,8 +5,26 @@
 // Problem: a session must survive a daemon crash (kill -9) and a device unplug, and every
 // flash write must leave an audit trail. Every state change is written before it is
 // announced (one short transaction per change; synchronous=NORMAL in WAL keeps commits
-// durable across a process crash). A store that fails to open is an error value; a failed
-// write is logged by the caller and never takes the daemon down.
+// durable across a process crash). The store never lies about what it holds:
+//  - a store that fails to open, or a file that fails `PRAGMA integrity_check`, is an error
+//    value (the daemon refuses to start; recovery in docs/operations.md);
+//  - every write returns its failure (disk full, I/O error, a lock held by another process
+//    for longer than the bounded busy timeout, 200 ms by default, so a lock cannot stall the
+//    event loop for seconds); the caller stops what depended on it (session: store_failed);
+//  - before every write the path is checked to still name the open file (st_dev/st_ino):
+//    a database deleted or replaced under the daemon fails every later write, and
+//    halt_reason() tells the daemon to stop;
+//  - a flash write is recorded in two steps: begin_flash_write() before the device is
+//    touched (no row, no write) and add_flash_write() after; if that second write fails the
+//    device holds a record the store does not, and halt_reason() says so. A row still "in
+//    progress" at the next start (a daemon killed mid-write) is settled as interrupted.
+//  - progress events are coalesced: within StoreOptions::progress_interval_s a progress
+//    event replaces the session's last row when that is a progress event, so at most one
+//    progress row per session per interval is added (every other event is kept, and the
+//    last stored seq is always the last sent); prune_progress_events() applies the
+//    retention policy.
+// The database file is created 0640 (its -wal/-shm inherit that mode); store_lock.hpp
+// prepares its directory (0750) and the one-daemon-per-database lock.
 //
 // Schema (version 1): devices, sessions, session_devices, pose_status, pose_windows, results,
 // flash_writes (audit: uid, time, old/new generation, error), events. See docs/daemon.md.
@@ -47,6 +65,14 @@ struct SessionRow {
   std::optional<double> wall_s;
 };
 
+struct StoreOptions {
+  int busy_timeout_ms = 200;          // how long a write waits for another process's lock
+  double progress_interval_s = 0.0;   // progress coalescing interval; 0: store every progress event
+};
+
+// A flash write row that was begun and never completed (the outcome is unknown).
+inline constexpr const char* kFlashWriteInProgress = "in progress: the outcome of this write is not recorded";
+
 struct FlashWriteRow {
   std::string session;  // empty for a direct WriteCalibration
   std::string serial;
@@ -59,8 +85,9 @@ struct FlashWriteRow {
 
 class Store {
  public:
-  // Opens (creating if needed) the database; ":memory:" works for tests.
-  static Result<std::unique_ptr<Store>> open(const std::string& path);
+  // Opens (creating if needed, mode 0640) the database and checks its integrity; ":memory:"
+  // works for tests. A damaged file is ErrorCode::kCorrupt.
+  static Result<std::unique_ptr<Store>> open(const std::string& path, const StoreOptions& options = {});
   ~Store();
   Store(const Store&) = delete;
   Store& operator=(const Store&) = delete;
@@ -88,17 +115,46 @@ class Store {
   Result<void> put_result(const std::string& session, const std::string& serial, const nlohmann::json& outcome);
   Result<std::vector<nlohmann::json>> results(const std::string& session);
 
+  // Before a device is written: a row marked kFlashWriteInProgress that the next
+  // add_flash_write() for the same session and serial completes.
+  Result<void> begin_flash_write(const std::string& session, const std::string& serial, std::uint32_t uid,
+                                 double time_s);
+  // Failing, it also sets halt_reason(): a write happened that the store does not hold.
   Result<void> add_flash_write(const FlashWriteRow& w);
+  // Marks rows left in progress by an earlier run as interrupted; how many there were.
+  Result<int> settle_interrupted_flash_writes();
   Result<std::vector<FlashWriteRow>> flash_writes(const std::string& serial);
 
   Result<void> add_event(const std::string& session, std::uint64_t seq, const nlohmann::json& event);
   Result<std::vector<nlohmann::json>> events(const std::string& session, std::uint64_t after_seq);
   Result<std::uint64_t> last_event_seq(const std::string& session);
+  // Retention: deletes the progress events of sessions that finished (done, aborted,
+  // failed) before `finished_before_s` (wall clock); how many rows went.
+  Result<int> prune_progress_events(double finished_before_s);
+
+  // The path still names the open database file (not deleted, not replaced); a failure is
+  // sticky and sets halt_reason(). Every write checks it first.
+  Result<void> check_file();
+  // Why the daemon must not go on (database gone or replaced, a flash write not recorded).
+  const std::optional<std::string>& halt_reason() const noexcept { return halt_; }
 
  private:
-  explicit Store(sqlite3* db) : db_(db) {}
+  Store(sqlite3* db, std::string path, const StoreOptions& options);
   Result<void> exec(const char* sql);
+  Result<void> writable();
+  Result<void> check_integrity();
   sqlite3* db_;
+  std::string path_;
+  StoreOptions options_;
+  std::optional<std::pair<std::uint64_t, std::uint64_t>> identity_;  // st_dev, st_ino
+  std::optional<std::string> file_error_;  // sticky: the path no longer names the open file
+  std::optional<std::string> halt_;
+  std::map<std::string, std::int64_t> pending_flash_;  // session + '\n' + serial → row id
+  struct Coalescing {
+    std::uint64_t seq = 0;  // the session's last row, a progress event
+    double since_s = 0.0;   // steady clock: when that row was inserted
+  };
+  std::map<std::string, Coalescing> coalescing_;  // session → its open progress row
 };
 
 }  // namespace calib::store
