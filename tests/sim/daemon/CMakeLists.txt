@@ -13,3 +13,11 @@ endfunction()
 
 calib_daemon_sim_test(daemon_sim_tests daemon_sim_test.cpp)
 calib_daemon_sim_test(flash_commit_sim_tests flash_commit_sim_test.cpp)
+calib_daemon_sim_test(store_reliability_sim_tests store_reliability_sim_test.cpp)
+calib_daemon_sim_test(shutdown_clock_sim_tests shutdown_clock_sim_test.cpp)
+
+# LD_PRELOAD shim that steps calibd's wall clock (and only that) for the clock tests.
+add_library(wall_clock_shift SHARED wall_clock_shift.c)
+target_link_libraries(wall_clock_shift PRIVATE ${CMAKE_DL_LIBS})
+add_dependencies(shutdown_clock_sim_tests wall_clock_shift)
+target_compile_definitions(shutdown_clock_sim_tests PRIVATE CALIB_WALL_SHIFT_LIB="$<TARGET_FILE:wall_clock_shift>")

@@ -81,6 +81,7 @@ class Process {
   Process& operator=(const Process&) = delete;
 
   bool running() const { return pid_ > 0 && ::waitpid(pid_, nullptr, WNOHANG) == 0; }
+  pid_t pid() const { return pid_; }
   void kill(int sig) {
     if (pid_ <= 0) return;
     ::kill(pid_, sig);
@@ -215,6 +216,19 @@ inline std::pair<int, std::string> run_calibctl(const TempDir& dir, std::vector<
   Process p(args, dir / out_name);
   const int rc = p.wait(timeout_s);
   return {rc, p.output()};
+}
+
+// Starts mock_device on dir/imu (rig dir/rig.sock, flash dir/flash.bin, seed 7) and waits
+// until it is ready.
+inline std::unique_ptr<Process> start_mock_device(const TempDir& dir, std::vector<std::string> extra,
+                                                  const std::string& log) {
+  std::vector<std::string> args = {Binaries{}.mock,   "--pty", dir / "imu", "--rig",           dir / "rig.sock",
+                                   "--seed",          "7",     "--flash",   dir / "flash.bin", "--truth-out",
+                                   dir / "truth.json"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  auto p = std::make_unique<Process>(args, dir / log);
+  wait_for([&] { return p->output().find("ready") != std::string::npos; }, 10.0);
+  return p;
 }
 
 // Starts calibd on dir/calibd.sock with dir/calibd.db and waits until its socket answers.

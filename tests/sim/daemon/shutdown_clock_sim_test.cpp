@@ -1,0 +1,218 @@
+// SPDX-License-Identifier: MIT
+// Signals and time through the real binaries, issue 13 findings 3 and 5:
+//  - SIGTERM during a flash write's verification pose: calibd waits for the flow, restores
+//    the previous record, records both steps and the session's end, and exits 0;
+//  - a device a dead daemon left on calibrated output is set to raw output when it is
+//    attached, so the next session collects;
+//  - steps of calibd's wall clock (an LD_PRELOAD shim shifts CLOCK_REALTIME of calibd only;
+//    the machine's clock is not touched) move neither the pose timeout, nor the
+//    verification window, nor a session's wall_s.
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include <cstdio>
+#include <cstdlib>
+
+#include "session_driver.hpp"
+#include "sim_harness.hpp"
+
+using namespace calib::simtest;
+
+namespace {
+
+std::vector<std::string> query(const std::string& db_path, const std::string& sql) {
+  std::vector<std::string> rows;
+  sqlite3* db = nullptr;
+  if (sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
+    sqlite3_close(db);
+    return rows;
+  }
+  sqlite3_busy_timeout(db, 2000);
+  sqlite3_stmt* st = nullptr;
+  sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr);
+  while (st != nullptr && sqlite3_step(st) == SQLITE_ROW) {
+    std::string row;
+    for (int c = 0; c < sqlite3_column_count(st); ++c) {
+      const auto* t = sqlite3_column_text(st, c);
+      row += (c ? "|" : "") + std::string(t != nullptr ? reinterpret_cast<const char*>(t) : "NULL");
+    }
+    rows.push_back(row);
+  }
+  sqlite3_finalize(st);
+  sqlite3_close(db);
+  return rows;
+}
+
+std::string join(const std::vector<std::string>& rows) {
+  std::string s;
+  for (const auto& r : rows) s += r + "\n";
+  return s;
+}
+
+json start_session(const TempDir& dir, const std::vector<std::string>& serials, json extra) {
+  Varlink ctl(dir / "calibd.sock");
+  json params = {{"devices", serials}, {"plan", "12"}, {"model", "m9"}, {"collect_s", 0.5}};
+  params.update(extra);
+  return ctl.call("io.calibd.StartSession", params);
+}
+
+json calibration_of(const TempDir& dir, const std::string& serial, const std::string& tag) {
+  auto [rc, out] =
+      run_calibctl(dir, {"device-info", "--socket", dir / "calibd.sock", serial, "--json"}, 20, "info-" + tag + ".out");
+  EXPECT_EQ(rc, 0) << out;
+  const json j = json::parse(out, nullptr, false);
+  return j.is_object() ? j["calibration"] : json("unreadable");
+}
+
+// Runs a write session to its verification pose, then keeps the fixture moving (so the
+// verification cannot pass on its own) and returns the driver.
+std::unique_ptr<InTestDriver> run_to_verification(const TempDir& dir, const std::vector<std::string>& serials) {
+  auto started = start_session(dir, serials, {{"write", true}});
+  EXPECT_TRUE(started.contains("parameters")) << started.dump();
+  auto drv = std::make_unique<InTestDriver>(dir, started["parameters"]["session"].get<std::string>());
+  EXPECT_TRUE(drv->connect_rig());
+  EXPECT_TRUE(drv->subscribe());
+  EXPECT_TRUE(drv->run([](const json& ev) { return ev["type"] == "written"; }, 90)) << drv->tail();
+  EXPECT_TRUE(drv->seen.back()["outcome"]["written"].get<bool>()) << drv->tail();
+  drv->rig->move({1.0, 0.0, 0.0}, 8.0);
+  return drv;
+}
+
+// calibd with the wall-clock shim; the shift in seconds is whatever `shift_file` holds.
+std::unique_ptr<Process> start_shifted_calibd(const TempDir& dir, const std::string& shift_file) {
+  ::setenv("LD_PRELOAD", CALIB_WALL_SHIFT_LIB, 1);
+  ::setenv("CALIB_WALL_SHIFT_FILE", shift_file.c_str(), 1);
+  const char* asan = std::getenv("ASAN_OPTIONS");
+  const std::string saved_asan = asan != nullptr ? asan : "";
+  ::setenv("ASAN_OPTIONS", (saved_asan + (saved_asan.empty() ? "" : ":") + "verify_asan_link_order=0").c_str(), 1);
+  auto p = start_calibd(dir, {dir / "imu"});
+  ::unsetenv("LD_PRELOAD");
+  ::unsetenv("CALIB_WALL_SHIFT_FILE");
+  if (asan != nullptr) {
+    ::setenv("ASAN_OPTIONS", saved_asan.c_str(), 1);
+  } else {
+    ::unsetenv("ASAN_OPTIONS");
+  }
+  return p;
+}
+
+void set_shift(const std::string& file, double seconds) {
+  std::ofstream(file + ".tmp") << seconds << "\n";
+  std::filesystem::rename(file + ".tmp", file);
+}
+
+}  // namespace
+
+TEST(ShutdownSim, SigtermDuringVerificationRestoresRecordsItAndExitsCleanly) {
+  TempDir dir;
+  auto mock = start_mock_device(dir, {}, "mock.log");
+  auto calibd = start_calibd(dir, {dir / "imu"});
+  auto serials = wait_devices(dir, 1);
+  ASSERT_EQ(serials.size(), 1U) << calibd->output();
+  auto drv = run_to_verification(dir, serials);
+  ASSERT_FALSE(testing::Test::HasFailure());
+
+  calibd->kill(SIGTERM);  // kill() reaps: returns once calibd has exited
+  const std::string log = calibd->output();
+  EXPECT_NE(log.find("calibd stopped"), std::string::npos) << log;
+  EXPECT_EQ(log.find("still running after"), std::string::npos) << log;
+  // The store has the write and its removal, and the session's end.
+  const auto writes = query(dir / "calibd.db", "SELECT old_generation, new_generation, error FROM flash_writes");
+  ASSERT_EQ(writes.size(), 2U) << join(writes);
+  EXPECT_EQ(writes[0], "NULL|1|") << join(writes);
+  EXPECT_NE(writes[1].find("restore after verify failure"), std::string::npos) << join(writes);
+  EXPECT_EQ(query(dir / "calibd.db", "SELECT state FROM sessions"), std::vector<std::string>{"failed"});
+  const auto outcome = query(dir / "calibd.db", "SELECT outcome FROM results");
+  ASSERT_EQ(outcome.size(), 1U);
+  const json o = json::parse(outcome[0]);
+  EXPECT_EQ(o.value("verified", true), false) << o.dump();
+  EXPECT_TRUE(o["generation"].is_null()) << "the previous (empty) state is active again: " << o.dump();
+  EXPECT_NE(o.value("error", "").find("calibd is stopping"), std::string::npos) << o.dump();
+
+  // The device holds no calibration again.
+  calibd = start_calibd(dir, {dir / "imu"}, "calibd2.log");
+  ASSERT_EQ(wait_devices(dir, 1).size(), 1U);
+  EXPECT_TRUE(calibration_of(dir, serials[0], "after").is_null());
+}
+
+TEST(ShutdownSim, ADeviceLeftOnCalibratedOutputIsSetRawWhenAttached) {
+  TempDir dir;
+  auto mock = start_mock_device(dir, {}, "mock.log");
+  auto calibd = start_calibd(dir, {dir / "imu"});
+  auto serials = wait_devices(dir, 1);
+  ASSERT_EQ(serials.size(), 1U) << calibd->output();
+  auto drv = run_to_verification(dir, serials);
+  ASSERT_FALSE(testing::Test::HasFailure());
+  calibd->kill(SIGKILL);  // dies during the verification pose: the device stays on calibrated output
+  // Only the device's state matters here: the dead daemon's session is closed in its store.
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open((dir / "calibd.db").c_str(), &db), SQLITE_OK);
+  sqlite3_exec(db, "UPDATE sessions SET state='aborted'", nullptr, nullptr, nullptr);
+  sqlite3_close(db);
+
+  calibd = start_calibd(dir, {dir / "imu"}, "calibd2.log");
+  ASSERT_EQ(wait_devices(dir, 1).size(), 1U) << calibd->output();
+  auto started = start_session(dir, serials, json::object());
+  ASSERT_TRUE(started.contains("parameters")) << started.dump();
+  InTestDriver next(dir, started["parameters"]["session"].get<std::string>());
+  ASSERT_TRUE(next.connect_rig());
+  ASSERT_TRUE(next.subscribe());
+  EXPECT_TRUE(next.run([&](const json&) { return next.pose_done >= 2; }, 30))
+      << "the next session never sees a raw still sample\n"
+      << next.tail();
+}
+
+TEST(ClockSim, WallClockStepBackDoesNotStopThePoseTimeout) {
+  TempDir dir;
+  auto mock = start_mock_device(dir, {}, "mock.log");
+  const std::string shift = dir / "shift";
+  set_shift(shift, 0.0);
+  auto calibd = start_shifted_calibd(dir, shift);
+  auto serials = wait_devices(dir, 1);
+  ASSERT_EQ(serials.size(), 1U) << calibd->output();
+  Rig rig(dir / "rig.sock");
+  ASSERT_TRUE(rig.ok());
+  rig.move({0.577, 0.577, 0.577}, 0.2);  // off the plan: the prompt times out
+  auto started = start_session(dir, serials, {{"thresholds", {{"pose_timeout_s", 2.0}}}});
+  ASSERT_TRUE(started.contains("parameters")) << started.dump();
+  InTestDriver drv(dir, started["parameters"]["session"].get<std::string>());
+  ASSERT_TRUE(drv.subscribe());
+  ASSERT_TRUE(drv.run([](const json& ev) { return ev["type"] == "prompt"; }, 10)) << drv.tail();
+  set_shift(shift, -3600.0);
+  const auto t0 = Clock::now();
+  const bool timed_out = drv.run(
+      [](const json& ev) { return ev["type"] == "retry" && ev["retry"]["reason"] == "not_still_timeout"; }, 10);
+  EXPECT_TRUE(timed_out) << "no not_still_timeout after the wall clock went back an hour\n" << drv.tail();
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 4.0);
+}
+
+TEST(ClockSim, WallClockStepForwardDoesNotFailVerificationOrStretchWallTime) {
+  TempDir dir;
+  auto mock = start_mock_device(dir, {}, "mock.log");
+  const std::string shift = dir / "shift";
+  set_shift(shift, 0.0);
+  auto calibd = start_shifted_calibd(dir, shift);
+  auto serials = wait_devices(dir, 1);
+  ASSERT_EQ(serials.size(), 1U) << calibd->output();
+  auto started = start_session(dir, serials, {{"write", true}});
+  ASSERT_TRUE(started.contains("parameters")) << started.dump();
+  InTestDriver drv(dir, started["parameters"]["session"].get<std::string>());
+  ASSERT_TRUE(drv.connect_rig());
+  ASSERT_TRUE(drv.subscribe());
+  ASSERT_TRUE(drv.run([&](const json&) { return drv.pose_done >= 6; }, 60)) << drv.tail();
+  set_shift(shift, 1800.0);
+  ASSERT_TRUE(drv.run([](const json& ev) { return ev["type"] == "written"; }, 60)) << drv.tail();
+  set_shift(shift, 3600.0);  // during the verification pose
+  ASSERT_TRUE(drv.run([](const json&) { return false; }, 60)) << drv.tail();
+  EXPECT_EQ(drv.seen.back()["state"], "done") << drv.tail();
+
+  Varlink v(dir / "calibd.sock");
+  auto result = v.call("io.calibd.GetResult", {{"session", drv.session}});
+  ASSERT_TRUE(result.contains("parameters")) << result.dump();
+  const json& d = result["parameters"]["devices"][0];
+  EXPECT_TRUE(d["verified"].get<bool>()) << d.dump();
+  const double wall_s = result["parameters"]["wall_s"].get<double>();
+  std::printf("[ figure ] wall_s %.1f s across wall-clock steps of +1800 s and +3600 s\n", wall_s);
+  EXPECT_GT(wall_s, 0.0);
+  EXPECT_LT(wall_s, 300.0);
+}
