@@ -34,8 +34,8 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
-#include <optional>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "calib/flash/commit_flow.hpp"
 #include "calib/pool/device_pool.hpp"
@@ -211,9 +211,10 @@ int run(Options& o) {
     std::fprintf(stderr, "calibd: store: %s\n", settled.error().message.c_str());
     return 1;
   } else if (*settled > 0) {
-    spdlog::warn("{} flash write(s) of an earlier run were interrupted and their outcome is not recorded; "
-                 "the audit trail marks them (calibctl device-info shows what the devices hold)",
-                 *settled);
+    spdlog::warn(
+        "{} flash write(s) of an earlier run were interrupted and their outcome is not recorded; "
+        "the audit trail marks them (calibctl device-info shows what the devices hold)",
+        *settled);
   }
   auto prune = [&o, st = store->get()] {
     if (o.event_retention_days <= 0) return;

@@ -124,8 +124,8 @@ Result<void> SessionRegistry::on_event(const std::string& session_id, const sess
   return stored;
 }
 
-Result<void> SessionRegistry::on_pose_window(const std::string& session_id, const std::string& serial,
-                                             int pose_index, const solver::PoseWindow& window) {
+Result<void> SessionRegistry::on_pose_window(const std::string& session_id, const std::string& serial, int pose_index,
+                                             const solver::PoseWindow& window) {
   return logged(ctx_.store.put_pose_window(session_id, serial, pose_index, window), "pose window");
 }
 

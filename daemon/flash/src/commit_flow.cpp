@@ -50,8 +50,8 @@ bool& shutting_down() {
 }
 
 CommitFailure stopping_failure() {
-  return CommitFailure{CommitStep::kVerify,
-                       Error{ErrorCode::kState, "calibd is stopping before the verification pose"}, std::nullopt};
+  return CommitFailure{CommitStep::kVerify, Error{ErrorCode::kState, "calibd is stopping before the verification pose"},
+                       std::nullopt};
 }
 
 }  // namespace

@@ -64,7 +64,7 @@ Result<std::unique_ptr<Store>> Store::open(const std::string& path, const StoreO
     // an existing file with wider rights is narrowed.
     const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0640);
     if (fd < 0) return fail(ErrorCode::kIo, "open " + path + ": " + std::strerror(errno));
-    struct stat st{};
+    struct stat st {};
     if (::fstat(fd, &st) == 0 && (st.st_mode & 07777) != 0640) (void)::fchmod(fd, 0640);
     ::close(fd);
     for (const char* suffix : {"-wal", "-shm"}) (void)::chmod((path + suffix).c_str(), 0640);
@@ -80,7 +80,7 @@ Result<std::unique_ptr<Store>> Store::open(const std::string& path, const StoreO
   sqlite3_busy_timeout(db, options.busy_timeout_ms);
   std::unique_ptr<Store> store(new Store(db, path, options));
   if (file) {
-    struct stat st{};
+    struct stat st {};
     if (::stat(path.c_str(), &st) != 0) return fail(ErrorCode::kIo, "stat " + path + ": " + std::strerror(errno));
     store->identity_ = {static_cast<std::uint64_t>(st.st_dev), static_cast<std::uint64_t>(st.st_ino)};
   }
@@ -109,7 +109,7 @@ Result<void> Store::check_integrity() {
 Result<void> Store::check_file() {
   if (file_error_) return fail(ErrorCode::kIo, *file_error_);
   if (!identity_) return {};
-  struct stat st{};
+  struct stat st {};
   std::string what;
   if (::stat(path_.c_str(), &st) != 0) {
     what = errno == ENOENT ? "was deleted" : std::string("cannot be checked: ") + std::strerror(errno);

@@ -32,7 +32,7 @@ Result<void> insert_flash_write(sqlite3* db, const FlashWriteRow& w) {
 }  // namespace
 
 Result<void> Store::begin_flash_write(const std::string& session, const std::string& serial, std::uint32_t uid,
-                                     double time_s) {
+                                      double time_s) {
   if (auto ok = writable(); !ok) return ok;
   Stmt s(db_, "INSERT INTO flash_writes(session,serial,uid,time_s,error) VALUES(?1,?2,?3,?4,?5)");
   if (session.empty()) {
@@ -71,13 +71,12 @@ Result<int> Store::settle_interrupted_flash_writes() {
   if (auto ok = writable(); !ok) return std::unexpected(ok.error());
   Stmt s(db_, "UPDATE flash_writes SET error=?2 WHERE error=?1");
   s.text(1, kFlashWriteInProgress)
-      .text(2, "interrupted: the daemon stopped during this write; its outcome was not recorded "
-               "(calibctl device-info shows the device's active record)");
+      .text(2,
+            "interrupted: the daemon stopped during this write; its outcome was not recorded "
+            "(calibctl device-info shows the device's active record)");
   if (auto ok = s.run(); !ok) return std::unexpected(ok.error());
   return sqlite3_changes(db_);
 }
-
-
 
 Result<std::vector<FlashWriteRow>> Store::flash_writes(const std::string& serial) {
   Stmt s(db_,

@@ -20,7 +20,7 @@ Result<void> prepare_directory(const std::string& db_path) {
   // The missing ancestors, outermost first.
   std::vector<std::filesystem::path> missing;
   for (auto p = dir; !p.empty() && p != p.root_path(); p = p.parent_path()) {
-    struct stat st{};
+    struct stat st {};
     if (::stat(p.c_str(), &st) == 0) break;
     missing.push_back(p);
   }

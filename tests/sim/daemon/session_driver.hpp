@@ -60,5 +60,4 @@ struct InTestDriver {
   }
 };
 
-
 }  // namespace calib::simtest

@@ -180,8 +180,8 @@ TEST(ClockSim, WallClockStepBackDoesNotStopThePoseTimeout) {
   ASSERT_TRUE(drv.run([](const json& ev) { return ev["type"] == "prompt"; }, 10)) << drv.tail();
   set_shift(shift, -3600.0);
   const auto t0 = Clock::now();
-  const bool timed_out = drv.run(
-      [](const json& ev) { return ev["type"] == "retry" && ev["retry"]["reason"] == "not_still_timeout"; }, 10);
+  const bool timed_out =
+      drv.run([](const json& ev) { return ev["type"] == "retry" && ev["retry"]["reason"] == "not_still_timeout"; }, 10);
   EXPECT_TRUE(timed_out) << "no not_still_timeout after the wall clock went back an hour\n" << drv.tail();
   EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 4.0);
 }

@@ -28,10 +28,10 @@ namespace {
 
 std::unique_ptr<Process> start_daemon(const TempDir& dir, const std::string& socket, const std::string& db,
                                       const std::string& log) {
-  return std::make_unique<Process>(std::vector<std::string>{Binaries{}.calibd, "--socket", socket, "--db", db,
-                                                            "--no-discover", "--device", dir / "imu", "--log-level",
-                                                            "info"},
-                                   dir / log);
+  return std::make_unique<Process>(
+      std::vector<std::string>{Binaries{}.calibd, "--socket", socket, "--db", db, "--no-discover", "--device",
+                               dir / "imu", "--log-level", "info"},
+      dir / log);
 }
 
 // One SQL query on the daemon's database (read-only connection); the first column of every row.
@@ -62,7 +62,7 @@ json start_session(const TempDir& dir, const std::vector<std::string>& serials, 
 }
 
 unsigned mode_of(const std::string& path) {
-  struct stat st{};
+  struct stat st {};
   return ::stat(path.c_str(), &st) == 0 ? (st.st_mode & 07777) : 0U;
 }
 
@@ -96,8 +96,8 @@ TEST(StoreSim, DiskFullStopsTheSessionBeforeAnyFlashWrite) {
   ASSERT_EQ(::prlimit(calibd->pid(), RLIMIT_FSIZE, &was, nullptr), 0);
 
   // Nothing reached the device, and the store holds no flash write.
-  auto [rc, out] = run_calibctl(dir, {"device-info", "--socket", dir / "calibd.sock", serials[0], "--json"}, 20,
-                                "device-info.out");
+  auto [rc, out] =
+      run_calibctl(dir, {"device-info", "--socket", dir / "calibd.sock", serials[0], "--json"}, 20, "device-info.out");
   ASSERT_EQ(rc, 0) << out;
   EXPECT_TRUE(json::parse(out)["calibration"].is_null()) << out;
   calibd->kill(SIGTERM);
@@ -295,10 +295,11 @@ TEST(StoreSim, ProgressEventsWhileASessionWaitsAreCoalesced) {
   std::ofstream(dir / "keep-all.json") << R"({"stored_progress_interval_s": 0})";
   const auto before = measure_waiting(dir, dir / "keep-all.json", "before");
   const auto after = measure_waiting(dir, "", "after");
-  std::printf("[ figure ] waiting session, stored per minute: before %.0f bytes (%.0f progress rows), after %.0f bytes "
-              "(%.0f progress rows); progress sent live %.0f / %.0f per minute\n",
-              before.bytes_per_min, before.progress_rows_per_min, after.bytes_per_min, after.progress_rows_per_min,
-              before.live_progress_per_min, after.live_progress_per_min);
+  std::printf(
+      "[ figure ] waiting session, stored per minute: before %.0f bytes (%.0f progress rows), after %.0f bytes "
+      "(%.0f progress rows); progress sent live %.0f / %.0f per minute\n",
+      before.bytes_per_min, before.progress_rows_per_min, after.bytes_per_min, after.progress_rows_per_min,
+      before.live_progress_per_min, after.live_progress_per_min);
   EXPECT_GT(after.live_progress_per_min, 120.0) << "subscribers still get every progress event";
   EXPECT_LE(after.progress_rows_per_min, 66.0) << "at most one stored progress row per second (+10 %)";
   EXPECT_LT(after.bytes_per_min, 0.5 * before.bytes_per_min);

@@ -171,7 +171,7 @@ TEST(Store, FlashWriteIsBegunThenCompletedAndAnInterruptedOneIsSettled) {
   ASSERT_TRUE(s.begin_flash_write("", "S2", 0, 11.0));
   ASSERT_EQ(s.flash_writes("S1")->size(), 1U);
   EXPECT_EQ((*s.flash_writes("S1"))[0].error, kFlashWriteInProgress);
-  ASSERT_TRUE(s.add_flash_write({"a", "S1", 1000, 12.0, std::nullopt, 1U, ""}));    // completes the begun row
+  ASSERT_TRUE(s.add_flash_write({"a", "S1", 1000, 12.0, std::nullopt, 1U, ""}));         // completes the begun row
   ASSERT_TRUE(s.add_flash_write({"a", "S1", 1000, 13.0, 1U, std::nullopt, "restore"}));  // a new row
   auto w1 = s.flash_writes("S1");
   ASSERT_EQ(w1->size(), 2U);

@@ -62,8 +62,7 @@ class SessionObserver {
   virtual Result<void> on_pose_status(const std::string& session_id, int pose_index, PoseStatus status) = 0;
   virtual Result<void> on_outcome(const std::string& session_id, const DeviceOutcome& outcome) = 0;
   // Before a device's flash is touched: the record that a write begins.
-  virtual Result<void> on_flash_begin(const std::string& session_id, const std::string& serial,
-                                      std::uint32_t uid) = 0;
+  virtual Result<void> on_flash_begin(const std::string& session_id, const std::string& serial, std::uint32_t uid) = 0;
   virtual Result<void> on_flash_write(const std::string& session_id, const std::string& serial, std::uint32_t uid,
                                       std::optional<std::uint32_t> old_generation,
                                       std::optional<std::uint32_t> new_generation, const std::string& error) = 0;

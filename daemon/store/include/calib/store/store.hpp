@@ -66,8 +66,8 @@ struct SessionRow {
 };
 
 struct StoreOptions {
-  int busy_timeout_ms = 200;          // how long a write waits for another process's lock
-  double progress_interval_s = 0.0;   // progress coalescing interval; 0: store every progress event
+  int busy_timeout_ms = 200;         // how long a write waits for another process's lock
+  double progress_interval_s = 0.0;  // progress coalescing interval; 0: store every progress event
 };
 
 // A flash write row that was begun and never completed (the outcome is unknown).
@@ -147,7 +147,7 @@ class Store {
   std::string path_;
   StoreOptions options_;
   std::optional<std::pair<std::uint64_t, std::uint64_t>> identity_;  // st_dev, st_ino
-  std::optional<std::string> file_error_;  // sticky: the path no longer names the open file
+  std::optional<std::string> file_error_;                            // sticky: the path no longer names the open file
   std::optional<std::string> halt_;
   std::map<std::string, std::int64_t> pending_flash_;  // session + '\n' + serial → row id
   struct Coalescing {
