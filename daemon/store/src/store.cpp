@@ -8,7 +8,9 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cstring>
+#include <thread>
 
 #include "sqlite_stmt.hpp"
 
@@ -77,8 +79,8 @@ Result<std::unique_ptr<Store>> Store::open(const std::string& path, const StoreO
     sqlite3_close(db);
     return fail(ErrorCode::kIo, "open " + path + ": " + msg);
   }
-  sqlite3_busy_timeout(db, options.busy_timeout_ms);
   std::unique_ptr<Store> store(new Store(db, path, options));
+  sqlite3_busy_handler(db, &Store::on_busy, store.get());
   if (file) {
     struct stat st {};
     if (::stat(path.c_str(), &st) != 0) return fail(ErrorCode::kIo, "stat " + path + ": " + std::strerror(errno));
@@ -87,6 +89,23 @@ Result<std::unique_ptr<Store>> Store::open(const std::string& path, const StoreO
   if (auto ok = store->check_integrity(); !ok) return std::unexpected(ok.error());
   if (auto ok = store->exec(kSchema); !ok) return std::unexpected(ok.error());
   return store;
+}
+
+int Store::on_busy(void* self, int attempt) {
+  auto* store = static_cast<Store*>(self);
+  const double now = std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+  if (attempt == 0) {
+    store->busy_since_s_ = now;
+    // Within a second of a write that timed out the lock is most likely still held: fail at
+    // once, so stopping a session (a few writes) does not wait a timeout per write.
+    if (now < store->busy_fail_fast_until_s_) return 0;
+  }
+  if (now - store->busy_since_s_ >= store->options_.busy_timeout_ms / 1000.0) {
+    store->busy_fail_fast_until_s_ = now + 1.0;
+    return 0;
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  return 1;
 }
 
 Result<void> Store::check_integrity() {

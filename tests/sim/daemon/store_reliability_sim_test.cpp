@@ -146,9 +146,9 @@ TEST(StoreSim, ALockHeldByAnotherProcessStallsNothingAndStopsTheSession) {
   sqlite3_exec(other, "COMMIT", nullptr, nullptr, nullptr);
   sqlite3_close(other);
   std::printf("[ figure ] slowest ListDevices while another process held the lock: %.3f s\n", worst_s);
-  // One failing write waits the busy timeout (200 ms); stopping the session costs a few more
-  // (its outcome, state and last event, each tried once). Before: 2 s per write, 19 s seen.
-  EXPECT_LT(worst_s, 1.5);
+  // One failing write waits the busy timeout (200 ms); for a second after it the store gives
+  // up at once, so stopping the session costs nothing more. Before: 2 s per write, 19 s seen.
+  EXPECT_LT(worst_s, 1.0);
   ASSERT_TRUE(drv.run([](const json&) { return false; }, 10)) << drv.tail();
   EXPECT_EQ(drv.seen.back()["state"], "failed");
   EXPECT_NE(drv.seen.back().value("message", "").find("store_failed"), std::string::npos) << drv.tail();

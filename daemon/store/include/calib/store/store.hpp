@@ -9,8 +9,9 @@
 //  - a store that fails to open, or a file that fails `PRAGMA integrity_check`, is an error
 //    value (the daemon refuses to start; recovery in docs/operations.md);
 //  - every write returns its failure (disk full, I/O error, a lock held by another process
-//    for longer than the bounded busy timeout, 200 ms by default, so a lock cannot stall the
-//    event loop for seconds); the caller stops what depended on it (session: store_failed);
+//    for longer than the bounded busy timeout, 200 ms by default, and not at all for a
+//    second after such a timeout, so a lock cannot stall the event loop for seconds); the
+//    caller stops what depended on it (session: store_failed);
 //  - before every write the path is checked to still name the open file (st_dev/st_ino):
 //    a database deleted or replaced under the daemon fails every later write, and
 //    halt_reason() tells the daemon to stop;
@@ -143,10 +144,15 @@ class Store {
   Result<void> exec(const char* sql);
   Result<void> writable();
   Result<void> check_integrity();
+  // SQLite busy handler: waits up to options_.busy_timeout_ms for another process's lock;
+  // for a second after such a wait timed out, gives up at once.
+  static int on_busy(void* self, int attempt);
   sqlite3* db_;
   std::string path_;
   StoreOptions options_;
   std::optional<std::pair<std::uint64_t, std::uint64_t>> identity_;  // st_dev, st_ino
+  double busy_since_s_ = 0.0;                                        // steady clock
+  double busy_fail_fast_until_s_ = 0.0;                              // steady clock
   std::optional<std::string> file_error_;                            // sticky: the path no longer names the open file
   std::optional<std::string> halt_;
   std::map<std::string, std::int64_t> pending_flash_;  // session + '\n' + serial → row id
