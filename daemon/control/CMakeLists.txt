@@ -9,6 +9,7 @@ configure_file(varlink_idl.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/varlink_idl.cpp @O
 
 add_library(calib_control STATIC
   varlink_connection.cpp
+  varlink_message.cpp
   varlink_reply.cpp
   varlink_server.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/varlink_idl.cpp)

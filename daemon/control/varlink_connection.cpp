@@ -10,6 +10,8 @@
 #include <array>
 #include <cerrno>
 
+#include "varlink_message.hpp"
+
 namespace calib::control {
 namespace {
 
@@ -94,36 +96,16 @@ void Connection::parse_messages() {
 }
 
 bool Connection::parse_one(std::string_view text) {
-  nlohmann::json msg = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (msg.is_discarded()) {
-    fail_and_close(kErrProtocolError, {{"reason", "message is not valid JSON"}});
-    return false;
-  }
-  if (!msg.is_object()) {
-    fail_and_close(kErrProtocolError, {{"reason", "message is not a JSON object"}});
-    return false;
-  }
-  auto method = msg.find("method");
-  if (method == msg.end() || !method->is_string()) {
-    fail_and_close(kErrProtocolError, {{"reason", "call has no \"method\" string"}});
+  auto decoded = decode_call_message(text);
+  if (!decoded) {
+    fail_and_close(kErrProtocolError, {{"reason", decoded.error()}});
     return false;
   }
   VarlinkCall call;
-  call.method = method->get<std::string>();
-  call.parameters = nlohmann::json::object();
-  if (auto p = msg.find("parameters"); p != msg.end() && !p->is_null()) {
-    if (!p->is_object()) {
-      fail_and_close(kErrProtocolError, {{"reason", "\"parameters\" is not an object"}});
-      return false;
-    }
-    call.parameters = std::move(*p);
-  }
-  auto flag = [&](const char* name) {
-    auto f = msg.find(name);
-    return f != msg.end() && f->is_boolean() && f->get<bool>();
-  };
-  call.more = flag("more");
-  call.oneway = flag("oneway");
+  call.method = std::move(decoded->method);
+  call.parameters = std::move(decoded->parameters);
+  call.more = decoded->more;
+  call.oneway = decoded->oneway;
   call.peer = peer_;
   call.client_id = id_;
   call.peer_is_admin = admin_;

@@ -37,18 +37,54 @@ if(CALIB_BUILD_FUZZ)
     std::expected<int, std::string> f() { return std::unexpected(std::string("e")); }
     int main() { auto r = f(); return r ? 1 : 0; }]=] CALIB_CXX_HAS_EXPECTED)
   if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang" AND CALIB_CXX_HAS_EXPECTED)
-    add_executable(fuzz_wire fuzz_wire.cpp wire_fuzz_entry.cpp
+    # Each harness compiles the parser sources it tests into itself, so they carry coverage
+    # instrumentation and the fuzz build compiles nothing else.
+    set(_calib_root ${_calib_proto_dir}/..)
+    set(_calib_fuzz_targets)
+    function(calib_add_fuzzer name)
+      cmake_parse_arguments(ARG "" "" "SOURCES;INCLUDES;LIBS" ${ARGN})
+      add_executable(${name} ${ARG_SOURCES} ${_calib_root}/common/src/result.cpp)
+      target_include_directories(${name} PRIVATE ${_calib_root}/common/include ${ARG_INCLUDES})
+      target_link_libraries(${name} PRIVATE ${ARG_LIBS})
+      target_compile_options(${name} PRIVATE ${_calib_fuzz_flags} -fno-sanitize-recover=undefined
+        -Wall -Wextra -Wpedantic)
+      target_link_options(${name} PRIVATE ${_calib_fuzz_flags})
+      set(_calib_fuzz_targets ${_calib_fuzz_targets} ${name} PARENT_SCOPE)
+    endfunction()
+
+    calib_add_fuzzer(fuzz_wire SOURCES fuzz_wire.cpp wire_fuzz_entry.cpp
       ${_calib_proto_dir}/src/cobs.cpp ${_calib_proto_dir}/src/frame.cpp
       ${_calib_proto_dir}/src/msg_info.cpp ${_calib_proto_dir}/src/msg_samples.cpp
       ${_calib_proto_dir}/src/msg_cal.cpp ${_calib_proto_dir}/src/msg_control.cpp
       ${_calib_proto_dir}/src/names.cpp ${_calib_proto_dir}/src/hid_report.cpp
-      ${_calib_proto_dir}/../common/src/result.cpp)
-    target_include_directories(fuzz_wire PRIVATE ${_calib_proto_dir}/include ${_calib_proto_dir}/../common/include
-      ${_calib_proto_dir}/src)
-    target_link_libraries(fuzz_wire PRIVATE calib_firmware)
-    target_compile_options(fuzz_wire PRIVATE ${_calib_fuzz_flags})
-    target_link_options(fuzz_wire PRIVATE ${_calib_fuzz_flags})
+      INCLUDES ${_calib_proto_dir}/include ${_calib_proto_dir}/src
+      LIBS calib_firmware)
+    set(_drv ${_calib_root}/drivers)
+    calib_add_fuzzer(fuzz_mavlink SOURCES harness/fuzz_mavlink.cpp ${_drv}/mavlink/frame.cpp ${_drv}/mavlink/messages.cpp
+      INCLUDES ${_drv})
+    calib_add_fuzzer(fuzz_ximu3 SOURCES harness/fuzz_ximu3.cpp ${_drv}/x_imu3/framing.cpp
+      ${_drv}/x_imu3/data_messages.cpp ${_drv}/x_imu3/commands.cpp
+      INCLUDES ${_drv} LIBS nlohmann_json::nlohmann_json)
+    calib_add_fuzzer(fuzz_witmotion SOURCES harness/fuzz_witmotion.cpp ${_drv}/witmotion/packets.cpp
+      INCLUDES ${_drv})
+    calib_add_fuzzer(fuzz_text_stream SOURCES harness/fuzz_text_stream.cpp ${_drv}/text_stream/text_parser.cpp
+      INCLUDES ${_drv}/include ${_calib_proto_dir}/include)
+    calib_add_fuzzer(fuzz_varlink SOURCES harness/fuzz_varlink.cpp ${_calib_root}/daemon/control/varlink_message.cpp
+      INCLUDES ${_calib_root}/daemon/control LIBS nlohmann_json::nlohmann_json)
+    set(_sio ${_calib_root}/daemon/solver/io)
+    calib_add_fuzzer(fuzz_csv SOURCES harness/fuzz_csv.cpp ${_sio}/src/csv_recording.cpp ${_sio}/src/csv_header.cpp
+      INCLUDES ${_sio}/include ${_calib_root}/daemon/solver/include LIBS Eigen3::Eigen fmt::fmt)
+    set(_ses ${_calib_root}/daemon/session)
+    calib_add_fuzzer(fuzz_options SOURCES harness/fuzz_options.cpp ${_ses}/src/options_codec.cpp
+      ${_ses}/src/pose_plan.cpp ${_ses}/src/session_types.cpp ${_calib_root}/daemon/solver/src/names.cpp
+      INCLUDES ${_ses}/include ${_calib_root}/daemon/solver/include LIBS nlohmann_json::nlohmann_json Eigen3::Eigen)
+    # The harnesses only, without the rest of the project: tools/fuzz.sh builds this target.
+    add_custom_target(calib_fuzzers)
+    add_dependencies(calib_fuzzers ${_calib_fuzz_targets})
+    if(TARGET fuzz_cal_record)
+      add_dependencies(calib_fuzzers fuzz_cal_record)
+    endif()
   else()
-    message(STATUS "fuzz_wire skipped: needs clang++ with a usable std::expected (clang >= 16 or libc++)")
+    message(STATUS "C++ fuzzers skipped: need clang++ with a usable std::expected (clang >= 16 or libc++)")
   endif()
 endif()

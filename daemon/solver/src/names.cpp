@@ -1,9 +1,11 @@
 // SPDX-License-Identifier: MIT
-// Names of models and methods as they appear on the command line, in JSON and on the socket.
+// Names of models and methods as they appear on the command line, in JSON and on the socket,
+// and which method can solve which model.
 #include <array>
 #include <string>
 
 #include "calib/solver/model.hpp"
+#include "calib/solver/solve.hpp"
 #include "calib/solver/types.hpp"
 
 namespace calib::solver {
@@ -47,6 +49,21 @@ bool model_is_quadratic(Model m) noexcept {
 }
 bool model_needs_known_orientation(Model m) noexcept {
   return m == Model::kM12 || m == Model::kM12q;
+}
+
+bool pair_is_valid(Model model, Method method, bool temperature) noexcept {
+  switch (method) {
+    case Method::kSixPosition:
+      return (model == Model::kM6 || model == Model::kM12) && !temperature;
+    case Method::kKnown:
+      return true;
+    case Method::kEllipsoid:
+      return (model == Model::kM6 || model == Model::kM9) && !temperature;
+    case Method::kAutocal:
+    case Method::kMle:
+      return !model_needs_known_orientation(model);
+  }
+  return false;
 }
 
 }  // namespace calib::solver

@@ -22,21 +22,6 @@
 
 namespace calib::solver {
 
-bool pair_is_valid(Model model, Method method, bool temperature) noexcept {
-  switch (method) {
-    case Method::kSixPosition:
-      return (model == Model::kM6 || model == Model::kM12) && !temperature;
-    case Method::kKnown:
-      return true;
-    case Method::kEllipsoid:
-      return (model == Model::kM6 || model == Model::kM9) && !temperature;
-    case Method::kAutocal:
-    case Method::kMle:
-      return !model_needs_known_orientation(model);
-  }
-  return false;
-}
-
 namespace detail {
 namespace {
 
