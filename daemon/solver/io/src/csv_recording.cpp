@@ -197,6 +197,11 @@ Result<CsvRead> parse_csv(std::string_view text, const CsvOptions& opt) {
                     fmt::format("line {}, column {} ('{}'): '{}' is not a number", lines.number(), c + 1,
                                 info.columns[static_cast<std::size_t>(c)], f[static_cast<std::size_t>(c)]));
     }
+    if (info.has_time && !rec.t_s.empty() && v[kTime] < rec.t_s.back())
+      return fail(ErrorCode::kInvalidArgument,
+                  fmt::format("line {}, column {} ('{}'): time {} goes backwards (previous {})", lines.number(),
+                              h.col[kTime] + 1, info.columns[static_cast<std::size_t>(h.col[kTime])], v[kTime],
+                              rec.t_s.back()));
     rec.t_s.push_back(info.has_time ? v[kTime] : static_cast<double>(rec.t_s.size()) / info.rate_hz);
     rec.accel.emplace_back(accel_scale * v[kAx], accel_scale * v[kAy], accel_scale * v[kAz]);
     if (h.col[kTemp] >= 0) rec.temp_c.push_back(v[kTemp]);
