@@ -46,6 +46,8 @@ add_library(calib_drivers STATIC
   transport/usb_bulk.cpp
   common/streaming_device.cpp
   common/family_options.cpp
+  common/device_strings.cpp
+  common/plausibility.cpp
   discovery/device_spec.cpp
   discovery/port_scan.cpp
   discovery/probe_chain.cpp

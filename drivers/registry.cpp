@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "calib/drivers/hid_transport.hpp"
+#include "calib/drivers/plausibility.hpp"
 #include "calib/drivers/probe_chain.hpp"
 #include "calib/drivers/usb_transport.hpp"
 
@@ -124,7 +125,14 @@ Result<std::unique_ptr<Device>> open_family(const FamilyDescriptor& family, std:
                                             const DeviceSpec& spec) {
   auto options = FamilyOptions::resolve(spec, family.options);
   if (!options) return std::unexpected(options.error());
-  return family.open(std::move(transport), *options);
+  auto dev = family.open(std::move(transport), *options);
+  if (!dev) return dev;
+  // Declarations no real device makes (a rate of 4294967295 Hz, 1e-30 counts/g) are refused
+  // here, at attach, instead of leaving a session waiting forever (plausibility.hpp).
+  if (auto plausible = check_capabilities((*dev)->capabilities()); !plausible) {
+    return std::unexpected(plausible.error());
+  }
+  return dev;
 }
 
 Result<std::unique_ptr<Device>> open_device(const DeviceSpec& spec, FamilyList families) {

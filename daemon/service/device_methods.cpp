@@ -30,7 +30,9 @@ json stats_json(const drivers::StreamStats& s) {
           {"sequence_gaps", s.sequence_gaps},
           {"ring_overruns", s.ring_overruns},
           {"frames_rejected", s.frames_rejected},
-          {"bytes_discarded", s.bytes_discarded}};
+          {"bytes_discarded", s.bytes_discarded},
+          {"samples_out_of_range", s.samples_out_of_range},
+          {"rate_excess_windows", s.rate_excess_windows}};
 }
 
 }  // namespace
@@ -71,6 +73,7 @@ json DeviceMethods::device_json(const pool::PoolDevice& d) const {
           {"state", state},
           {"capabilities", caps_json(d.device->capabilities())},
           {"stats", stats_json(d.device->stats())},
+          {"warnings", d.device->warnings()},
           {"session", session_id}};
 }
 

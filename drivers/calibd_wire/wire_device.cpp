@@ -47,7 +47,7 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
     const std::size_t n = proto::encode_u32(rate_hz, p);
     auto r = request(MsgType::kSetRate, std::span(p.data(), n), MsgType::kAck, options_.request_timeout_ms);
     if (!r) return std::unexpected(with_context(r.error(), "set rate"));
-    caps_.rate_hz = rate_hz;
+    set_declared_rate(rate_hz);
     return {};
   }
 
@@ -217,7 +217,7 @@ class WireDevice final : public StreamingDevice, private wire::CalRequests {
     auto info = proto::parse_info(r->payload);
     if (!info) return fail(ErrorCode::kProtocol, name() + ": bad INFO: " + info.error().message);
     if (info->serial.empty()) return fail(ErrorCode::kProtocol, name() + ": INFO has no serial number");
-    identity_ = Identity{"calibd-wire", info->vendor, info->model, info->serial, info->firmware};
+    set_identity(Identity{"calibd-wire", info->vendor, info->model, info->serial, info->firmware});
     caps_.gyro = (info->capabilities & proto::kCapGyro) != 0;
     caps_.temperature = (info->capabilities & proto::kCapTemperature) != 0;
     caps_.calibrated_output = (info->capabilities & proto::kCapCalibratedOutput) != 0;

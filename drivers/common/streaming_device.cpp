@@ -12,6 +12,10 @@
 #include <unistd.h>
 
 #include <array>
+#include <chrono>
+#include <cstdio>
+
+#include "calib/drivers/device_strings.hpp"
 
 namespace calib::drivers {
 
@@ -85,7 +89,10 @@ Result<void> StreamingDevice::start_stream(SampleRing& ring) {
     ring_ = &ring;
     overrun_base_ = ring.overruns();
     seq_.reset();
+    limits_ = caps_;
+    rate_ = RateMonitor{};
   }
+  declared_hz_.store(caps_.rate_hz);
   if (auto r = on_stream_start(); !r) {
     std::lock_guard lock(ring_mutex_);
     ring_ = nullptr;
@@ -109,16 +116,58 @@ StreamStats StreamingDevice::stats() const {
   s.ring_overruns = overruns_.load(std::memory_order_relaxed);
   s.frames_rejected = rejected_.load(std::memory_order_relaxed);
   s.bytes_discarded = discarded_.load(std::memory_order_relaxed);
+  s.samples_out_of_range = out_of_range_.load(std::memory_order_relaxed);
+  s.frames_rejected += s.samples_out_of_range;
+  s.rate_excess_windows = rate_excess_.load(std::memory_order_relaxed);
   return s;
+}
+
+std::vector<std::string> StreamingDevice::warnings() const {
+  std::vector<std::string> out;
+  if (!identity_note_.empty()) out.push_back("identity strings sanitised: " + identity_note_);
+  if (const std::uint64_t w = rate_excess_.load(); w > 0) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "streams faster than declared: %.0f Hz against %u Hz (%llu s at >= 2x)",
+                  excess_hz_.load(), declared_hz_.load(), static_cast<unsigned long long>(w));
+    out.emplace_back(buf);
+  }
+  const std::uint64_t bad = out_of_range_.load();
+  if (bad > 0) {
+    out.push_back(std::to_string(bad) + " samples beyond the declared full range were dropped");
+  }
+  return out;
+}
+
+void StreamingDevice::set_identity(Identity id) {
+  identity_note_ = clean_identity(id);
+  identity_ = std::move(id);
+}
+
+void StreamingDevice::set_declared_rate(std::uint32_t rate_hz) {
+  caps_.rate_hz = rate_hz;
+  declared_hz_.store(rate_hz);
 }
 
 void StreamingDevice::push_samples(std::span<const Sample> samples) {
   std::lock_guard lock(ring_mutex_);
   if (ring_ == nullptr) return;  // not streaming: stale samples are dropped
   std::uint64_t gaps = 0;
+  std::uint64_t implausible = 0;
   for (const Sample& s : samples) {
-    gaps += seq_.observe(s.seq);
+    gaps += seq_.observe(s.seq);  // a dropped implausible sample is not a sequence gap
+    if (!sample_plausible(s, limits_)) {
+      ++implausible;
+      continue;
+    }
     ring_->try_push(s);
+  }
+  if (implausible != 0) out_of_range_.fetch_add(implausible, std::memory_order_relaxed);
+  const auto now_us = static_cast<std::uint64_t>(
+      std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now().time_since_epoch())
+          .count());
+  if (rate_.observe(samples.size(), now_us, declared_hz_.load(std::memory_order_relaxed))) {
+    rate_excess_.store(rate_.excess_windows(), std::memory_order_relaxed);
+    excess_hz_.store(rate_.last_excess_hz(), std::memory_order_relaxed);
   }
   received_.fetch_add(samples.size(), std::memory_order_relaxed);
   if (gaps != 0) gaps_.fetch_add(gaps, std::memory_order_relaxed);

@@ -75,8 +75,8 @@ class MavlinkDevice final : public StreamingDevice {
       serial = std::string(autopilot_ == Autopilot::kArduPilot ? "ardupilot" : "px4") + "-" + std::to_string(sysid_) +
                "-imu" + std::to_string(options_.imu) + "-" + std::to_string(accel_id);
     }
-    identity_ = Identity{"mavlink", autopilot_ == Autopilot::kArduPilot ? "ArduPilot" : "PX4",
-                         "flight controller IMU " + std::to_string(options_.imu), serial, ""};
+    set_identity(Identity{"mavlink", autopilot_ == Autopilot::kArduPilot ? "ArduPilot" : "PX4",
+                          "flight controller IMU " + std::to_string(options_.imu), serial, ""});
     caps_.gyro = true;
     caps_.flash_calibration = true;  // offsets and scales (plan_storage says what stays host-side)
     caps_.counts_per_g = options_.counts_per_g;

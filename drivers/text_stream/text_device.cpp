@@ -33,7 +33,7 @@ class TextStreamDevice final : public StreamingDevice {
  public:
   TextStreamDevice(std::unique_ptr<Transport> transport, TextStreamOptions options)
       : StreamingDevice(std::move(transport), "text-stream"), options_(std::move(options)) {
-    identity_ = Identity{"text-stream", options_.vendor, options_.model, options_.serial, ""};
+    set_identity(Identity{"text-stream", options_.vendor, options_.model, options_.serial, ""});
     caps_.counts_per_g = text_counts_per_g(options_.format);
     caps_.rate_hz = options_.rate_hz;
     if (options_.rate_hz != 0) caps_.rates_hz = {options_.rate_hz};
@@ -47,7 +47,11 @@ class TextStreamDevice final : public StreamingDevice {
     std::unique_lock lock(probe_mutex_);
     const bool ok = probe_cv_.wait_for(lock, std::chrono::milliseconds(options_.probe_timeout_ms),
                                        [this] { return lines_ok_ > 0 || gone(); });
-    if (layout_) identity_.model = options_.model + " (" + std::string(text_layout_name(*layout_)) + ")";
+    if (layout_) {
+      Identity id = identity_;
+      id.model = options_.model + " (" + std::string(text_layout_name(*layout_)) + ")";
+      set_identity(std::move(id));
+    }
     if (lines_ok_ > 0) return {};
     if (ok && gone())
       return fail(ErrorCode::kDeviceGone, name() + ": gone before the first sample line (" + gone_reason() + ")");

@@ -52,7 +52,7 @@ class WitMotionDevice final : public StreamingDevice {
     const double range_g = accel_range_g((*range)[0]).value_or(16.0);
     char fw[16];
     std::snprintf(fw, sizeof fw, "0x%04X", (*version)[0]);
-    identity_ = Identity{"witmotion", "WitMotion", "WT901 class", options_.serial, fw};
+    set_identity(Identity{"witmotion", "WitMotion", "WT901 class", options_.serial, fw});
     caps_.temperature = true;
     caps_.flash_calibration = true;  // the offsets (plan_storage says what stays host-side)
     caps_.range_g = static_cast<std::uint16_t>(range_g);

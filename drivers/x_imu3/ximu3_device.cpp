@@ -45,8 +45,8 @@ class XImu3Device final : public StreamingDevice {
     auto cal = read_settings();
     if (!cal) return std::unexpected(cal.error());
     auto fw = command("firmware_version");
-    identity_ = Identity{"x-imu3", "x-io Technologies", id->name, id->serial,
-                         fw && fw->is_string() ? fw->get<std::string>() : ""};
+    set_identity(Identity{"x-imu3", "x-io Technologies", id->name, id->serial,
+                          fw && fw->is_string() ? fw->get<std::string>() : ""});
     caps_.gyro = true;
     caps_.range_g = 16;
     caps_.counts_per_g = options_.counts_per_g;

@@ -50,6 +50,8 @@ struct StreamStats {
   std::uint64_t ring_overruns = 0;
   std::uint64_t frames_rejected = 0;  // CRC/COBS/length failures
   std::uint64_t bytes_discarded = 0;
+  std::uint64_t samples_out_of_range = 0;  // beyond the declared full range: dropped (also in frames_rejected)
+  std::uint64_t rate_excess_windows = 0;   // 1 s windows at >= 2x the declared rate
 };
 
 class Device {
@@ -64,6 +66,9 @@ class Device {
   virtual StreamStats stats() const = 0;
   // True once the transport reported the device gone (unplugged, pty closed).
   virtual bool gone() const = 0;
+  // Notes for the operator about what the device reported (escaped identity strings, a
+  // stream faster than declared); empty when there is nothing to say.
+  virtual std::vector<std::string> warnings() const { return {}; }
 
   virtual Result<void> set_rate(std::uint32_t rate_hz) = 0;
   virtual Result<void> set_output_mode(OutputMode mode) = 0;

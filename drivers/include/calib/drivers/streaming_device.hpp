@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "calib/drivers/device.hpp"
+#include "calib/drivers/plausibility.hpp"
 #include "calib/drivers/seq_tracker.hpp"
 #include "calib/drivers/transport.hpp"
 
@@ -36,6 +37,7 @@ class StreamingDevice : public Device {
   Result<void> stop_stream() override;
   StreamStats stats() const override;
   bool gone() const override { return gone_.load(); }
+  std::vector<std::string> warnings() const override;
 
   // Defaults: kUnsupported naming the family; raw output is accepted (it is what arrives).
   Result<void> set_rate(std::uint32_t rate_hz) override;
@@ -59,8 +61,16 @@ class StreamingDevice : public Device {
   virtual Result<void> on_stream_start() { return {}; }
   virtual Result<void> on_stream_stop() { return {}; }
 
+  // Sets identity_ with every string cleaned (device_strings.hpp); a note for the operator
+  // is kept in warnings(). Call before the device is handed out (during open/probe).
+  void set_identity(Identity id);
+  // Records a rate the device now runs at (after set_rate): caps_.rate_hz and the rate check.
+  void set_declared_rate(std::uint32_t rate_hz);
+
   // Reader thread: pushes into the attached ring (dropped when none is attached, so stale
   // samples never reach a new stream), counts received samples, sequence gaps and overruns.
+  // A sample beyond the declared full range (plausibility.hpp) is counted and dropped; a
+  // stream at >= 2x the declared rate raises a warning.
   void push_samples(std::span<const Sample> samples);
   void push_sample(const Sample& sample) { push_samples(std::span<const Sample>(&sample, 1)); }
   bool streaming() const;
@@ -103,12 +113,19 @@ class StreamingDevice : public Device {
   SampleRing* ring_ = nullptr;
   std::uint64_t overrun_base_ = 0;
   SeqTracker seq_;
+  Capabilities limits_;  // caps_ as of start_stream (the reader never reads caps_ itself)
+  RateMonitor rate_;
+  std::string identity_note_;  // set during open, read-only afterwards
 
   std::atomic<std::uint64_t> received_{0};
   std::atomic<std::uint64_t> gaps_{0};
   std::atomic<std::uint64_t> overruns_{0};
   std::atomic<std::uint64_t> rejected_{0};
   std::atomic<std::uint64_t> discarded_{0};
+  std::atomic<std::uint64_t> out_of_range_{0};
+  std::atomic<std::uint64_t> rate_excess_{0};
+  std::atomic<double> excess_hz_{0.0};
+  std::atomic<std::uint32_t> declared_hz_{0};
 };
 
 }  // namespace calib::drivers
