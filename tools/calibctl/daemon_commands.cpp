@@ -39,8 +39,9 @@ int cmd_devices(const std::string& socket, bool as_json) {
               "OVERRUN", "REJECT");
   for (const auto& d : devices) {
     const json st = d.value("stats", json::object());
-    std::printf("%-28s %-14s %-12s %-10s %10llu %6llu %6llu %6llu\n", d.value("id", "").c_str(),
-                d.value("serial", "").c_str(), d.value("family", "").c_str(), d.value("state", "").c_str(),
+    std::printf("%-28s %-14s %-12s %-10s %10llu %6llu %6llu %6llu\n", terminal_safe(d.value("id", "")).c_str(),
+                terminal_safe(d.value("serial", "")).c_str(), terminal_safe(d.value("family", "")).c_str(),
+                terminal_safe(d.value("state", "")).c_str(),
                 st.value("samples_received", 0ull), st.value("sequence_gaps", 0ull), st.value("ring_overruns", 0ull),
                 st.value("frames_rejected", 0ull));
   }
@@ -63,14 +64,19 @@ int cmd_device_info(const std::string& socket, const std::string& device, bool a
     print_json(out);
     return kExitOk;
   }
-  std::printf("device %s  serial %s  family %s  state %s\n", out["id"].get<std::string>().c_str(),
-              out["serial"].get<std::string>().c_str(), dev.value("family", "?").c_str(),
-              dev.value("state", "?").c_str());
-  std::printf("  vendor %s  model %s  firmware %s  transport %s\n", dev.value("vendor", "?").c_str(),
-              dev.value("model", "?").c_str(), dev.value("firmware", "?").c_str(), dev.value("transport", "?").c_str());
+  auto text = [](const json& j, const char* key, const char* fallback) {
+    return terminal_safe(j.contains(key) && j[key].is_string() ? j[key].get<std::string>() : std::string(fallback));
+  };
+  std::printf("device %s  serial %s  family %s  state %s\n", text(out, "id", "?").c_str(),
+              text(out, "serial", "?").c_str(), text(dev, "family", "?").c_str(), text(dev, "state", "?").c_str());
+  std::printf("  vendor %s  model %s  firmware %s  transport %s\n", text(dev, "vendor", "?").c_str(),
+              text(dev, "model", "?").c_str(), text(dev, "firmware", "?").c_str(), text(dev, "transport", "?").c_str());
+  for (const auto& w : dev.value("warnings", json::array())) {
+    if (w.is_string()) std::printf("  warning: %s\n", terminal_safe(w.get<std::string>()).c_str());
+  }
   if (cal.is_object()) {
     std::printf("  calibration: generation %s, model %s\n", cal.value("generation", json()).dump().c_str(),
-                cal.value("model", "?").c_str());
+                text(cal, "model", "?").c_str());
     const json k = cal.value("matrix", json::array());
     for (const auto& row : k) std::printf("    K %s\n", row.dump().c_str());
     std::printf("    b %s\n", cal.value("bias", json::array()).dump().c_str());

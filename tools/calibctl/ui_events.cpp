@@ -50,14 +50,14 @@ void EventPrinter::end_bar() {
 
 void EventPrinter::print_line(const std::string& line) {
   end_bar();
-  std::fprintf(out_, "%s\n", line.c_str());
+  std::fprintf(out_, "%s\n", terminal_safe(line).c_str());
   std::fflush(out_);
 }
 
 void EventPrinter::show_progress(const json& prompt, const std::string& state) {
   const double still = prompt.value("stillness", 0.0);
   const double progress = prompt.value("progress", 0.0);
-  const std::string line = render_progress_line(still, progress, kBarWidth) + "  " + state;
+  const std::string line = render_progress_line(still, progress, kBarWidth) + "  " + terminal_safe(state);
   if (tty_) {
     std::fprintf(out_, "\r%s\033[K", line.c_str());
     std::fflush(out_);

@@ -27,11 +27,67 @@ std::string pad_center(const std::string& text, int width) {
   return std::string(static_cast<std::size_t>(left), ' ') + text + std::string(static_cast<std::size_t>(right), ' ');
 }
 
+// Length of the valid UTF-8 sequence at s[i] (0 when invalid) and its code point.
+std::size_t utf8_at(std::string_view s, std::size_t i, char32_t& cp) {
+  const auto b0 = static_cast<unsigned char>(s[i]);
+  std::size_t n = 1;
+  char32_t min = 0;
+  if (b0 < 0x80) {
+    cp = b0;
+    return 1;
+  }
+  if ((b0 & 0xE0) == 0xC0) {
+    n = 2, cp = b0 & 0x1F, min = 0x80;
+  } else if ((b0 & 0xF0) == 0xE0) {
+    n = 3, cp = b0 & 0x0F, min = 0x800;
+  } else if ((b0 & 0xF8) == 0xF0) {
+    n = 4, cp = b0 & 0x07, min = 0x10000;
+  } else {
+    return 0;
+  }
+  if (i + n > s.size()) return 0;
+  for (std::size_t k = 1; k < n; ++k) {
+    const auto b = static_cast<unsigned char>(s[i + k]);
+    if ((b & 0xC0) != 0x80) return 0;
+    cp = (cp << 6) | (b & 0x3F);
+  }
+  if (cp < min || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return 0;
+  return n;
+}
+
+bool terminal_inert(char32_t cp) {
+  return !(cp < 0x20 || cp == 0x7F || (cp >= 0x80 && cp <= 0x9F) || cp == 0x2028 || cp == 0x2029 ||
+           (cp >= 0x202A && cp <= 0x202E) || (cp >= 0x2066 && cp <= 0x2069));
+}
+
 double json_num(const nlohmann::json& j, double fallback = std::nan("")) {
   return j.is_number() ? j.get<double>() : fallback;
 }
 
 }  // namespace
+
+std::string terminal_safe(std::string_view text) {
+  std::string out;
+  out.reserve(text.size());
+  for (std::size_t i = 0; i < text.size();) {
+    char32_t cp = 0;
+    const std::size_t n = utf8_at(text, i, cp);
+    if (n == 0) {
+      out += fmt::format("\\x{:02X}", static_cast<unsigned char>(text[i]));
+      ++i;
+      continue;
+    }
+    if (terminal_inert(cp)) {
+      out.append(text.substr(i, n));
+    } else if (cp < 0x80) {
+      out += fmt::format("\\x{:02X}", static_cast<unsigned>(cp));
+    } else {
+      out += fmt::format("\\u{{{:04X}}}", static_cast<unsigned>(cp));
+    }
+    i += n;
+  }
+  return out;
+}
 
 std::string render_pose_picture(const Vec3& g, std::string_view label, int pose_index, int pose_count) {
   const double norm = std::sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
@@ -51,7 +107,7 @@ std::string render_pose_picture(const Vec3& g, std::string_view label, int pose_
   const double tilt_deg = std::acos(std::clamp(std::fabs(u[static_cast<std::size_t>(major)]), 0.0, 1.0)) * 180.0 / M_PI;
   constexpr int kInner = 21;
   std::string out;
-  out += fmt::format("  Pose {} of {}: {}\n", pose_index + 1, pose_count, label);
+  out += fmt::format("  Pose {} of {}: {}\n", pose_index + 1, pose_count, terminal_safe(label));
   out += "             ▲  UP\n";
   out += "             │\n";
   out += "  ╭──────────┴──────────╮\n";
@@ -81,7 +137,8 @@ std::string render_progress_line(double stillness, double progress, int width) {
 
 std::string render_outcome(const nlohmann::json& outcome) {
   std::string out;
-  out += fmt::format("Device {} (serial {})\n", outcome.value("id", "?"), outcome.value("serial", "?"));
+  out += fmt::format("Device {} (serial {})\n", terminal_safe(outcome.value("id", "?")),
+                     terminal_safe(outcome.value("serial", "?")));
   const auto& r = outcome.contains("result") ? outcome["result"] : nlohmann::json();
   if (r.is_object()) {
     out += fmt::format("  model {}  method {}\n", r.value("model", "?"), r.value("method", "?"));
@@ -112,9 +169,10 @@ std::string render_outcome(const nlohmann::json& outcome) {
     out += std::string("  verdict: ") + (accepted ? "ACCEPTED" : "REJECTED") + "\n";
     for (const auto& reason : r.value("reasons", nlohmann::json::array())) {
       if (reason.is_object()) {
-        out += fmt::format("    - {}: {}\n", reason.value("code", "?"), reason.value("detail", ""));
+        out += fmt::format("    - {}: {}\n", terminal_safe(reason.value("code", "?")),
+                           terminal_safe(reason.value("detail", "")));
       } else if (reason.is_string()) {
-        out += "    - " + reason.get<std::string>() + "\n";
+        out += "    - " + terminal_safe(reason.get<std::string>()) + "\n";
       }
     }
   } else {
@@ -124,7 +182,7 @@ std::string render_outcome(const nlohmann::json& outcome) {
   out += fmt::format("  written: {}  verified: {}  generation: {}\n", outcome.value("written", false) ? "yes" : "no",
                      outcome.value("verified", false) ? "yes" : "no", gen.is_number() ? gen.dump() : std::string("-"));
   if (outcome.contains("error") && outcome["error"].is_string()) {
-    out += "  ERROR: " + outcome["error"].get<std::string>() + "\n";
+    out += "  ERROR: " + terminal_safe(outcome["error"].get<std::string>()) + "\n";
   }
   return out;
 }

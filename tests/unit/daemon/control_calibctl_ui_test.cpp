@@ -149,5 +149,35 @@ TEST(EventPrinter, PlainModeRateLimitsProgressAndExplainsRetries) {
   EXPECT_NE(out.find("any pending pose is accepted: 6 left"), std::string::npos);
 }
 
+// Issue 13, finding 9: nothing a device or the daemon sends can act on the operator's terminal.
+TEST(TerminalSafe, ControlsBecomeVisibleEscapesAndPrintableUtf8Stays) {
+  EXPECT_EQ(terminal_safe("MOCK-IMU-1 ✓ Gerät"), "MOCK-IMU-1 ✓ Gerät");
+  EXPECT_EQ(terminal_safe("\x1B[2J\x07model\nx\r\t\x7F"), "\\x1B[2J\\x07model\\x0Ax\\x0D\\x09\\x7F");
+  EXPECT_EQ(terminal_safe("a\xC2\x9B" "1m\xE2\x80\xAE" "b\xFF"), "a\\u{009B}1m\\u{202E}b\\xFF");
+}
+
+TEST(TerminalSafe, EventLinesAndOutcomeTablesCarryNoRawControlBytes) {
+  char* buf = nullptr;
+  size_t len = 0;
+  FILE* mem = ::open_memstream(&buf, &len);
+  ASSERT_NE(mem, nullptr);
+  {
+    EventPrinter p(mem, /*tty=*/false);
+    p.on_event({{"type", "device_paused"}, {"state", "paused"}, {"device", "calibd-wire:\x1B]0;pwned\x07"}});
+    p.on_event({{"type", "log"}, {"state", "collecting"}, {"message", "line one\nline two \x1B[2J"}});
+    p.on_event({{"type", "device_done"},
+                {"device", "d1"},
+                {"outcome", {{"id", "d1\x1B[31m"}, {"error", "write: \x07 refused\n"}}}});
+  }
+  std::fclose(mem);
+  std::string out(buf, len);
+  std::free(buf);
+  out += render_outcome({{"id", "d\x1B[2J"}, {"serial", "S\n1"}, {"error", "bad\x07"}});
+  for (unsigned char c : out) EXPECT_TRUE(c >= 0x20 || c == '\n') << "raw control byte " << int(c) << " in " << out;
+  EXPECT_NE(out.find("calibd-wire:\\x1B]0;pwned\\x07 paused"), std::string::npos) << out;
+  EXPECT_NE(out.find("line one\\x0Aline two"), std::string::npos) << out;
+  EXPECT_NE(out.find("Device d\\x1B[2J (serial S\\x0A1)"), std::string::npos) << out;
+}
+
 }  // namespace
 }  // namespace calib::calibctl
