@@ -73,7 +73,9 @@ FirmwareEvents Firmware::handle(const proto::FrameView& f, std::vector<std::uint
     case MsgType::kGetInfo: {
       if (!empty) break;
       proto::PayloadBuffer p{};
-      const std::size_t n = proto::encode_info(info_, p);
+      proto::DeviceInfo declared = info_;
+      if (config_.declared_rate_hz != 0) declared.rate_hz = config_.declared_rate_hz;
+      const std::size_t n = proto::encode_info(declared, p);
       reply(MsgType::kInfo, f.header.seq, std::span(p.data(), n), out);
       return ev;
     }

@@ -38,6 +38,7 @@ struct FirmwareConfig {
   // applies its record wrongly, so the host's verification pose fails).
   enum class FailStep { kNone, kReadback, kCommit, kConfirm, kOutput, kApply };
   FailStep fail_step = FailStep::kNone;
+  std::uint32_t declared_rate_hz = 0;  // nonzero: the rate INFO reports instead of the real one
 };
 
 // What the handler asks of the device around it after a request.

@@ -54,6 +54,9 @@ proto::DeviceInfo make_info(const Options& o, const std::string& serial) {
   if (o.gyro) info.capabilities |= proto::kCapGyro;
   if (o.temperature) info.capabilities |= proto::kCapTemperature;
   info.flash_slots = 2;
+  if (!o.vendor.empty()) info.vendor = o.vendor;
+  if (!o.model.empty()) info.model = o.model;
+  if (!o.firmware.empty()) info.firmware = o.firmware;
   return info;
 }
 
@@ -168,6 +171,8 @@ struct App {
       c.noise_seed = device_seed(o.seed, i) ^ 0x6E6F697365ULL;
       c.noise_density_ug_rthz = o.noise_ug_rthz;
       c.firmware.info = make_info(o, c.truth.serial);
+      c.firmware.declared_rate_hz = o.declared_rate_hz;
+      if (o.stuck_accel) c.stuck_accel_counts = o.stuck_accel_counts;
       c.firmware.nak_writes = faulty && o.nak_writes;
       using FailStep = FirmwareConfig::FailStep;
       const FailStep step = o.fail_cal_step == "readback"  ? FailStep::kReadback

@@ -61,12 +61,24 @@ Result<Options> parse_options(int argc, char** argv, int& exit_status) {
   app.add_option("--witmotion-offset-lsb-counts", o.witmotion_offset_lsb_counts,
                  "witmotion: counts per offset-register LSB (undocumented on real devices)")
       ->check(CLI::Range(0.01, 100.0));
+  const auto identity_text = [](const std::string& v) {
+    return v.size() < 24 ? std::string() : std::string("at most 23 bytes (INFO char[24])");
+  };
+  app.add_option("--vendor", o.vendor, "INFO vendor string, sent verbatim (any bytes; tests of hostile devices)")
+      ->check(identity_text);
+  app.add_option("--model", o.model, "INFO model string, sent verbatim")->check(identity_text);
+  app.add_option("--firmware", o.firmware, "INFO firmware string, sent verbatim")->check(identity_text);
+  app.add_option("--declared-rate", o.declared_rate_hz,
+                 "rate INFO declares, Hz, while streaming at --rate (0: the real rate)");
+  auto* stuck = app.add_option("--stuck-accel-counts", o.stuck_accel_counts,
+                               "every sample's accel reads this many counts on all three axes");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     exit_status = app.exit(e);
     return fail(ErrorCode::kInvalidArgument, e.what());
   }
+  o.stuck_accel = stuck->count() > 0;
   if (o.fault_device < -1 || o.fault_device >= o.fixture) {
     exit_status = 2;
     std::cerr << "--fault-device must be in [0, --fixture)\n";

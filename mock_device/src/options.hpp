@@ -51,6 +51,14 @@ struct Options {
   double lost_reply_rate = 0.0;                // families: replies/echoes swallowed
   std::uint64_t reset_at_write = 0;            // families: reset at the N-th write (0: never)
   double witmotion_offset_lsb_counts = 2.048;  // WitMotion: counts per offset-register LSB
+  // Hostile / absurd devices (calibd-wire): identity strings sent verbatim (empty: default),
+  // a rate INFO declares instead of the real one, a constant accel reading in counts.
+  std::string vendor;
+  std::string model;
+  std::string firmware;
+  std::uint32_t declared_rate_hz = 0;  // 0: INFO reports the real rate
+  bool stuck_accel = false;
+  std::int32_t stuck_accel_counts = 0;
 };
 
 // Parses argv; on --help or an error returns the exit status to use (0 for --help).

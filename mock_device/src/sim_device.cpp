@@ -129,6 +129,7 @@ void SimDevice::emit_batch(std::uint64_t first_index, std::uint32_t count) {
     proto::Sample& s = batch.samples[i];
     s.flags = batch.flags;
     s.accel = raw.accel;
+    if (config_.stuck_accel_counts) s.accel.fill(*config_.stuck_accel_counts);
     if (batch.flags & proto::kSampleCalibrated) {
       float out[3];
       // Without a temperature channel the device applies the record at its reference temperature.

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <vector>
 
 #include "faults.hpp"
@@ -35,6 +36,7 @@ struct SimDeviceConfig {
   std::uint64_t fault_seed = 1;
   bool gyro = false;
   bool temperature = false;
+  std::optional<std::int32_t> stuck_accel_counts;  // every sample's raw accel, all axes
   double temp_start_c = 25.0;
   double temp_drift_c_per_min = 0.0;
 };
