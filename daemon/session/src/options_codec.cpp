@@ -70,7 +70,8 @@ std::expected<void, OptionsError> number(const json& j, const NumberField& f, Se
   const json* where = &j;
   if (threshold) {
     auto t = j.find("thresholds");
-    if (t == j.end() || !t->is_object()) return {};
+    if (t == j.end() || t->is_null()) return {};
+    if (!t->is_object()) return Unexpected(OptionsError{"thresholds", "expected an object"});
     where = &*t;
   }
   const std::string path = threshold ? std::string("thresholds.") + f.name : std::string(f.name);

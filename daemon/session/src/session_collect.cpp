@@ -140,7 +140,7 @@ void Session::check_pose_complete(int pose) {
   SessionEvent ev = new_event(EventType::kPoseDone);
   ev.pose_index = pose;
   ev.message =
-      "pose " + std::to_string(pose) + " (" + options_.plan[static_cast<std::size_t>(pose)].label + ") collected";
+      "pose " + std::to_string(pose + 1) + " (" + options_.plan[static_cast<std::size_t>(pose)].label + ") collected";
   emit(std::move(ev));
   if (state_ == SessionState::kCollecting &&
       std::none_of(slots_.begin(), slots_.end(), [](const Slot& s) { return s.collecting >= 0; })) {

@@ -10,6 +10,7 @@ calib_add_gtest(daemon_unit_tests LABEL unit
     test_flash.cpp
     test_idl_names.cpp
     test_export.cpp
+    test_options_codec.cpp
   LIBS calib_core yaml-cpp)
 
 # runtime and control: event loop, calibctl's varlink client and UI pieces.

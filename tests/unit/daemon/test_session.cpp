@@ -131,6 +131,13 @@ TEST(Session, TwelvePosesAnyOrderSolveWriteVerify) {
   }
   EXPECT_EQ(rig.rec.events.back()["type"], "finished");
   EXPECT_EQ(rig.rec.count("pose_done"), 12);
+  // One numbering (docs/control-protocol.md §pose numbers): the pose_index field counts from
+  // 0, every text names the pose as the operator sees it, pose_index + 1 ("Pose 1 of 12").
+  for (const auto& e : rig.rec.events) {
+    if (e["type"] != "pose_done") continue;
+    const int index = e["pose_index"].get<int>();
+    EXPECT_EQ(e["message"].get<std::string>().rfind("pose " + std::to_string(index + 1) + " (", 0), 0U) << e.dump();
+  }
   // No spurious retries for a rig that simply goes from pose to pose.
   EXPECT_TRUE(rig.rec.retry_reasons().empty());
 }

@@ -6,7 +6,9 @@
 // Problem: three sources carry the same fields with different subsets; each field must be
 // checked once, with one type and range rule, whichever source it comes from. A source may
 // only set the fields it owns (a request cannot set the worker uid or the still-detector
-// block; a config file cannot choose a plan); unknown fields are ignored, as before.
+// block; a config file cannot choose a plan); unknown fields are ignored, as before, but a
+// known field of the wrong type (a "thresholds" that is not an object, a string for a
+// number) is an error, never silently skipped.
 // Failures name the parameter (dotted for thresholds: "thresholds.still_s") and the reason.
 #pragma once
 
