@@ -29,6 +29,14 @@ calib_add_gtest(contract_calibd LABEL contract
 target_include_directories(contract_calibd PRIVATE ${PROJECT_SOURCE_DIR}/tools/calibctl)
 add_dependencies(contract_calibd calibd mock_device)
 
+# Hostile and absurd devices (issue 13): the real mock, calibd and calibctl.
+calib_add_gtest(contract_hostile_device LABEL contract
+  SOURCES hostile_device_test.cpp
+  LIBS calib_control calib_client
+  TIMEOUT 120)
+target_include_directories(contract_hostile_device PRIVATE ${PROJECT_SOURCE_DIR}/tools/calibctl)
+add_dependencies(contract_hostile_device calibd mock_device calibctl)
+
 # The daemon's include layering (docs/architecture.md §layers).
 find_package(Python3 COMPONENTS Interpreter REQUIRED)
 add_test(NAME daemon_layering COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/layering_check.py ${PROJECT_SOURCE_DIR})

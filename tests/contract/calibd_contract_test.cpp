@@ -3,15 +3,11 @@
 // io.calibd method it is asked with replies, errors and events that conform to
 // proto/control/io.calibd.varlink (types, required fields, enum values, declared errors),
 // and a 6-pose session driven through the rig socket streams well-formed, gap-free events.
-#include <fcntl.h>
-#include <signal.h>
 #include <sys/wait.h>
-
-#include <fstream>
-#include <sstream>
 
 #include "daemon_rig.hpp"
 #include "idl_checker.hpp"
+#include "process.hpp"
 #include "test_server.hpp"
 
 namespace calib::contract {
@@ -19,65 +15,8 @@ namespace {
 
 const std::string kBin = CALIB_BINARY_DIR;
 
-std::string file_text(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 IdlInterface interface_idl() {
   return IdlParser(file_text(std::string(CALIB_SOURCE_DIR) + "/proto/control/io.calibd.varlink")).parse();
-}
-
-class Process {
- public:
-  explicit Process(std::vector<std::string> argv, const std::string& log) {
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      if (fd >= 0) {
-        ::dup2(fd, 1);
-        ::dup2(fd, 2);
-      }
-      std::vector<char*> args;
-      for (auto& a : argv) args.push_back(a.data());
-      args.push_back(nullptr);
-      ::execv(args[0], args.data());
-      _exit(127);
-    }
-  }
-  ~Process() { stop(); }
-  int stop() {
-    if (pid_ <= 0) return status_;
-    ::kill(pid_, SIGTERM);
-    for (int i = 0; i < 500; ++i) {
-      if (::waitpid(pid_, &status_, WNOHANG) == pid_) {
-        pid_ = -1;
-        return status_;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    ::kill(pid_, SIGKILL);
-    ::waitpid(pid_, &status_, 0);
-    pid_ = -1;
-    return status_;
-  }
-  bool alive() const { return pid_ > 0 && ::waitpid(pid_, nullptr, WNOHANG) == 0; }
-
- private:
-  pid_t pid_ = -1;
-  int status_ = -1;
-};
-
-template <typename Pred>
-bool wait_for(Pred pred, std::chrono::milliseconds limit) {
-  const auto end = std::chrono::steady_clock::now() + limit;
-  while (std::chrono::steady_clock::now() < end) {
-    if (pred()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return pred();
 }
 
 class RealCalibd : public ::testing::Test {
