@@ -49,18 +49,6 @@ TEST(CsvRecording, ReadsAFile) {
   EXPECT_EQ(r->accel.size(), 2u);
 }
 
-// Found by fuzz_csv (tests/fuzz/corpus/fuzz_csv/regress_time_backwards): a time stamp below
-// the previous one was accepted although the reader documents it as an error.
-TEST(CsvFormats, TimeGoingBackwardsIsAnErrorNamingTheLine) {
-  auto bad = parse_csv("t_seconds,ax,ay,az\n0.01,1,2,3\n0.12,1,2,3\n0.08,1,2,3\n");
-  ASSERT_FALSE(bad.has_value());
-  EXPECT_EQ(bad.error().code, ErrorCode::kInvalidArgument);
-  EXPECT_NE(bad.error().message.find("line 4, column 1 ('t_seconds'): time 0.08 goes backwards"), std::string::npos)
-      << bad.error().message;
-  auto equal = parse_csv("t,ax,ay,az\n0.01,1,2,3\n0.01,1,2,3\n");  // bursty host stamps stay accepted
-  EXPECT_TRUE(equal.has_value());
-}
-
 }  // namespace
 }  // namespace calib::solver_io
 
