@@ -1,13 +1,13 @@
 # SPDX-License-Identifier: MIT
-# Fuzzing of the wire codec.
-#  * wire_fuzz_smoke (label fuzz): the fuzz entry over 200 000 deterministic random and
+# Fuzzing (docs/testing.md §fuzzing).
+#  * wire_fuzz_smoke (label fuzz): the wire fuzz entry over 200 000 deterministic random and
 #    mutated inputs under the normal compiler — always built with the tests.
-#  * libFuzzer targets, only with -DCALIB_BUILD_FUZZ=ON and clang:
+#  * libFuzzer targets, only with -DCALIB_BUILD_FUZZ=ON and clang (tools/fuzz.sh uses clang-16):
 #      fuzz_cal_record  (C: record parser + CRC)   needs CMAKE_C_COMPILER=clang
-#      fuzz_wire        (C++: decoder, HID, parsers) needs a clang++ whose C++ library has
-#                        a usable std::expected (clang >= 16 with libstdc++ 12, or libc++)
-#    e.g. cmake -S . -B build/fuzz -G Ninja -DCALIB_BUILD_FUZZ=ON -DCMAKE_C_COMPILER=clang
-#         cmake --build build/fuzz --target fuzz_cal_record && build/fuzz/tests/fuzz/fuzz_cal_record -max_total_time=60
+#      fuzz_wire, fuzz_mavlink, fuzz_ximu3, fuzz_witmotion, fuzz_text_stream, fuzz_varlink,
+#      fuzz_csv, fuzz_options (C++, harness/) need a clang++ whose C++ library has a usable
+#                        std::expected (clang >= 16 with libstdc++ 12, or libc++)
+#    calib_fuzzers builds them all and nothing else; seeds are in corpus/<harness>/.
 add_library(calib_wire_fuzz_entry STATIC wire_fuzz_entry.cpp)
 target_link_libraries(calib_wire_fuzz_entry PUBLIC calib_proto)
 calib_target_defaults(calib_wire_fuzz_entry)
