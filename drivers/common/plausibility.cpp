@@ -74,11 +74,15 @@ bool RateMonitor::observe(std::uint64_t n, std::uint64_t now_us, std::uint32_t d
   if (now_us - window_start_us_ >= kWindowUs) {
     const double seconds = static_cast<double>(now_us - window_start_us_) * 1e-6;
     const double hz = static_cast<double>(count_) / seconds;
-    if (declared_hz > 0 && hz >= kRateExcessFactor * declared_hz) {
+    const bool fast = declared_hz > 0 && hz >= kRateExcessFactor * declared_hz;
+    // Two windows in a row: a reader stalled under load catches up on its backlog within one
+    // window, which must not read as a fast device.
+    if (fast && previous_fast_) {
       ++excess_windows_;
       last_excess_hz_ = hz;
       excess = true;
     }
+    previous_fast_ = fast;
     window_start_us_ = now_us;
     count_ = 0;
   }

@@ -95,7 +95,9 @@ TEST(DeviceLimits, RateMonitorFlagsTwiceTheDeclaredRate) {
   RateMonitor m;
   std::uint64_t t = 1'000'000;
   bool flagged = false;
-  for (int i = 0; i <= 100; ++i, t += 10'000) flagged = m.observe(10, t, 100) || flagged;  // 1000 Hz
+  for (int i = 0; i <= 100; ++i, t += 10'000) flagged = m.observe(10, t, 100) || flagged;  // 1000 Hz, 1 s
+  EXPECT_FALSE(flagged) << "one fast window may be a stalled reader catching up";
+  for (int i = 0; i <= 100; ++i, t += 10'000) flagged = m.observe(10, t, 100) || flagged;  // a second second
   EXPECT_TRUE(flagged);
   EXPECT_GE(m.excess_windows(), 1U);
   EXPECT_NEAR(m.last_excess_hz(), 1000.0, 50.0);

@@ -11,8 +11,9 @@
 //    refused with an error naming the value and the limit (0 = "unknown" stays allowed);
 //  * samples: an accelerometer reading beyond kRangeMargin × the declared full range (raw
 //    counts, or µm/s² for calibrated output) is dropped before the ring and counted;
-//  * rate: a device that delivers ≥ 2× its declared rate over a 1 s window (host clock) is
-//    flagged with a warning; its samples still flow (the solver uses time stamps, not rates).
+//  * rate: a device that delivers ≥ 2× its declared rate in two consecutive 1 s windows of the
+//    host's monotonic clock (one window could be a stalled reader's backlog) is flagged with a
+//    warning; its samples still flow (the solver uses time stamps, not rates).
 #pragma once
 
 #include <cstdint>
@@ -43,7 +44,7 @@ bool sample_plausible(const Sample& s, const Capabilities& caps);
 class RateMonitor {
  public:
   // `n` samples arrived at `now_us` (monotonic). Returns true when a window just closed with
-  // ≥ kRateExcessFactor × declared_hz samples (declared_hz 0: never).
+  // ≥ kRateExcessFactor × declared_hz samples, as did the one before (declared_hz 0: never).
   bool observe(std::uint64_t n, std::uint64_t now_us, std::uint32_t declared_hz);
   std::uint64_t excess_windows() const noexcept { return excess_windows_; }
   double last_excess_hz() const noexcept { return last_excess_hz_; }
@@ -53,6 +54,7 @@ class RateMonitor {
   std::uint64_t count_ = 0;
   std::uint64_t excess_windows_ = 0;
   double last_excess_hz_ = 0.0;
+  bool previous_fast_ = false;
 };
 
 }  // namespace calib::drivers
