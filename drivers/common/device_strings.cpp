@@ -39,9 +39,9 @@ std::size_t utf8_sequence(std::string_view s, std::size_t i, char32_t& cp) {
 }
 
 bool printable(char32_t cp) {
-  if (cp < 0x20 || cp == 0x7F) return false;                   // C0 controls, DEL
-  if (cp >= 0x80 && cp <= 0x9F) return false;                  // C1 controls (CSI, OSC, ...)
-  if (cp == 0x2028 || cp == 0x2029) return false;              // line / paragraph separator
+  if (cp < 0x20 || cp == 0x7F) return false;                                           // C0 controls, DEL
+  if (cp >= 0x80 && cp <= 0x9F) return false;                                          // C1 controls (CSI, OSC, ...)
+  if (cp == 0x2028 || cp == 0x2029) return false;                                      // line / paragraph separator
   if ((cp >= 0x202A && cp <= 0x202E) || (cp >= 0x2066 && cp <= 0x2069)) return false;  // bidi
   return true;
 }
@@ -117,7 +117,8 @@ std::string clean_identity(Identity& id) {
     note += std::string(name) + ":";
     if (c.escaped) note += " non-printable or invalid UTF-8 bytes escaped";
     if (c.truncated) {
-      note += std::string(c.escaped ? " and" : "") + " truncated to " + std::to_string(kMaxDeviceStringBytes) + " bytes";
+      note +=
+          std::string(c.escaped ? " and" : "") + " truncated to " + std::to_string(kMaxDeviceStringBytes) + " bytes";
     }
     *value = std::move(c.text);
   }

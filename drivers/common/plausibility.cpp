@@ -42,7 +42,8 @@ Result<void> check_capabilities(const Capabilities& caps) {
     return fail(ErrorCode::kProtocol, "refused: the device declares a sensitivity of " + format_number(s) +
                                           " counts/g (plausible: 0.1 .. 1e7)");
   }
-  if (s != 0.0 && caps.range_g > 0 && s * caps.range_g > static_cast<double>(std::numeric_limits<std::int32_t>::max())) {
+  if (s != 0.0 && caps.range_g > 0 &&
+      s * caps.range_g > static_cast<double>(std::numeric_limits<std::int32_t>::max())) {
     return fail(ErrorCode::kProtocol, "refused: a full range of ±" + std::to_string(caps.range_g) + " g at " +
                                           format_number(s) + " counts/g does not fit a 32-bit sample");
   }

@@ -95,9 +95,13 @@ class MockAndCalibd : public ::testing::Test {
 };
 
 TEST_F(MockAndCalibd, TerminalEscapesInDeviceStringsReachNoTerminalAndSplitNoLogLine) {
-  start({"--model", "\x1B[2J\x07MOD\nEL", "--vendor", "\x1B]0;pwned\x07", "--firmware", "1.0\r\x9B" "1m"});
+  start({"--model", "\x1B[2J\x07MOD\nEL", "--vendor", "\x1B]0;pwned\x07", "--firmware",
+         "1.0\r\x9B"
+         "1m"});
   json dev;
-  ASSERT_TRUE(wait_device(dev, [](const json&) { return true; }, std::chrono::seconds(15))) << log();
+  ASSERT_TRUE(wait_device(
+      dev, [](const json&) { return true; }, std::chrono::seconds(15)))
+      << log();
   EXPECT_EQ(dev.value("model", ""), "\\x1B[2J\\x07MOD\\x0AEL");
   EXPECT_FALSE(has_raw_controls(dev.value("vendor", "") + dev.value("firmware", "")));
   ASSERT_TRUE(dev.contains("warnings")) << dev.dump();

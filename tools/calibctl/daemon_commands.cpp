@@ -41,9 +41,8 @@ int cmd_devices(const std::string& socket, bool as_json) {
     const json st = d.value("stats", json::object());
     std::printf("%-28s %-14s %-12s %-10s %10llu %6llu %6llu %6llu\n", terminal_safe(d.value("id", "")).c_str(),
                 terminal_safe(d.value("serial", "")).c_str(), terminal_safe(d.value("family", "")).c_str(),
-                terminal_safe(d.value("state", "")).c_str(),
-                st.value("samples_received", 0ull), st.value("sequence_gaps", 0ull), st.value("ring_overruns", 0ull),
-                st.value("frames_rejected", 0ull));
+                terminal_safe(d.value("state", "")).c_str(), st.value("samples_received", 0ull),
+                st.value("sequence_gaps", 0ull), st.value("ring_overruns", 0ull), st.value("frames_rejected", 0ull));
   }
   return kExitOk;
 }

@@ -153,7 +153,10 @@ TEST(EventPrinter, PlainModeRateLimitsProgressAndExplainsRetries) {
 TEST(TerminalSafe, ControlsBecomeVisibleEscapesAndPrintableUtf8Stays) {
   EXPECT_EQ(terminal_safe("MOCK-IMU-1 ✓ Gerät"), "MOCK-IMU-1 ✓ Gerät");
   EXPECT_EQ(terminal_safe("\x1B[2J\x07model\nx\r\t\x7F"), "\\x1B[2J\\x07model\\x0Ax\\x0D\\x09\\x7F");
-  EXPECT_EQ(terminal_safe("a\xC2\x9B" "1m\xE2\x80\xAE" "b\xFF"), "a\\u{009B}1m\\u{202E}b\\xFF");
+  EXPECT_EQ(terminal_safe("a\xC2\x9B"
+                          "1m\xE2\x80\xAE"
+                          "b\xFF"),
+            "a\\u{009B}1m\\u{202E}b\\xFF");
 }
 
 TEST(TerminalSafe, EventLinesAndOutcomeTablesCarryNoRawControlBytes) {

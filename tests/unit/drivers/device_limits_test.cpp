@@ -34,7 +34,10 @@ TEST(DeviceStrings, TerminalEscapesBellNewlineAndBadUtf8AreMadeVisible) {
   EXPECT_TRUE(c.escaped);
   EXPECT_EQ(c.text, "\\x1B[2J\\x07model\\x0Anext\\\\ \\u{009B} \\xFF");
   EXPECT_FALSE(has_control_bytes(c.text));
-  EXPECT_EQ(clean_device_string("a\xE2\x80\xAE" "b").text, "a\\u{202E}b");  // bidi override
+  EXPECT_EQ(clean_device_string("a\xE2\x80\xAE"
+                                "b")
+                .text,
+            "a\\u{202E}b");  // bidi override
 }
 
 TEST(DeviceStrings, LongStringsAreCutAtACodePointBoundary) {
