@@ -89,8 +89,8 @@ TEST(DeviceLimits, ImplausibleDeclarationsAreRefusedWithTheValue) {
   c.counts_per_g = std::numeric_limits<double>::quiet_NaN();
   EXPECT_FALSE(check_capabilities(c));
   c = mock_caps();
-  c.range_g = 64;
-  c.counts_per_g = 1e7;  // 64 g × 1e7 does not fit an int32 sample
+  c.range_g = 400;
+  c.counts_per_g = 1e7;  // 400 g × 1e7 counts does not fit an int32 sample
   EXPECT_FALSE(check_capabilities(c));
 }
 
