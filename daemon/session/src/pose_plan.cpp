@@ -23,7 +23,9 @@ std::string face_label(int axis, double sign) {
 
 PlannedPose make_pose(const Eigen::Vector3d& v, std::string hint) {
   PlannedPose p;
-  p.up = v.normalized();
+  // A vector already of unit length (within rounding) is kept as given: normalising it again
+  // moves its last bit, so a stored plan would not reload identically (found by fuzz_options).
+  p.up = std::abs(v.norm() - 1.0) <= 1e-12 ? v : v.normalized();
   p.label = label_for(p.up);
   p.hint = std::move(hint);
   return p;

@@ -75,3 +75,19 @@ TEST(PosePlan, CustomPlanRejectsBadInput) {
   EXPECT_FALSE(plan_from_json(nlohmann::json::parse(R"([{"up":["a",0,1]}])")));
   EXPECT_FALSE(plan_from_json(nlohmann::json::parse(R"({"x":1})")));
 }
+
+// Found by fuzz_options (tests/fuzz/corpus/fuzz_options/regress_stored_plan_roundtrip): a
+// custom pose re-normalised on every decode moved its last bit, so a session's stored plan did
+// not reload identically.
+TEST(PosePlan, StoredPlanReloadsBitIdentically) {
+  auto first = plan_from_json(nlohmann::json::parse(R"([{"up": [0, 1, 1]}, {"up": [0, 0, -1]}])"));
+  ASSERT_TRUE(first);
+  auto again = plan_from_json(plan_to_json(*first));
+  ASSERT_TRUE(again);
+  ASSERT_EQ(again->size(), first->size());
+  for (std::size_t i = 0; i < first->size(); ++i) {
+    EXPECT_EQ((*again)[i].up, (*first)[i].up) << i;  // exact, not near
+    EXPECT_NEAR((*again)[i].up.norm(), 1.0, 1e-12);
+  }
+  EXPECT_EQ(plan_to_json(*again), plan_to_json(*first));
+}
