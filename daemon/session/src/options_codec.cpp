@@ -2,7 +2,9 @@
 // Field table and validation of SessionOptions (see options_codec.hpp).
 #include "calib/session/options_codec.hpp"
 
+#include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <optional>
 
@@ -103,8 +105,13 @@ std::expected<PosePlan, OptionsError> decode_plan(const json& j, const std::stri
     if (!custom) return Unexpected(OptionsError{"poses", custom.error().message});
     return *custom;
   }
-  int count = 0;
-  for (char c : plan_name) count = std::isdigit(static_cast<unsigned char>(c)) ? count * 10 + (c - '0') : -1000;
+  // The built-in plans have 1- or 2-digit names; longer digit runs must not overflow an int
+  // (found by fuzz_options: "plan": "8888…" was signed-overflow UB).
+  int count = -1;
+  const bool digits = !plan_name.empty() && plan_name.size() <= 2 &&
+                      std::all_of(plan_name.begin(), plan_name.end(),
+                                  [](char c) { return std::isdigit(static_cast<unsigned char>(c)) != 0; });
+  if (digits) count = std::stoi(plan_name);
   auto builtin = builtin_plan(count);
   if (!builtin || std::to_string(count) != plan_name) {
     return Unexpected(OptionsError{"plan", "must be \"6\", \"12\", \"18\", \"26\" or \"custom\""});

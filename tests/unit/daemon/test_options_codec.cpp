@@ -39,5 +39,16 @@ TEST(OptionsCodec, WrongTypedFieldsAreRefused) {
   EXPECT_EQ(refused_parameter({{"unknown_field", "x"}}), "(accepted)");  // unknown fields stay ignored
 }
 
+// Found by fuzz_options (corpus regress_plan_digits_overflow): a long digit run as the plan name
+// overflowed an int while being parsed (UB; UBSan aborts).
+TEST(OptionsCodec, LongNumericPlanNamesAreRefusedWithoutOverflow) {
+  EXPECT_EQ(refused_parameter({{"plan", "99999999999999999999"}}), "plan");
+  EXPECT_EQ(refused_parameter({{"plan", "cu8888888888888888888888stom"}}), "plan");
+  EXPECT_EQ(refused_parameter({{"plan", "06"}}), "plan");
+  EXPECT_EQ(refused_parameter({{"plan", "7"}}), "plan");
+  EXPECT_EQ(refused_parameter({{"plan", "6"}, {"model", "m6"}}), "(accepted)");
+  EXPECT_EQ(refused_parameter({{"plan", "26"}}), "(accepted)");
+}
+
 }  // namespace
 }  // namespace calib::session
