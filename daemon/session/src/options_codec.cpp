@@ -2,7 +2,9 @@
 // Field table and validation of SessionOptions (see options_codec.hpp).
 #include "calib/session/options_codec.hpp"
 
+#include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <optional>
 #include <utility>
@@ -73,7 +75,8 @@ std::expected<void, OptionsError> number(const json& j, const NumberField& f, Se
   const json* where = &j;
   if (threshold) {
     auto t = j.find("thresholds");
-    if (t == j.end() || !t->is_object()) return {};
+    if (t == j.end() || t->is_null()) return {};
+    if (!t->is_object()) return Unexpected(OptionsError{"thresholds", "expected an object"});
     where = &*t;
   }
   const std::string path = threshold ? std::string("thresholds.") + f.name : std::string(f.name);
@@ -105,8 +108,13 @@ std::expected<PosePlan, OptionsError> decode_plan(const json& j, const std::stri
     if (!custom) return Unexpected(OptionsError{"poses", custom.error().message});
     return *custom;
   }
-  int count = 0;
-  for (char c : plan_name) count = std::isdigit(static_cast<unsigned char>(c)) ? count * 10 + (c - '0') : -1000;
+  // The built-in plans have 1- or 2-digit names; longer digit runs must not overflow an int
+  // (found by fuzz_options: "plan": "8888…" was signed-overflow UB).
+  int count = -1;
+  const bool digits = !plan_name.empty() && plan_name.size() <= 2 &&
+                      std::all_of(plan_name.begin(), plan_name.end(),
+                                  [](char c) { return std::isdigit(static_cast<unsigned char>(c)) != 0; });
+  if (digits) count = std::stoi(plan_name);
   auto builtin = builtin_plan(count);
   if (!builtin || std::to_string(count) != plan_name) {
     return Unexpected(OptionsError{"plan", "must be \"6\", \"12\", \"18\", \"26\" or \"custom\""});
