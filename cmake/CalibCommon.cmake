@@ -9,7 +9,7 @@ if(CALIB_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
 endif()
 
 # clang 16 implements what libstdc++ 12's <expected> needs but still reports __cpp_concepts
-# 201907, so the header hides std::expected; the fuzz build (clang-16) raises the macro.
+# 201907, so the header hides std::expected; the clang-16 builds (sanitizer presets, fuzz) raise the macro.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang" AND CMAKE_CXX_COMPILER_VERSION VERSION_GREATER_EQUAL 16
    AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 17)
   add_compile_options("$<$<COMPILE_LANGUAGE:CXX>:-D__cpp_concepts=202002L;-Wno-macro-redefined>")

@@ -44,27 +44,28 @@ check_format() {
     echo "lint: formatting differs from .clang-format in $(grep -c 'error:' "$log") places; run tools/lint.sh --fix" >&2
     status=1
   fi
-  rm -f "$log"
 }
 
 check_tidy() {
   [ -f "$build/compile_commands.json" ] || { echo "lint: $build/compile_commands.json missing; build first" >&2; exit 1; }
   local units log start errors warnings
   mapfile -t units < <(printf '%s\n' "${sources[@]}" | grep -E '\.(c|cpp)$' | grep -v '^tests/')
-  log=$(mktemp)
+  log=$build/clang-tidy.log  # kept: the full findings, for cleaning the checks not yet clean
   start=$(date +%s)
   # run-clang-tidy's exit status also reflects plain warnings; the errors decide.
   run-clang-tidy-16 -quiet -p "$build" -j "$(nproc)" "${units[@]/#/$PWD/}" >"$log" 2>&1 || true
   errors=$(grep -E '^[^ ]+:[0-9]+:[0-9]+: error:' "$log" | sort -u || true)
   warnings=$(grep -E '^[^ ]+:[0-9]+:[0-9]+: warning:' "$log" | sort -u | wc -l)
   echo "lint: clang-tidy over ${#units[@]} translation units in $(($(date +%s) - start)) s:" \
-    "$(printf '%s' "$errors" | grep -c . || true) errors, $warnings warnings (checks not yet clean)"
+    "$(printf '%s' "$errors" | grep -c . || true) errors, $warnings warnings (checks not yet clean; all in $log)"
+  # Distinct findings per check, most first.
+  grep -E '^[^ ]+:[0-9]+:[0-9]+: (warning|error):' "$log" | sort -u | sed -n 's/.*\[\([a-z0-9.,-]*\)\]$/\1/p' |
+    sort | uniq -c | sort -rn | sed 's/^/lint:   /' || true
   if [ -n "$errors" ]; then
     printf '%s\n' "$errors" | head -n 60 >&2
     echo "lint: clang-tidy found problems of checks the code passes (WarningsAsErrors in .clang-tidy)" >&2
     status=1
   fi
-  rm -f "$log"
 }
 
 if [ $fix -eq 1 ]; then
