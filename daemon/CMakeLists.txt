@@ -47,10 +47,11 @@ add_library(calib_session STATIC
   session/src/session_events.cpp
   session/src/session.cpp
   session/src/session_collect.cpp
-  session/src/session_finish.cpp)
+  session/src/session_finish.cpp
+  session/src/noise_watch.cpp)
 target_include_directories(calib_session PUBLIC session/include)
 target_link_libraries(calib_session PUBLIC calib_flash calib_signal calib_runtime calib_solver calib_drivers
-  Eigen3::Eigen nlohmann_json::nlohmann_json)
+  Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE fmt::fmt)
 calib_target_defaults(calib_session)
 
 add_library(calib_pool STATIC pool/src/device_pool.cpp)
@@ -82,6 +83,7 @@ add_library(calib_service STATIC
   service/session_registry.cpp
   service/device_methods.cpp
   service/session_methods.cpp
+  service/session_start_checks.cpp
   service/flash_methods.cpp
   service/calibd_service.cpp)
 target_include_directories(calib_service PUBLIC service ${CMAKE_CURRENT_BINARY_DIR}/generated)

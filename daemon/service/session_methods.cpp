@@ -10,9 +10,11 @@
 #include <set>
 
 #include "calib/session/options_codec.hpp"
+#include "calib/solver/minimum_poses.hpp"
 #include "event_json.hpp"
 #include "method_binding.hpp"
 #include "session_export.hpp"
+#include "session_start_checks.hpp"
 
 namespace calib::service {
 namespace {
@@ -63,6 +65,7 @@ void reply_session_error(const ReplyPtr& reply, const session::Session& s, const
 
 void SessionMethods::register_methods(control::VarlinkServer& server) {
   bind_method(server, "io.calibd.StartSession", this, &SessionMethods::start_session);
+  bind_method(server, "io.calibd.CheckSession", this, &SessionMethods::check_session);
   bind_method(server, "io.calibd.Subscribe", this, &SessionMethods::subscribe);
   bind_method(server, "io.calibd.ConfirmPose", this, &SessionMethods::confirm_pose);
   bind_method(server, "io.calibd.SkipPose", this, &SessionMethods::skip_pose);
@@ -74,57 +77,80 @@ void SessionMethods::register_methods(control::VarlinkServer& server) {
   server.on_client_closed([this](std::uint64_t client_id) { sessions_.client_closed(client_id); });
 }
 
-void SessionMethods::start_session(const VarlinkCall& call, ReplyPtr reply) {
+std::optional<SessionMethods::StartRequest> SessionMethods::checked_start(const VarlinkCall& call,
+                                                                          const ReplyPtr& reply) const {
   const json& p = call.parameters;
   if (!p.contains("devices") || !p["devices"].is_array() || p["devices"].empty()) {
     invalid(reply, "devices", "a non-empty array of device ids");
-    return;
+    return std::nullopt;
   }
   auto decoded = session::decode_options(p, ctx_.defaults, session::OptionsSource::kRequest);
   if (!decoded) {
     invalid(reply, decoded.error().parameter, decoded.error().reason);
-    return;
+    return std::nullopt;
   }
-  session::SessionOptions o = std::move(*decoded);
+  StartRequest r;
+  r.options = std::move(*decoded);
+  session::SessionOptions& o = r.options;
   o.uid = call.peer.uid;
   if (o.write && !call.peer_is_admin) {
     reply->error(idl_errors::kPermissionDenied,
-                 {{"method", "io.calibd.StartSession (write: true)"}, {"uid", call.peer.uid}});
-    return;
+                 {{"method", call.method + " (write: true)"}, {"uid", call.peer.uid}});
+    return std::nullopt;
   }
-  std::vector<session::SlotSpec> slots;
-  std::vector<std::shared_ptr<drivers::Device>> devices;
+  if (auto refused = check_plan(o)) {
+    reply->error(refused->error, refused->parameters);
+    return std::nullopt;
+  }
   std::set<std::string> unique;
   for (const auto& item : p["devices"]) {
     if (!item.is_string()) {
       invalid(reply, "devices", "device ids are strings");
-      return;
+      return std::nullopt;
     }
     const auto id = item.get<std::string>();
     const auto* d = ctx_.device(id);
     if (d == nullptr) {
       reply_missing_device(ctx_.store, reply, id);
-      return;
+      return std::nullopt;
     }
     if (!unique.insert(d->serial).second) {
       invalid(reply, "devices", "device " + id + " is listed twice");
-      return;
+      return std::nullopt;
     }
     if (auto busy = sessions_.active_of(d->serial)) {
       reply->error(idl_errors::kDeviceBusy, {{"id", d->id}, {"session", busy->id()}});
-      return;
+      return std::nullopt;
     }
     if (flash_.busy(d->serial)) {
       reply->error(idl_errors::kDeviceBusy, {{"id", d->id}, {"session", nullptr}});
-      return;
+      return std::nullopt;
     }
-    if (o.write && !d->device->capabilities().flash_calibration) {
-      reply->error(idl_errors::kUnsupported, {{"id", d->id}, {"reason", "the device has no flash calibration"}});
-      return;
+    if (auto refused = check_device(o, d->id, d->device->capabilities(), r.warnings)) {
+      reply->error(refused->error, refused->parameters);
+      return std::nullopt;
     }
-    slots.push_back({d->id, d->serial});
-    devices.push_back(d->device);
+    r.slots.push_back({d->id, d->serial});
+    r.devices.push_back(d->device);
   }
+  return r;
+}
+
+void SessionMethods::check_session(const VarlinkCall& call, ReplyPtr reply) {
+  auto r = checked_start(call, reply);
+  if (!r) return;
+  const auto& o = r->options;
+  reply->reply({{"pose_count", o.plan.size()},
+                {"minimum_poses", solver::minimum_poses(o.solve.model, o.solve.method, o.solve.temperature_terms)},
+                {"warnings", r->warnings}});
+}
+
+void SessionMethods::start_session(const VarlinkCall& call, ReplyPtr reply) {
+  auto checked = checked_start(call, reply);
+  if (!checked) return;
+  session::SessionOptions o = std::move(checked->options);
+  std::vector<session::SlotSpec> slots = std::move(checked->slots);
+  std::vector<std::shared_ptr<drivers::Device>> devices = std::move(checked->devices);
   const std::string id = new_session_id();
   store::SessionRow row;
   row.id = id;
@@ -156,7 +182,8 @@ void SessionMethods::start_session(const VarlinkCall& call, ReplyPtr reply) {
                 {"poses", poses},
                 {"owner_uid", call.peer.uid},
                 {"detach", detach},
-                {"idle_timeout_s", idle_timeout_s}});
+                {"idle_timeout_s", idle_timeout_s},
+                {"warnings", checked->warnings}});
   s->start();
 }
 

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// io.calibd session methods: StartSession, Subscribe, ConfirmPose, SkipPose, RedoPose, Abort,
+// io.calibd session methods: StartSession (and CheckSession, its checks alone), Subscribe, ConfirmPose, SkipPose, RedoPose, Abort,
 // GetResult, ListSessions, Export. Live sessions come from the registry; finished ones of
 // earlier runs from the store. Controlling a session (ConfirmPose, SkipPose, RedoPose, Abort)
 // needs its owner's uid or an admin; reading (Subscribe, GetResult, ListSessions, Export) is
@@ -23,7 +23,18 @@ class SessionMethods {
   void register_methods(control::VarlinkServer& server);
 
  private:
+  // A StartSession/CheckSession request that passed every check of session_start_checks.hpp.
+  struct StartRequest {
+    session::SessionOptions options;
+    std::vector<session::SlotSpec> slots;
+    std::vector<std::shared_ptr<drivers::Device>> devices;
+    std::vector<std::string> warnings;
+  };
+  // Decodes and checks a StartSession/CheckSession request; on a refusal it has replied with
+  // the typed error and returns nullopt.
+  std::optional<StartRequest> checked_start(const VarlinkCall& call, const ReplyPtr& reply) const;
   void start_session(const VarlinkCall& call, ReplyPtr reply);
+  void check_session(const VarlinkCall& call, ReplyPtr reply);
   void subscribe(const VarlinkCall& call, ReplyPtr reply);
   void confirm_pose(const VarlinkCall& call, ReplyPtr reply);
   void skip_pose(const VarlinkCall& call, ReplyPtr reply);

@@ -47,6 +47,22 @@ json start_parameters(const CalibrateArgs& a, const json& plan) {
   return p;
 }
 
+// CheckSession (an older calibd without it: nothing to check, StartSession checks); false
+// when the daemon refuses the request, with the reason printed.
+bool check_start(VarlinkClient& commands, const json& parameters) {
+  auto reply = commands.call("io.calibd.CheckSession", parameters, 10000);
+  if (!reply) {
+    std::fprintf(stderr, "calibctl: io.calibd.CheckSession: %s\n", reply.error().message.c_str());
+    return false;
+  }
+  if (reply->error == "org.varlink.service.MethodNotFound") return true;
+  if (!reply->error.empty()) {
+    std::fprintf(stderr, "calibctl: %s\n", describe_error(reply->error, reply->parameters).c_str());
+    return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 int run_calibrate(const CalibrateArgs& args) {
@@ -57,7 +73,11 @@ int run_calibrate(const CalibrateArgs& args) {
   }
   auto rig = connect_rig(args.rig, args.rig_speed_dps);
   if (rig.exit_code != kExitOk) return rig.exit_code;
+  auto commands = connect_daemon(args.socket);
+  if (!commands) return kExitFailed;
   if (args.write) {
+    // The daemon's checks first: no question about a write that would be refused anyway.
+    if (!check_start(*commands, start_parameters(args, *plan))) return kExitFailed;
     const auto consent = confirm_write(
         args.yes, ::isatty(STDIN_FILENO) != 0,
         fmt::format("Write the accepted calibration to the flash of {} device(s)?", args.devices.size()), ask_tty);
@@ -71,8 +91,6 @@ int run_calibrate(const CalibrateArgs& args) {
     }
   }
 
-  auto commands = connect_daemon(args.socket);
-  if (!commands) return kExitFailed;
   auto events = connect_daemon(args.socket);
   if (!events) return kExitFailed;
 
@@ -80,6 +98,11 @@ int run_calibrate(const CalibrateArgs& args) {
   install_follow_signals();
   auto started = call_daemon(*commands, "io.calibd.StartSession", start_parameters(args, *plan));
   if (!started) return kExitFailed;
+  if (!args.json) {
+    for (const auto& w : started->value("warnings", json::array())) {
+      if (w.is_string()) std::fprintf(stderr, "calibctl: warning: %s\n", w.get<std::string>().c_str());
+    }
+  }
   FollowOptions follow;
   follow.session = started->value("session", "");
   follow.json = args.json;

@@ -49,6 +49,17 @@ std::string describe_error(const std::string& fq_error, const nlohmann::json& p)
   }
   if (fq_error == "io.calibd.DeviceBusy") return "device " + s("id") + " is busy (session " + s("session") + ")";
   if (fq_error == "io.calibd.DeviceGone") return "device " + s("id") + " is unplugged";
+  if (fq_error == "io.calibd.Unsupported") return "device " + s("id") + " cannot do this: " + s("reason");
+  if (fq_error == "io.calibd.InsufficientPlan") {
+    return "plan " + s("plan") + " has " + s("poses") + " poses, but model " + s("model") + " with method " +
+           s("method") + " needs at least " + s("minimum_poses") + "; choose a plan with more poses (--plan 12) or " +
+           "a model with fewer parameters (--model m6)";
+  }
+  if (fq_error == "io.calibd.SolveFailed") return "solving " + s("device") + " failed: " + s("reason");
+  if (fq_error == "io.calibd.Timeout") return "device " + s("id") + " did not answer in time (" + s("step") + ")";
+  if (fq_error == "io.calibd.MessageTooLarge") return "request too large for calibd (at most " + s("max_bytes") + " bytes)";
+  if (fq_error == "io.calibd.ProtocolError") return "calibd refused the request: " + s("reason");
+  if (fq_error == "io.calibd.InternalError") return "calibd internal error: " + s("message");
   // What the device runs after a failed write (null: no calibration); older daemons omit it.
   auto kept = [&p]() -> std::string {
     auto it = p.find("generation_kept");

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <string>
 
+#include "calib/solver/minimum_poses.hpp"
 #include "calib/solver/solve.hpp"
 #include "steps.hpp"
 
@@ -86,3 +87,9 @@ double direction_spread(const std::vector<Eigen::Vector3d>& dirs, const std::vec
 }
 
 }  // namespace calib::solver::detail
+
+namespace calib::solver {
+int minimum_poses(Model model, Method method, bool temperature) {
+  return detail::poses_needed(method, ModelLayout::make(model, temperature));
+}
+}  // namespace calib::solver
