@@ -55,6 +55,9 @@ json event_json(const std::string& session_id, const session::SessionEvent& e) {
                   {"detail", e.retry->detail},
                   {"closest_pose_index", or_null(e.retry->closest_pose_index)},
                   {"angle_deg", or_null(e.retry->angle_deg)}};
+    if (e.retry->noise_mps2) j["retry"]["noise_mps2"] = *e.retry->noise_mps2;
+    if (e.retry->threshold_mps2) j["retry"]["threshold_mps2"] = *e.retry->threshold_mps2;
+    if (e.retry->axis) j["retry"]["axis"] = *e.retry->axis;
   }
   if (e.device) j["device"] = *e.device;
   if (e.outcome) j["outcome"] = outcome_json(*e.outcome);

@@ -37,7 +37,7 @@ struct NumberField {
   const char* range_text;
 };
 
-constexpr std::array<NumberField, 11> kNumbers = {{
+constexpr std::array<NumberField, 12> kNumbers = {{
     {"collect_s", &SessionOptions::collect_s, nullptr, 0.0, 600.0, true, kAll, "must be in (0, 600] s"},
     {"verify_s", &SessionOptions::verify_s, nullptr, 0.0, 60.0, true, kConfig | kStored, "must be in (0, 60] s"},
     {"verify_timeout_s", &SessionOptions::verify_timeout_s, nullptr, 0.0, 3600.0, true, kConfig | kStored,
@@ -47,6 +47,8 @@ constexpr std::array<NumberField, 11> kNumbers = {{
     {"idle_timeout_s", &SessionOptions::idle_timeout_s, nullptr, 0.0, 604800.0, true, kAll, "must be in (0, 604800] s"},
     {"still_factor", nullptr, &Thresholds::still_factor, 1.0, 100.0, false, kAll, "out of range"},
     {"still_threshold_mps2", nullptr, &Thresholds::still_threshold_mps2, 1e-5, 10.0, false, kAll, "out of range"},
+    {"still_threshold_max_mps2", nullptr, &Thresholds::still_threshold_max_mps2, 1e-5, 10.0, false, kAll,
+     "out of range"},
     {"still_s", nullptr, &Thresholds::still_s, 0.0, 60.0, false, kAll, "out of range"},
     {"pose_tolerance_deg", nullptr, &Thresholds::pose_tolerance_deg, 0.1, 60.0, false, kAll, "out of range"},
     {"pose_timeout_s", nullptr, &Thresholds::pose_timeout_s, 0.0, 86400.0, false, kAll, "out of range"},
@@ -232,6 +234,7 @@ json encode_options(const SessionOptions& o) {
       {"thresholds",
        {{"still_factor", o.thresholds.still_factor},
         {"still_threshold_mps2", o.thresholds.still_threshold_mps2},
+        {"still_threshold_max_mps2", o.thresholds.still_threshold_max_mps2},
         {"still_s", o.thresholds.still_s},
         {"pose_tolerance_deg", o.thresholds.pose_tolerance_deg},
         {"pose_timeout_s", o.thresholds.pose_timeout_s}}},

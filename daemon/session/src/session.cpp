@@ -105,6 +105,14 @@ void Session::configure_slot(Slot& slot) {
   cfg.floor_units = slot.units_per_g >= 1000.0 ? 1.0 : 2e-5 * slot.units_per_g;
   cfg.floor_units = std::min(cfg.floor_units, cfg.ceiling_units);
   if (!slot.detector) slot.detector = std::make_unique<signal::StillDetector>(cfg, slot.rate_hz);
+  if (!slot.noise) {
+    NoiseWatchConfig nw;
+    nw.window_blocks = std::max(5, static_cast<int>(std::lround(2.0 / options_.block_s)));
+    nw.k_sigma = options_.thresholds.still_factor;
+    nw.max_threshold_units = std::max(cfg.ceiling_units, options_.thresholds.still_threshold_max_mps2 /
+                                                             options_.solve.g_mps2 * slot.units_per_g);
+    slot.noise = std::make_unique<NoiseWatch>(nw);
+  }
   // The still time that qualifies a pose is part of its collection (no added latency).
   const double collect_s = std::max(options_.collect_s, options_.thresholds.still_s);
   slot.collect_samples =
@@ -343,7 +351,9 @@ void Session::emit_retry(const std::string& reason, const std::string& detail, i
     ev.pose_index = pose;
     ev.prompt = prompt_view(pose);
   }
-  Retry r{reason, detail, std::nullopt, std::nullopt};
+  Retry r;
+  r.reason = reason;
+  r.detail = detail;
   if (closest >= 0) r.closest_pose_index = closest;
   if (closest >= 0 && angle_deg > 0) r.angle_deg = angle_deg;
   ev.retry = std::move(r);

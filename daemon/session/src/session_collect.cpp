@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: MIT
 // The session FSM's collection: still blocks → pose classification → collections that
 // restart on motion, drift or lost samples → a pose done for the whole group; prompts and
-// progress for the operator; the not-still timeout (see session.hpp).
+// progress for the operator; the not-still timeout; the noise watch's findings (see session.hpp).
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -22,6 +24,7 @@ std::string picture_for(const Eigen::Vector3d& up) {
 void Session::on_block(Slot& slot, const signal::BlockVerdict& v) {
   slot.stillness = v.stillness;
   if (!v.still) {
+    on_refused_block(slot, v.stats);
     slot.last_still_mean.reset();
     slot.matched = -1;
     if (slot.collecting >= 0) {
@@ -32,6 +35,7 @@ void Session::on_block(Slot& slot, const signal::BlockVerdict& v) {
     progress(slot, v.stats.t_last_us);
     return;
   }
+  if (slot.noise) slot.noise->still();
   const Eigen::Vector3d mean = v.stats.mean();
   slot.last_still_mean = mean;
   if (slot.collecting >= 0) {
@@ -90,10 +94,52 @@ void Session::on_block(Slot& slot, const signal::BlockVerdict& v) {
   progress(slot, v.stats.t_last_us);
 }
 
+void Session::on_refused_block(Slot& slot, const signal::BlockStats& block) {
+  if (!slot.noise) return;
+  const auto f = slot.noise->refused(block);
+  if (!f) return;
+  static constexpr const char* kAxes[] = {"x", "y", "z"};
+  const double to_mps2 = options_.solve.g_mps2 / slot.units_per_g;
+  const double noise_mps2 = f->noise_units[f->axis] * to_mps2;
+  const double limit_mps2 = f->threshold_units * to_mps2;
+  const double was_mps2 = slot.detector->ceiling() * to_mps2;
+  if (f->kind == NoiseFinding::Kind::kAdapt) {
+    slot.detector->adapt_to_noise(f->noise_units, f->threshold_units);
+    SessionEvent ev = new_event(EventType::kLog);
+    ev.device = slot.spec.id;
+    ev.message = fmt::format(
+        "device {}: measured noise σ {:.3f} m/s² ({:.1f} mg) on the {} axis while resting; still threshold raised "
+        "from {:.3f} to {:.3f} m/s²",
+        slot.spec.id, noise_mps2, noise_mps2 / solver::kMgMps2, kAxes[f->axis], was_mps2, limit_mps2);
+    emit(std::move(ev));
+    return;
+  }
+  SessionEvent ev = new_event(EventType::kRetry);
+  const int pose = prompt_pose();
+  if (pose >= 0) {
+    ev.pose_index = pose;
+    ev.prompt = prompt_view(pose);
+  }
+  Retry r;
+  r.reason = "too_noisy";
+  r.detail = fmt::format(
+      "device {} is too noisy to tell still from moving: measured noise σ {:.3f} m/s² ({:.1f} mg) on the {} axis "
+      "while resting, {:.1f}× of it is above the still limit {:.3f} m/s²; mount the sensor firmly, stop "
+      "vibration nearby or lower its output rate/bandwidth, or raise thresholds.still_threshold_max_mps2",
+      slot.spec.id, noise_mps2, noise_mps2 / solver::kMgMps2, kAxes[f->axis], options_.thresholds.still_factor, limit_mps2);
+  r.noise_mps2 = noise_mps2;
+  r.threshold_mps2 = limit_mps2;
+  r.axis = kAxes[f->axis];
+  ev.retry = std::move(r);
+  ev.device = slot.spec.id;
+  emit(std::move(ev));
+}
+
 void Session::restart_collection(Slot& slot, const std::string& reason_code, const std::string& detail) {
   const int pose = slot.collecting;
   slot.collecting = -1;
   slot.acc = signal::BlockStats{};
+  last_prompted_ = prompt_pose();  // the screen goes back to the prompted pose
   emit_retry(reason_code, detail, pose, 0.0);
   if (std::none_of(slots_.begin(), slots_.end(), [](const Slot& s) { return s.collecting >= 0; }) &&
       state_ == SessionState::kCollecting) {
@@ -106,6 +152,15 @@ void Session::start_collection(Slot& slot, int pose, const signal::BlockStats& f
   slot.acc = first;
   slot.retry_sent = false;
   if (state_ == SessionState::kWaitingStill) set_state(SessionState::kCollecting);
+  if (pose != last_prompted_) {
+    // The fixture rests in another pending pose than the one on screen: show what is collected.
+    SessionEvent ev = new_event(EventType::kPrompt);
+    ev.pose_index = pose;
+    ev.prompt = prompt_view(pose);
+    ev.message = "already in a pending pose: collecting " + options_.plan[static_cast<std::size_t>(pose)].label;
+    last_prompted_ = pose;
+    emit(std::move(ev));
+  }
   if (slot.acc.n >= slot.collect_samples) finish_collection(slot);
 }
 
@@ -159,6 +214,12 @@ void Session::after_pose_change() {
 }
 
 int Session::prompt_pose() const {
+  for (const auto& slot : slots_) {
+    if (slot.phase == Phase::kCollect && slot.collecting >= 0 &&
+        status_[static_cast<std::size_t>(slot.collecting)] == PoseStatus::kPending) {
+      return slot.collecting;  // the pose being collected is the one on screen
+    }
+  }
   for (std::size_t i = 0; i < status_.size(); ++i) {
     if (status_[i] == PoseStatus::kPending) return static_cast<int>(i);
   }

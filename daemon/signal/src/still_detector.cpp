@@ -72,6 +72,11 @@ Eigen::Vector3d StillDetector::threshold() const {
   return (config_.k_sigma * noise_).cwiseMax(config_.floor_units).cwiseMin(config_.ceiling_units);
 }
 
+void StillDetector::adapt_to_noise(const Eigen::Vector3d& noise_units, double ceiling_units) {
+  config_.ceiling_units = std::max(config_.ceiling_units, ceiling_units);
+  noise_ = noise_.cwiseMax(noise_units);
+}
+
 std::optional<BlockVerdict> StillDetector::push(const drivers::Sample& s) {
   block_.add(s);
   if (block_.n < block_samples_) return std::nullopt;

@@ -37,6 +37,7 @@
 #include "calib/drivers/device.hpp"
 #include "calib/flash/commit_flow.hpp"
 #include "calib/runtime/executor.hpp"
+#include "calib/session/noise_watch.hpp"
 #include "calib/session/pose_classifier.hpp"
 #include "calib/session/session_events.hpp"
 #include "calib/session/session_types.hpp"
@@ -125,6 +126,7 @@ class Session : public std::enable_shared_from_this<Session> {
     SlotSpec spec;
     std::shared_ptr<drivers::Device> device;
     std::unique_ptr<signal::StillDetector> detector;
+    std::unique_ptr<NoiseWatch> noise;  // why the detector refuses a resting device
     double units_per_g = 0.0;
     double rate_hz = 100.0;
     int collect_samples = 200;
@@ -175,6 +177,9 @@ class Session : public std::enable_shared_from_this<Session> {
   SessionEvent new_event(EventType type) const;
   void emit(SessionEvent event);
   void emit_retry(const std::string& reason, const std::string& detail, int closest, double angle_deg);
+  // A block the detector refused: adapts the ceiling to a resting device's measured noise
+  // (a log event) or says it is too noisy (retry too_noisy).
+  void on_refused_block(Slot& slot, const signal::BlockStats& block);
   Prompt prompt_view(int pose) const;
   int prompt_pose() const;
 

@@ -50,10 +50,15 @@ struct Prompt {
 
 struct Retry {
   std::string
-      reason;  // moved_during_collection, samples_lost, off_plan, already_done, devices_disagree, not_still_timeout
+      reason;  // moved_during_collection, samples_lost, off_plan, already_done, devices_disagree, not_still_timeout,
+              // too_noisy
   std::string detail;
   std::optional<int> closest_pose_index;
   std::optional<double> angle_deg;
+  // too_noisy: measured noise σ on `axis` ("x", "y", "z") and the highest still limit, m/s²
+  std::optional<double> noise_mps2;
+  std::optional<double> threshold_mps2;
+  std::optional<std::string> axis;
 };
 
 struct SessionEvent {

@@ -69,6 +69,10 @@ class StillDetector {
   const Eigen::Vector3d& noise() const noexcept { return noise_; }
   bool noise_learned() const noexcept { return learned_blocks_ > 0; }
   Eigen::Vector3d threshold() const;
+  double ceiling() const noexcept { return config_.ceiling_units; }
+  // Accepts a noise measured while the device rested but was never judged still (its noise
+  // above the ceiling): the ceiling becomes `ceiling_units` and σ̂ at least `noise_units`.
+  void adapt_to_noise(const Eigen::Vector3d& noise_units, double ceiling_units);
 
  private:
   StillDetectorConfig config_;
