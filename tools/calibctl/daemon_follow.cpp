@@ -70,7 +70,12 @@ Result<void> RigDriver::query_position() {
 Result<void> RigDriver::on_event(const json& ev) {
   const std::string type = ev.value("type", "");
   if (type == "prompt") {
-    target_ = vec3(ev.value("prompt", json::object()).value("target_gravity", json()));
+    const json prompt = ev.value("prompt", json::object());
+    const json matched = prompt.value("matched_pose_index", json());
+    // The daemon already collects this pose where the fixture rests (finding 4 of issue 12):
+    // the fixture is there, so no move.
+    if (matched.is_number() && matched == prompt.value("pose_index", json())) return {};
+    target_ = vec3(prompt.value("target_gravity", json()));
     return move();
   }
   if (type == "retry" && have_target_) {

@@ -93,6 +93,9 @@ void EventPrinter::on_event(const json& ev) {
                    render_pose_picture(vec3_of(prompt.value("target_gravity", json())), prompt.value("label", "?"),
                                        index, prompt.value("pose_count", 0))
                        .c_str());
+      if (type == "prompt" && ev.value("message", json()).is_string()) {
+        std::fprintf(out_, "  %s\n", ev["message"].get<std::string>().c_str());  // e.g. already in a pending pose
+      }
       const json pending = prompt.value("pending", json::array());
       if (pending.size() > 1) {
         std::fprintf(out_, "  (any pending pose is accepted: %zu left)\n", pending.size());
