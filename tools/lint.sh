@@ -53,7 +53,10 @@ check_tidy() {
   log=$build/clang-tidy.log  # kept: the full findings, for cleaning the checks not yet clean
   start=$(date +%s)
   # run-clang-tidy's exit status also reflects plain warnings; the errors decide.
-  run-clang-tidy-16 -quiet -p "$build" -j "$(nproc)" "${units[@]/#/$PWD/}" >"$log" 2>&1 || true
+  # The compile database is g++'s: clang-16 needs C++23 spelled c++2b and the __cpp_concepts value
+  # libstdc++ 12's <expected> wants (cmake/CalibCommon.cmake); without them every unit fails to parse.
+  run-clang-tidy-16 -quiet -p "$build" -j "$(nproc)" -extra-arg=-std=c++2b -extra-arg=-D__cpp_concepts=202002L \
+    -extra-arg=-Wno-macro-redefined "${units[@]/#/$PWD/}" >"$log" 2>&1 || true
   errors=$(grep -E '^[^ ]+:[0-9]+:[0-9]+: error:' "$log" | sort -u || true)
   warnings=$(grep -E '^[^ ]+:[0-9]+:[0-9]+: warning:' "$log" | sort -u | wc -l)
   echo "lint: clang-tidy over ${#units[@]} translation units in $(($(date +%s) - start)) s:" \

@@ -94,8 +94,7 @@ std::optional<SessionMethods::StartRequest> SessionMethods::checked_start(const 
   session::SessionOptions& o = r.options;
   o.uid = call.peer.uid;
   if (o.write && !call.peer_is_admin) {
-    reply->error(idl_errors::kPermissionDenied,
-                 {{"method", call.method + " (write: true)"}, {"uid", call.peer.uid}});
+    reply->error(idl_errors::kPermissionDenied, {{"method", call.method + " (write: true)"}, {"uid", call.peer.uid}});
     return std::nullopt;
   }
   if (auto refused = check_plan(o)) {

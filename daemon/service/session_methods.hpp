@@ -1,9 +1,8 @@
 // SPDX-License-Identifier: MIT
-// io.calibd session methods: StartSession (and CheckSession, its checks alone), Subscribe, ConfirmPose, SkipPose, RedoPose, Abort,
-// GetResult, ListSessions, Export. Live sessions come from the registry; finished ones of
-// earlier runs from the store. Controlling a session (ConfirmPose, SkipPose, RedoPose, Abort)
-// needs its owner's uid or an admin; reading (Subscribe, GetResult, ListSessions, Export) is
-// open to every peer that may connect.
+// io.calibd session methods: StartSession (and CheckSession, its checks alone), Subscribe, ConfirmPose, SkipPose,
+// RedoPose, Abort, GetResult, ListSessions, Export. Live sessions come from the registry; finished ones of earlier runs
+// from the store. Controlling a session (ConfirmPose, SkipPose, RedoPose, Abort) needs its owner's uid or an admin;
+// reading (Subscribe, GetResult, ListSessions, Export) is open to every peer that may connect.
 #pragma once
 
 #include <memory>

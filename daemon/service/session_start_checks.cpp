@@ -2,8 +2,8 @@
 // StartSession's early refusals (see session_start_checks.hpp).
 #include "session_start_checks.hpp"
 
-#include "calib/solver/minimum_poses.hpp"
 #include "calib/service/idl_errors.hpp"
+#include "calib/solver/minimum_poses.hpp"
 
 namespace calib::service {
 
@@ -26,8 +26,9 @@ std::optional<StartRefusal> check_device(const session::SessionOptions& o, const
                         {{"id", id}, {"reason", "the device has no flash calibration, so write cannot be used"}}};
   }
   if (o.solve.temperature_terms && !caps.temperature) {
-    return StartRefusal{std::string(idl_errors::kUnsupported),
-                        {{"id", id}, {"reason", "the device reports no temperature, which model " + o.model_text + " needs"}}};
+    return StartRefusal{
+        std::string(idl_errors::kUnsupported),
+        {{"id", id}, {"reason", "the device reports no temperature, which model " + o.model_text + " needs"}}};
   }
   if (o.write && o.verify && !caps.calibrated_output) {
     warnings.push_back("device " + id + " has no calibrated output: its write will not be verified");

@@ -57,7 +57,8 @@ std::string describe_error(const std::string& fq_error, const nlohmann::json& p)
   }
   if (fq_error == "io.calibd.SolveFailed") return "solving " + s("device") + " failed: " + s("reason");
   if (fq_error == "io.calibd.Timeout") return "device " + s("id") + " did not answer in time (" + s("step") + ")";
-  if (fq_error == "io.calibd.MessageTooLarge") return "request too large for calibd (at most " + s("max_bytes") + " bytes)";
+  if (fq_error == "io.calibd.MessageTooLarge")
+    return "request too large for calibd (at most " + s("max_bytes") + " bytes)";
   if (fq_error == "io.calibd.ProtocolError") return "calibd refused the request: " + s("reason");
   if (fq_error == "io.calibd.InternalError") return "calibd internal error: " + s("message");
   // What the device runs after a failed write (null: no calibration); older daemons omit it.

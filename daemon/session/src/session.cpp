@@ -113,8 +113,8 @@ void Session::configure_slot(Slot& slot) {
     NoiseWatchConfig nw;
     nw.window_blocks = std::max(5, static_cast<int>(std::lround(2.0 / options_.block_s)));
     nw.k_sigma = options_.thresholds.still_factor;
-    nw.max_threshold_units = std::max(cfg.ceiling_units, options_.thresholds.still_threshold_max_mps2 /
-                                                             options_.solve.g_mps2 * slot.units_per_g);
+    nw.max_threshold_units = std::max(
+        cfg.ceiling_units, options_.thresholds.still_threshold_max_mps2 / options_.solve.g_mps2 * slot.units_per_g);
     slot.noise = std::make_unique<NoiseWatch>(nw);
   }
   // The still time that qualifies a pose is part of its collection (no added latency).

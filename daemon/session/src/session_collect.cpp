@@ -126,7 +126,8 @@ void Session::on_refused_block(Slot& slot, const signal::BlockStats& block) {
       "device {} is too noisy to tell still from moving: measured noise σ {:.3f} m/s² ({:.1f} mg) on the {} axis "
       "while resting, {:.1f}× of it is above the still limit {:.3f} m/s²; mount the sensor firmly, stop "
       "vibration nearby or lower its output rate/bandwidth, or raise thresholds.still_threshold_max_mps2",
-      slot.spec.id, noise_mps2, noise_mps2 / solver::kMgMps2, kAxes[f->axis], options_.thresholds.still_factor, limit_mps2);
+      slot.spec.id, noise_mps2, noise_mps2 / solver::kMgMps2, kAxes[f->axis], options_.thresholds.still_factor,
+      limit_mps2);
   r.noise_mps2 = noise_mps2;
   r.threshold_mps2 = limit_mps2;
   r.axis = kAxes[f->axis];

@@ -56,7 +56,8 @@ std::vector<std::string> query(const std::string& db_path, const std::string& sq
 
 json start_session(const TempDir& dir, const std::vector<std::string>& serials, json extra) {
   Varlink ctl(dir / "calibd.sock");
-  json params = {{"devices", serials}, {"plan", "12"}, {"model", "m9"}, {"collect_s", 0.5}};
+  // Detached: this connection closes on return, and the test drives the session from others.
+  json params = {{"devices", serials}, {"plan", "12"}, {"model", "m9"}, {"collect_s", 0.5}, {"detach", true}};
   params.update(extra);
   return ctl.call("io.calibd.StartSession", params);
 }

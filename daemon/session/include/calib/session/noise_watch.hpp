@@ -21,10 +21,10 @@
 namespace calib::session {
 
 struct NoiseWatchConfig {
-  int window_blocks = 20;              // refused blocks looked at (2 s of 0.1 s blocks)
-  double k_sigma = 3.0;                // the ceiling proposed is k·σ
-  double steady_k = 4.0;               // at rest: block means within steady_k·σ per axis
-  double max_threshold_units = 0.0;    // never propose a ceiling above this
+  int window_blocks = 20;            // refused blocks looked at (2 s of 0.1 s blocks)
+  double k_sigma = 3.0;              // the ceiling proposed is k·σ
+  double steady_k = 4.0;             // at rest: block means within steady_k·σ per axis
+  double max_threshold_units = 0.0;  // never propose a ceiling above this
 };
 
 struct NoiseFinding {
@@ -32,7 +32,7 @@ struct NoiseFinding {
   Kind kind = Kind::kAdapt;
   Eigen::Vector3d noise_units = Eigen::Vector3d::Zero();  // measured σ per axis
   int axis = 0;                                           // the noisiest axis (0 x, 1 y, 2 z)
-  double threshold_units = 0.0;  // kAdapt: the new ceiling; kTooNoisy: max_threshold_units
+  double threshold_units = 0.0;                           // kAdapt: the new ceiling; kTooNoisy: max_threshold_units
 };
 
 class NoiseWatch {

@@ -49,9 +49,8 @@ struct Prompt {
 };
 
 struct Retry {
-  std::string
-      reason;  // moved_during_collection, samples_lost, off_plan, already_done, devices_disagree, not_still_timeout,
-              // too_noisy
+  std::string reason;  // moved_during_collection, samples_lost, off_plan, already_done, devices_disagree,
+                       // not_still_timeout, too_noisy
   std::string detail;
   std::optional<int> closest_pose_index;
   std::optional<double> angle_deg;

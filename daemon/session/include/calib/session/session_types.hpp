@@ -38,7 +38,7 @@ struct Thresholds {
   // how far the ceiling may rise for a resting device whose measured noise is above it
   // (still_factor · σ ≤ this, m/s²); above it the device is too_noisy
   double still_threshold_max_mps2 = 0.4;
-  double still_s = 0.5;                // a pose is accepted after this much still time
+  double still_s = 0.5;  // a pose is accepted after this much still time
   double pose_tolerance_deg = 15.0;
   double pose_timeout_s = 0.0;  // 0: no not_still_timeout retries
 };
