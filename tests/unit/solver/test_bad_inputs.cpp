@@ -147,7 +147,10 @@ TEST(BadInputs, BadlySpreadPosesAreRefusedOrRejected) {
     if (r.has_value()) {
       EXPECT_FALSE(r->accepted) << method_name(m);
     } else {
-      EXPECT_EQ(r.error().code, ErrorCode::kInsufficientData) << r.error().message;
+      // Refused: by the spread check, or (the rounding of the build decides, seen with clang-16
+      // -O1) by the closed-form start, whose ellipsoid is not positive definite on these poses.
+      EXPECT_TRUE(r.error().code == ErrorCode::kInsufficientData || r.error().code == ErrorCode::kNumerical)
+          << r.error().message;
     }
   }
 }
