@@ -6,6 +6,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string_view>
+
+#include "calib/utf8.hpp"
 
 namespace calib::calibctl {
 namespace {
@@ -27,39 +30,6 @@ std::string pad_center(const std::string& text, int width) {
   return std::string(static_cast<std::size_t>(left), ' ') + text + std::string(static_cast<std::size_t>(right), ' ');
 }
 
-// Length of the valid UTF-8 sequence at s[i] (0 when invalid) and its code point.
-std::size_t utf8_at(std::string_view s, std::size_t i, char32_t& cp) {
-  const auto b0 = static_cast<unsigned char>(s[i]);
-  std::size_t n = 1;
-  char32_t min = 0;
-  if (b0 < 0x80) {
-    cp = b0;
-    return 1;
-  }
-  if ((b0 & 0xE0) == 0xC0) {
-    n = 2, cp = b0 & 0x1F, min = 0x80;
-  } else if ((b0 & 0xF0) == 0xE0) {
-    n = 3, cp = b0 & 0x0F, min = 0x800;
-  } else if ((b0 & 0xF8) == 0xF0) {
-    n = 4, cp = b0 & 0x07, min = 0x10000;
-  } else {
-    return 0;
-  }
-  if (i + n > s.size()) return 0;
-  for (std::size_t k = 1; k < n; ++k) {
-    const auto b = static_cast<unsigned char>(s[i + k]);
-    if ((b & 0xC0) != 0x80) return 0;
-    cp = (cp << 6) | (b & 0x3F);
-  }
-  if (cp < min || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return 0;
-  return n;
-}
-
-bool terminal_inert(char32_t cp) {
-  return !(cp < 0x20 || cp == 0x7F || (cp >= 0x80 && cp <= 0x9F) || cp == 0x2028 || cp == 0x2029 ||
-           (cp >= 0x202A && cp <= 0x202E) || (cp >= 0x2066 && cp <= 0x2069));
-}
-
 double json_num(const nlohmann::json& j, double fallback = std::nan("")) {
   return j.is_number() ? j.get<double>() : fallback;
 }
@@ -71,13 +41,13 @@ std::string terminal_safe(std::string_view text) {
   out.reserve(text.size());
   for (std::size_t i = 0; i < text.size();) {
     char32_t cp = 0;
-    const std::size_t n = utf8_at(text, i, cp);
+    const std::size_t n = utf8::sequence_at(text, i, cp);
     if (n == 0) {
       out += fmt::format("\\x{:02X}", static_cast<unsigned char>(text[i]));
       ++i;
       continue;
     }
-    if (terminal_inert(cp)) {
+    if (utf8::terminal_inert(cp)) {
       out.append(text.substr(i, n));
     } else if (cp < 0x80) {
       out += fmt::format("\\x{:02X}", static_cast<unsigned>(cp));
