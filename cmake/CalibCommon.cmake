@@ -37,10 +37,7 @@ function(calib_add_gtest name)
   add_executable(${name} ${ARG_SOURCES})
   calib_target_defaults(${name})
   set_property(GLOBAL APPEND PROPERTY CALIB_TEST_TARGETS_${ARG_LABEL} ${name})
-  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
-  target_compile_definitions(${name} PRIVATE
-    CALIB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    CALIB_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} calib_test_paths GTest::gtest GTest::gmock GTest::gtest_main)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 300)
   endif()

@@ -9,11 +9,12 @@
 #include <mutex>
 
 #include "test_server.hpp"
+#include "test_paths.hpp"
 
 namespace calib::contract {
 namespace {
 
-const std::string kCalibctl = std::string(CALIB_BINARY_DIR) + "/tools/calibctl";
+const std::string kCalibctl = calib::test::binary_dir() + "/tools/calibctl";
 
 struct RunResult {
   int exit_code = -1;

@@ -9,14 +9,15 @@
 #include "idl_checker.hpp"
 #include "process.hpp"
 #include "test_server.hpp"
+#include "test_paths.hpp"
 
 namespace calib::contract {
 namespace {
 
-const std::string kBin = CALIB_BINARY_DIR;
+const std::string kBin = calib::test::binary_dir();
 
 IdlInterface interface_idl() {
-  return IdlParser(file_text(std::string(CALIB_SOURCE_DIR) + "/proto/control/io.calibd.varlink")).parse();
+  return IdlParser(file_text(calib::test::source_dir() + "/proto/control/io.calibd.varlink")).parse();
 }
 
 class RealCalibd : public ::testing::Test {
@@ -91,7 +92,7 @@ TEST_F(RealCalibd, IntrospectionServesTheInterfaceFile) {
   auto r = client_->call("org.varlink.service.GetInterfaceDescription", {{"interface", "io.calibd"}}, 5000);
   ASSERT_TRUE(r);
   EXPECT_EQ(r->parameters.value("description", ""),
-            file_text(std::string(CALIB_SOURCE_DIR) + "/proto/control/io.calibd.varlink"));
+            file_text(calib::test::source_dir() + "/proto/control/io.calibd.varlink"));
   auto info = client_->call("org.varlink.service.GetInfo", json::object(), 5000);
   ASSERT_TRUE(info);
   EXPECT_TRUE(info->error.empty());

@@ -10,11 +10,12 @@
 #include "idl_checker.hpp"
 #include "process.hpp"
 #include "test_server.hpp"
+#include "test_paths.hpp"
 
 namespace calib::contract {
 namespace {
 
-const std::string kBin = CALIB_BINARY_DIR;
+const std::string kBin = calib::test::binary_dir();
 
 bool has_raw_controls(const std::string& s) {
   for (unsigned char c : s) {
@@ -86,7 +87,7 @@ class MockAndCalibd : public ::testing::Test {
   }
   std::string log() const { return file_text((dir_ / "calibd.log").string()); }
 
-  IdlInterface idl_ = IdlParser(file_text(std::string(CALIB_SOURCE_DIR) + "/proto/control/io.calibd.varlink")).parse();
+  IdlInterface idl_ = IdlParser(file_text(calib::test::source_dir() + "/proto/control/io.calibd.varlink")).parse();
   std::filesystem::path dir_;
   std::string socket_;
   std::unique_ptr<Process> mock_;

@@ -7,6 +7,7 @@
 
 #include "idl_checker.hpp"
 #include "test_server.hpp"
+#include "test_paths.hpp"
 
 namespace calib::contract {
 namespace {
@@ -18,7 +19,7 @@ std::string read_file(const std::string& path) {
   return ss.str();
 }
 
-const std::string kIdlPath = std::string(CALIB_SOURCE_DIR) + "/proto/control/io.calibd.varlink";
+const std::string kIdlPath = calib::test::source_dir() + "/proto/control/io.calibd.varlink";
 
 IdlInterface parsed() {
   return IdlParser(read_file(kIdlPath)).parse();

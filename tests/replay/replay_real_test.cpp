@@ -21,11 +21,12 @@
 #include "calib/solver/result_json.hpp"
 #include "calib/solver/solve.hpp"
 #include "calib/solver_io/csv_recording.hpp"
+#include "test_paths.hpp"
 
 namespace calib::solver {
 namespace {
 
-const std::string kFixtures = std::string(CALIB_SOURCE_DIR) + "/tests/fixtures/real/";
+const std::string kFixtures = calib::test::source_dir() + "/tests/fixtures/real/";
 
 std::vector<PoseWindow> detect(const std::string& file) {
   auto rec = solver_io::read_csv_recording(kFixtures + file);
@@ -163,7 +164,7 @@ struct RunResult {
 };
 
 RunResult run_calibctl(const std::string& args) {
-  const std::string cmd = std::string(CALIB_BINARY_DIR) + "/tools/calibctl " + args + " 2>/dev/null";
+  const std::string cmd = calib::test::binary_dir() + "/tools/calibctl " + args + " 2>/dev/null";
   RunResult r;
   FILE* pipe = popen(cmd.c_str(), "r");
   if (pipe == nullptr) return r;

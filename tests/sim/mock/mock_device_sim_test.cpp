@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "mock_harness.hpp"
+#include "test_paths.hpp"
 
 namespace calib::mock::test {
 namespace {
@@ -509,7 +510,7 @@ TEST(MockDeviceSim, FaultFlagsHitOnlyTheFaultDevice) {
 }
 
 TEST(MockDeviceSim, CommittedFixtureReplaysTheRecordedDevice) {
-  const std::filesystem::path fixtures = std::filesystem::path(CALIB_SOURCE_DIR) / "tests/fixtures/mock";
+  const std::filesystem::path fixtures = std::filesystem::path(calib::test::source_dir()) / "tests/fixtures/mock";
   const auto truth = read_json(fixtures / "session_seed7.truth.json");
   TempDir dir;
   MockProcess replay({"--replay", (fixtures / "session_seed7.log").string(), "--pty", dir / "replay0"});

@@ -15,11 +15,12 @@
 #include "calib/session/session_events.hpp"
 #include "calib/session/session_types.hpp"
 #include "varlink_server.hpp"
+#include "test_paths.hpp"
 
 namespace {
 
 std::string idl_text() {
-  std::ifstream in(std::string(CALIB_SOURCE_DIR) + "/proto/control/io.calibd.varlink");
+  std::ifstream in(calib::test::source_dir() + "/proto/control/io.calibd.varlink");
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();

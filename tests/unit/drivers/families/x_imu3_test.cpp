@@ -16,6 +16,7 @@
 #include "x_imu3/data_messages.hpp"
 #include "x_imu3/framing.hpp"
 #include "x_imu3/probe.hpp"
+#include "test_paths.hpp"
 
 namespace calib::drivers::ximu3 {
 namespace {
@@ -37,7 +38,7 @@ std::vector<std::vector<std::uint8_t>> split(std::span<const std::uint8_t> strea
 }
 
 std::string fixture(const std::string& name) {
-  return std::string(CALIB_SOURCE_DIR) + "/tests/fixtures/x-imu3/logged-673B204B-udp/" + name;
+  return calib::test::source_dir() + "/tests/fixtures/x-imu3/logged-673B204B-udp/" + name;
 }
 
 // The real recording's Inertial.csv rows.
