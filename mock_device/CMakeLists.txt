@@ -7,7 +7,7 @@ target_include_directories(calib_mock_flash PUBLIC src)
 target_link_libraries(calib_mock_flash PUBLIC calib_firmware calib_proto)
 calib_target_defaults(calib_mock_flash)
 
-# calib_mock: every module of the simulated device except main (unit-tested directly).
+# calib_mock: every module of the simulated calibd-wire device except the application (unit-tested directly).
 add_library(calib_mock STATIC
   src/truth_model.cpp
   src/noise.cpp
@@ -21,8 +21,7 @@ add_library(calib_mock STATIC
   src/sim_device.cpp
   src/replay_device.cpp
   src/stats_writer.cpp
-  src/options.cpp
-  src/mock_app.cpp)
+  src/options.cpp)
 target_include_directories(calib_mock PUBLIC src)
 target_link_libraries(calib_mock PUBLIC calib_mock_flash calib_proto calib_firmware
   Eigen3::Eigen nlohmann_json::nlohmann_json CLI11::CLI11)
@@ -41,6 +40,7 @@ target_include_directories(calib_mock_families PUBLIC src)
 target_link_libraries(calib_mock_families PUBLIC calib_mock)
 calib_target_defaults(calib_mock_families)
 
-add_executable(mock_device src/main.cpp)
+# The application (mock_app.cpp: one calibd-wire rig or a family simulator) sits above both libraries.
+add_executable(mock_device src/main.cpp src/mock_app.cpp)
 target_link_libraries(mock_device PRIVATE calib_mock calib_mock_families)
 calib_target_defaults(mock_device)

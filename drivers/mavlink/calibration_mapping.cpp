@@ -5,13 +5,10 @@
 #include <cmath>
 #include <string>
 
+#include "calib/drivers/units.hpp"
 #include "mavlink/mavlink_device.hpp"
 
 namespace calib::drivers::mavlink {
-
-namespace {
-constexpr double kStandardGravityMps2 = 9.80665;
-}
 
 Calibration calibration_from_board(const BoardAccelCal& cal, double counts_per_g) {
   const double unit = kStandardGravityMps2 / counts_per_g;

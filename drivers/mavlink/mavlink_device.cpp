@@ -25,6 +25,7 @@
 #include <optional>
 
 #include "calib/drivers/streaming_device.hpp"
+#include "calib/drivers/units.hpp"
 #include "mavlink/frame.hpp"
 #include "mavlink/messages.hpp"
 
@@ -33,7 +34,6 @@ namespace {
 
 constexpr std::uint8_t kOurSysId = 255;  // a ground station's id
 constexpr std::uint8_t kOurCompId = 190;
-constexpr double kStandardGravityMps2 = 9.80665;
 
 class MavlinkDevice final : public StreamingDevice {
  public:

@@ -5,13 +5,10 @@
 // registers).
 #include <cstdio>
 
+#include "calib/drivers/units.hpp"
 #include "witmotion/witmotion_device.hpp"
 
 namespace calib::drivers::witmotion {
-
-namespace {
-constexpr double kStandardGravityMps2 = 9.80665;
-}
 
 CalibrationState calibration_from_offsets(const std::array<std::int16_t, 3>& offsets, double offset_lsb_counts,
                                           double counts_per_g) {

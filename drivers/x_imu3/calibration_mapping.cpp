@@ -3,13 +3,10 @@
 // accelerometer_sensitivity s, accelerometer_offset b in g) as the family-neutral
 // Calibration, and what of a wanted calibration the device can hold (K and b; the quadratic
 // and temperature terms stay host-side).
+#include "calib/drivers/units.hpp"
 #include "x_imu3/ximu3_device.hpp"
 
 namespace calib::drivers::ximu3 {
-
-namespace {
-constexpr double kStandardGravityMps2 = 9.80665;
-}
 
 Calibration calibration_from_settings(const AccelCalibration& cal, double counts_per_g) {
   Calibration c;

@@ -16,6 +16,8 @@
 #pragma once
 
 #include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -32,6 +34,11 @@
 #include "truth_model.hpp"
 
 namespace calib::mock::families {
+
+// The nearest int16, saturated: what a device's 16-bit registers and message fields hold.
+inline std::int16_t saturate_i16(double v) {
+  return static_cast<std::int16_t>(std::clamp(std::round(v), -32768.0, 32767.0));
+}
 
 struct FamilyConfig {
   std::uint64_t seed = 1;

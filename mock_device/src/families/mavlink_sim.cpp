@@ -19,11 +19,6 @@ constexpr std::int64_t kAutosaveDelayNs = 300'000'000;
 constexpr std::int64_t kAutosaveSpacingNs = 2'000'000'000;
 constexpr char kAxes[3] = {'X', 'Y', 'Z'};
 
-std::int16_t sat16(double v) {
-  const double r = std::round(v);
-  return static_cast<std::int16_t>(std::clamp(r, -32768.0, 32767.0));
-}
-
 }  // namespace
 
 MavlinkSim::MavlinkSim(Autopilot autopilot, const FamilyConfig& config, std::unique_ptr<PtyEndpoint> pty,
@@ -295,8 +290,8 @@ void MavlinkSim::emit_imu(Stream& s, std::int64_t t_ns) {
     } else {
       m.u32(static_cast<std::uint32_t>(t_us / 1000));
     }
-    for (double x : a) m.i16(sat16(x * 1000.0 / kStandardGravity));
-    for (double x : w) m.i16(sat16(x * 1000.0));
+    for (double x : a) m.i16(saturate_i16(x * 1000.0 / kStandardGravity));
+    for (double x : w) m.i16(saturate_i16(x * 1000.0));
     for (int i = 0; i < 3; ++i) m.i16(0);
     if (s.msgid == 27) m.u8(static_cast<std::uint8_t>(s.imu));
     m.i16(2500);

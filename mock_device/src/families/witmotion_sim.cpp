@@ -13,10 +13,6 @@ namespace {
 constexpr std::int64_t kUnlockNs = 10'000'000'000;
 constexpr std::uint16_t kVersion = 0x5B24;
 
-std::int16_t sat16(double v) {
-  return static_cast<std::int16_t>(std::clamp(std::round(v), -32768.0, 32767.0));
-}
-
 double rate_of(std::uint16_t code) {
   switch (code) {
     case 1:
@@ -63,7 +59,8 @@ WitMotionSim::WitMotionSim(const FamilyConfig& config, double offset_lsb_counts,
   std::uniform_real_distribution<double> u(-20.0, 20.0);
   const Eigen::Vector3d b = imu_.truth().bias;
   for (int i = 0; i < 3; ++i) {
-    factory_[static_cast<std::size_t>(0x05 + i)] = static_cast<std::uint16_t>(sat16(b[i] / offset_lsb_counts + u(rng)));
+    factory_[static_cast<std::size_t>(0x05 + i)] =
+        static_cast<std::uint16_t>(saturate_i16(b[i] / offset_lsb_counts + u(rng)));
   }
   load_registers();
 }
@@ -178,12 +175,12 @@ void WitMotionSim::emit(std::int64_t t_ns) {
   std::array<std::int16_t, 3> a{};
   for (std::size_t i = 0; i < 3; ++i) {
     const double off = static_cast<std::int16_t>(regs_[0x05 + i]) * offset_lsb_counts_;
-    a[i] = sat16(r.accel[i] - off);
+    a[i] = saturate_i16(r.accel[i] - off);
   }
   if (rsw & 0x02) packet(0x51, {a[0], a[1], a[2], 2526}, false);
   if (rsw & 0x04) {
     std::array<std::int16_t, 4> g{};
-    for (std::size_t i = 0; i < 3; ++i) g[i] = sat16(r.gyro[i] / 16.4 / 2000.0 * 32768.0);
+    for (std::size_t i = 0; i < 3; ++i) g[i] = saturate_i16(r.gyro[i] / 16.4 / 2000.0 * 32768.0);
     g[3] = 2526;
     packet(0x52, g, false);
   }
@@ -191,7 +188,8 @@ void WitMotionSim::emit(std::int64_t t_ns) {
     const double roll = std::atan2(a[1], a[2]) * 180.0 / std::numbers::pi;
     const double pitch = std::atan2(-a[0], std::hypot(a[1], a[2])) * 180.0 / std::numbers::pi;
     packet(0x53,
-           {sat16(roll / 180.0 * 32768.0), sat16(pitch / 180.0 * 32768.0), 0, static_cast<std::int16_t>(kVersion)},
+           {saturate_i16(roll / 180.0 * 32768.0), saturate_i16(pitch / 180.0 * 32768.0), 0,
+            static_cast<std::int16_t>(kVersion)},
            false);
   }
   ++groups_sent_;

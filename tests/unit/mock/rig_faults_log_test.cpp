@@ -14,22 +14,21 @@
 #include "rig.hpp"
 #include "rig_server.hpp"
 #include "traffic_log.hpp"
+#include "truth_model.hpp"
 
 namespace calib::mock {
 namespace {
 
-constexpr double kG = 9.80665;
-
 TEST(Rig, StillPoseReadsGravityReactionInTheSensorFrame) {
-  Rig rig(1, kG);
-  EXPECT_LT((rig.kinematics(0.0).specific_force_mps2 - Eigen::Vector3d(0, 0, kG)).norm(), 1e-12);
+  Rig rig(1, kStandardGravity);
+  EXPECT_LT((rig.kinematics(0.0).specific_force_mps2 - Eigen::Vector3d(0, 0, kStandardGravity)).norm(), 1e-12);
   for (const char* pose : {"+x", "-x", "+y", "-y", "+z", "-z"}) {
     const Eigen::Vector3d g = pose_gravity(pose).value();
     ASSERT_TRUE(rig.move(10.0, g, 0.5, 0.0));
     EXPECT_FALSE(rig.status(10.2).settled);
     EXPECT_TRUE(rig.status(10.2).moving);
     EXPECT_TRUE(rig.status(10.5).settled);
-    EXPECT_LT((rig.kinematics(10.6).specific_force_mps2 - g * kG).norm(), 1e-9) << pose;
+    EXPECT_LT((rig.kinematics(10.6).specific_force_mps2 - g * kStandardGravity).norm(), 1e-9) << pose;
     EXPECT_LT(rig.kinematics(10.6).omega_dps.norm(), 1e-9);
   }
   EXPECT_FALSE(pose_gravity("up"));
@@ -38,13 +37,13 @@ TEST(Rig, StillPoseReadsGravityReactionInTheSensorFrame) {
 }
 
 TEST(Rig, AMoveCarriesMotionAccelerationAndRotation) {
-  Rig rig(2, kG);
+  Rig rig(2, kStandardGravity);
   ASSERT_TRUE(rig.move(1.0, Eigen::Vector3d(1, 0, 0), 1.0, 0.0));
   double max_dev = 0.0;
   double max_rate = 0.0;
   for (double t = 1.0; t < 2.0; t += 0.01) {
     const RigKinematics k = rig.kinematics(t);
-    max_dev = std::max(max_dev, std::abs(k.specific_force_mps2.norm() - kG));
+    max_dev = std::max(max_dev, std::abs(k.specific_force_mps2.norm() - kStandardGravity));
     max_rate = std::max(max_rate, k.omega_dps.norm());
   }
   EXPECT_GT(max_dev, 0.05);
@@ -53,7 +52,7 @@ TEST(Rig, AMoveCarriesMotionAccelerationAndRotation) {
 }
 
 TEST(Rig, PlacementTiltErrorHasExactlyTheSetSize) {
-  Rig rig(3, kG);
+  Rig rig(3, kStandardGravity);
   rig.set_tilt_error_deg(0.5);
   for (int i = 0; i < 6; ++i) {
     const Eigen::Vector3d g = i % 2 ? Eigen::Vector3d(0, 0, 1) : Eigen::Vector3d(0, -1, 0);
@@ -62,24 +61,24 @@ TEST(Rig, PlacementTiltErrorHasExactlyTheSetSize) {
     EXPECT_LT((st.gravity - g).norm(), 1e-12) << "status reports the commanded pose";
     const double angle = std::acos(std::clamp(st.actual_gravity.dot(g), -1.0, 1.0)) * 180.0 / std::numbers::pi;
     EXPECT_NEAR(angle, 0.5, 1e-6);
-    EXPECT_LT((rig.kinematics(i + 0.1).specific_force_mps2 / kG - st.actual_gravity).norm(), 1e-9);
+    EXPECT_LT((rig.kinematics(i + 0.1).specific_force_mps2 / kStandardGravity - st.actual_gravity).norm(), 1e-9);
   }
 }
 
 TEST(Rig, TremorHasTheRequestedRms) {
-  Rig rig(4, kG);
+  Rig rig(4, kStandardGravity);
   rig.set_tremor_mps2(0.2);
   double sq = 0.0;
   int n = 0;
   for (double t = 0.0; t < 60.0; t += 0.003, ++n) {
-    const Eigen::Vector3d d = rig.kinematics(t).specific_force_mps2 - Eigen::Vector3d(0, 0, kG);
+    const Eigen::Vector3d d = rig.kinematics(t).specific_force_mps2 - Eigen::Vector3d(0, 0, kStandardGravity);
     sq += d.squaredNorm() / 3.0;
   }
   EXPECT_NEAR(std::sqrt(sq / n), 0.2, 0.03);
 }
 
 TEST(RigRequests, HandlesEveryCommandAndRejectsGarbage) {
-  Rig rig(5, kG);
+  Rig rig(5, kStandardGravity);
   auto st = handle_rig_request(rig, 0.0, R"({"cmd":"status"})");
   EXPECT_TRUE(st["ok"].get<bool>());
   EXPECT_TRUE(st["settled"].get<bool>());

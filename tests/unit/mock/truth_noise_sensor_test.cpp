@@ -14,8 +14,6 @@
 namespace calib::mock {
 namespace {
 
-constexpr double kG = 9.80665;
-
 Eigen::Vector3d forward(const TruthParams& t, const Eigen::Vector3d& u, double temp_c) {
   const double dt = temp_c - t.ref_temp_c;
   Eigen::Vector3d ut = u - t.bias - (t.bias_tc ? Eigen::Vector3d(*t.bias_tc * dt) : Eigen::Vector3d::Zero());
@@ -30,7 +28,7 @@ TEST(TruthModel, SeededTruthStaysWithinTheIssueBounds) {
     const TruthParams t = generate_truth(seed, o, "S");
     for (int i = 0; i < 3; ++i) {
       // K = T·S with unit-diagonal T: the diagonal is the per-axis scale.
-      const double nominal = kG / 2048.0;
+      const double nominal = kStandardGravity / 2048.0;
       const double scale_error = nominal / t.matrix(i, i) - 1.0;
       EXPECT_LE(std::abs(scale_error), 0.05 + 1e-12);
       EXPECT_LE(std::abs(t.bias[i]), 0.080 * 2048.0);
@@ -67,7 +65,7 @@ TEST(TruthModel, ExpectedCountsInvertTheCanonicalModel) {
   o.temperature = true;
   o.housing_rotation_deg = 5.0;
   const TruthParams t = generate_truth(42, o, "X");
-  for (const Eigen::Vector3d& a : {Eigen::Vector3d(0, 0, kG), Eigen::Vector3d(-kG, 0, 0),
+  for (const Eigen::Vector3d& a : {Eigen::Vector3d(0, 0, kStandardGravity), Eigen::Vector3d(-kStandardGravity, 0, 0),
                                    Eigen::Vector3d(3.0, -4.0, 7.5), Eigen::Vector3d(50, -60, 100)}) {
     for (double temp : {25.0, -10.0, 60.0}) {
       const Eigen::Vector3d u = expected_counts(t, a, temp);
@@ -114,7 +112,7 @@ TEST(Noise, SampleStdOfTheSensorMatchesTheDensity) {
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     Eigen::Vector3d sq = Eigen::Vector3d::Zero();
     for (int i = 0; i < n; ++i) {
-      const RawReading r = sensor.read(Eigen::Vector3d(0, 0, kG), Eigen::Vector3d::Zero(), 25.0);
+      const RawReading r = sensor.read(Eigen::Vector3d(0, 0, kStandardGravity), Eigen::Vector3d::Zero(), 25.0);
       const Eigen::Vector3d v(r.accel[0], r.accel[1], r.accel[2]);
       sum += v;
       sq += v.cwiseProduct(v);
@@ -126,7 +124,7 @@ TEST(Noise, SampleStdOfTheSensorMatchesTheDensity) {
       const double std = std::sqrt(sq[i] / n - mean[i] * mean[i]);
       EXPECT_NEAR(std / expected, 1.0, 0.03) << "rate " << rate << " axis " << i;
     }
-    const Eigen::Vector3d u = expected_counts(t, Eigen::Vector3d(0, 0, kG), 25.0);
+    const Eigen::Vector3d u = expected_counts(t, Eigen::Vector3d(0, 0, kStandardGravity), 25.0);
     EXPECT_LT((mean - u).norm(), 5.0 * expected / std::sqrt(n) * 3.0);
   }
 }
@@ -142,9 +140,9 @@ TEST(Sensor, QuantisesToNearestAndSaturatesAtTheRange) {
 
   TruthParams t = generate_truth(1, TruthOptions{}, "Q");
   Sensor sensor(t, SensorConfig{}, 1);
-  const RawReading r = sensor.read(Eigen::Vector3d(0, 0, 40 * kG), Eigen::Vector3d::Zero(), 25.0);
+  const RawReading r = sensor.read(Eigen::Vector3d(0, 0, 40 * kStandardGravity), Eigen::Vector3d::Zero(), 25.0);
   EXPECT_EQ(r.accel[2], 32767);
-  const RawReading s = sensor.read(Eigen::Vector3d(-40 * kG, 0, 0), Eigen::Vector3d::Zero(), 25.0);
+  const RawReading s = sensor.read(Eigen::Vector3d(-40 * kStandardGravity, 0, 0), Eigen::Vector3d::Zero(), 25.0);
   EXPECT_EQ(s.accel[0], -32768);
   // Noise-free reading equals the rounded forward model.
   const Eigen::Vector3d a(1.0, -2.0, 9.0);
@@ -161,7 +159,7 @@ TEST(Sensor, SameSeedGivesAnIdenticalSampleStream) {
   Sensor c(t, SensorConfig{}, 1235);
   int differ = 0;
   for (int i = 0; i < 1000; ++i) {
-    const Eigen::Vector3d f(0.1 * i, 0, kG);
+    const Eigen::Vector3d f(0.1 * i, 0, kStandardGravity);
     const RawReading ra = a.read(f, Eigen::Vector3d::Zero(), 25.0);
     const RawReading rb = b.read(f, Eigen::Vector3d::Zero(), 25.0);
     const RawReading rc = c.read(f, Eigen::Vector3d::Zero(), 25.0);

@@ -6,6 +6,7 @@
 
 #include <cmath>
 
+#include "calib/solver/gravity.hpp"
 #include "calib/solver/solve.hpp"
 #include "calib/solver/static_detector.hpp"
 #include "calib/solver_sim/simulate.hpp"
@@ -13,8 +14,6 @@
 
 namespace calib::solver {
 namespace {
-
-constexpr double kG = 9.80665;
 
 // Full offline path: recording → static intervals → solve. Returns the error or the result.
 Result<CalibrationResult> solve_recording(const Recording& rec, const SolveOptions& opt,
@@ -24,9 +23,9 @@ Result<CalibrationResult> solve_recording(const Recording& rec, const SolveOptio
   return solve(*poses, opt);
 }
 
-solver_sim::Truth truth() {
+solver_sim::Truth random_device_truth() {
   std::mt19937_64 rng(1);
-  return solver_sim::random_truth(rng, {}, kG);
+  return solver_sim::random_truth(rng, {}, kStandardGravityMps2);
 }
 
 TEST(BadInputs, EmptyRecordingIsAnError) {
@@ -38,7 +37,8 @@ TEST(BadInputs, EmptyRecordingIsAnError) {
 }
 
 TEST(BadInputs, OnePoseIsAnError) {
-  const auto rec = solver_test::make_recording(truth(), {Eigen::Vector3d::UnitZ()}, kG, 0.003, 100, 10, 1, 1);
+  const auto rec = solver_test::make_recording(random_device_truth(), {Eigen::Vector3d::UnitZ()}, kStandardGravityMps2,
+                                               0.003, 100, 10, 1, 1);
   auto r = solve_recording(rec, {});
   ASSERT_FALSE(r.has_value());
   EXPECT_EQ(r.error().code, ErrorCode::kInsufficientData);
@@ -46,7 +46,8 @@ TEST(BadInputs, OnePoseIsAnError) {
 }
 
 TEST(BadInputs, NanSampleIsAnErrorNamingTheSample) {
-  auto rec = solver_test::make_recording(truth(), solver_sim::pose_plan(12), kG, 0.003, 100, 3, 1, 2);
+  auto rec = solver_test::make_recording(random_device_truth(), solver_sim::pose_plan(12), kStandardGravityMps2, 0.003,
+                                         100, 3, 1, 2);
   rec.accel[1234](1) = std::nan("");
   auto r = solve_recording(rec, {});
   ASSERT_FALSE(r.has_value());
@@ -54,7 +55,8 @@ TEST(BadInputs, NanSampleIsAnErrorNamingTheSample) {
   EXPECT_NE(r.error().message.find("1234"), std::string::npos);
   // NaN straight into the solver is refused too.
   std::mt19937_64 rng(3);
-  auto poses = solver_sim::simulate(truth(), solver_sim::pose_plan(12), kG, 0.003, 200, rng, false);
+  auto poses = solver_sim::simulate(random_device_truth(), solver_sim::pose_plan(12), kStandardGravityMps2, 0.003, 200,
+                                    rng, false);
   poses[3].mean(0) = std::nan("");
   EXPECT_EQ(solve(poses, {}).error().code, ErrorCode::kInvalidArgument);
   poses[3].mean(0) = 0.0;
@@ -84,7 +86,8 @@ TEST(BadInputs, ConstantDataIsAnError) {
 
 TEST(BadInputs, AxisPeggedAtSaturationIsRejectedOrRefused) {
   // z clips at +0.5 g: every pose with z up has its z axis pegged at full scale.
-  auto rec = solver_test::make_recording(truth(), solver_sim::pose_plan(26), kG, 0.003, 100, 3, 1, 4);
+  auto rec = solver_test::make_recording(random_device_truth(), solver_sim::pose_plan(26), kStandardGravityMps2, 0.003,
+                                         100, 3, 1, 4);
   for (auto& u : rec.accel) u(2) = std::min(u(2), 0.5);
   SolveOptions opt;
   StaticDetectorOptions det;
@@ -104,7 +107,8 @@ TEST(BadInputs, AxisPeggedAtSaturationIsRejectedOrRefused) {
   }
   // And when the solver is told the range, a saturated pose mean is a reason.
   std::mt19937_64 rng(5);
-  auto poses = solver_sim::simulate(truth(), solver_sim::pose_plan(26), kG, 0.003, 200, rng, false);
+  auto poses = solver_sim::simulate(random_device_truth(), solver_sim::pose_plan(26), kStandardGravityMps2, 0.003, 200,
+                                    rng, false);
   opt.range_units = 1.0;
   auto r3 = solve(poses, opt);
   ASSERT_TRUE(r3.has_value());
@@ -115,7 +119,7 @@ TEST(BadInputs, AxisPeggedAtSaturationIsRejectedOrRefused) {
 TEST(BadInputs, RecordingThatNeverStandsStillIsAnError) {
   // Continuous tumbling: gravity direction sweeps around, never still.
   Recording rec;
-  const auto t = truth();
+  const auto t = random_device_truth();
   std::mt19937_64 rng(6);
   std::normal_distribution<double> nd(0.0, 0.003);
   for (int i = 0; i < 20000; ++i) {
@@ -123,7 +127,7 @@ TEST(BadInputs, RecordingThatNeverStandsStillIsAnError) {
     const Eigen::Vector3d d(std::cos(0.7 * s) * std::sin(0.3 * s + 1), std::sin(0.7 * s) * std::sin(0.3 * s + 1),
                             std::cos(0.3 * s + 1));
     rec.t_s.push_back(s);
-    rec.accel.push_back(t.k.inverse() * (kG * d) + t.b + Eigen::Vector3d(nd(rng), nd(rng), nd(rng)));
+    rec.accel.push_back(t.k.inverse() * (kStandardGravityMps2 * d) + t.b + Eigen::Vector3d(nd(rng), nd(rng), nd(rng)));
   }
   auto r = solve_recording(rec, {});
   ASSERT_FALSE(r.has_value());
@@ -139,7 +143,7 @@ TEST(BadInputs, BadlySpreadPosesAreRefusedOrRejected) {
     dirs.emplace_back(std::sin(tilt) * std::cos(a), std::sin(tilt) * std::sin(a), std::cos(tilt));
   }
   std::mt19937_64 rng(7);
-  const auto poses = solver_sim::simulate(truth(), dirs, kG, 0.003, 200, rng, false);
+  const auto poses = solver_sim::simulate(random_device_truth(), dirs, kStandardGravityMps2, 0.003, 200, rng, false);
   for (Method m : {Method::kAutocal, Method::kMle, Method::kEllipsoid}) {
     SolveOptions opt;
     opt.method = m;
@@ -157,18 +161,20 @@ TEST(BadInputs, BadlySpreadPosesAreRefusedOrRejected) {
 
 TEST(BadInputs, NonPositiveCountAndBadGravityAreErrors) {
   std::mt19937_64 rng(8);
-  auto poses = solver_sim::simulate(truth(), solver_sim::pose_plan(12), kG, 0.003, 200, rng, false);
+  auto poses = solver_sim::simulate(random_device_truth(), solver_sim::pose_plan(12), kStandardGravityMps2, 0.003, 200,
+                                    rng, false);
   SolveOptions opt;
   opt.g_mps2 = std::nan("");
   EXPECT_EQ(solve(poses, opt).error().code, ErrorCode::kInvalidArgument);
-  opt.g_mps2 = kG;
+  opt.g_mps2 = kStandardGravityMps2;
   poses[2].n = 0;
   EXPECT_EQ(solve(poses, opt).error().code, ErrorCode::kInvalidArgument);
 }
 
 TEST(BadInputs, ExactlyDeterminedFitIsNotAccepted) {
   std::mt19937_64 rng(9);
-  auto poses = solver_sim::simulate(truth(), solver_sim::pose_plan(9), kG, 0.003, 200, rng, false);
+  auto poses = solver_sim::simulate(random_device_truth(), solver_sim::pose_plan(9), kStandardGravityMps2, 0.003, 200,
+                                    rng, false);
   auto r = solve(poses, {});
   ASSERT_TRUE(r.has_value()) << r.error().message;
   EXPECT_FALSE(r->accepted);

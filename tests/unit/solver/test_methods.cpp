@@ -6,6 +6,7 @@
 #include <Eigen/LU>
 #include <cmath>
 
+#include "calib/solver/gravity.hpp"
 #include "calib/solver/solve.hpp"
 #include "calib/solver_sim/simulate.hpp"
 
@@ -13,8 +14,6 @@ namespace calib::solver {
 namespace {
 
 using solver_sim::Truth;
-
-constexpr double kG = 9.80665;
 
 struct Sim {
   Truth truth;
@@ -27,8 +26,9 @@ Sim simulate(int plan, bool full, bool diagonal, bool attach, unsigned seed, dou
   s.full = full;
   s.diagonal = diagonal;
   Sim out;
-  out.truth = solver_sim::random_truth(rng, s, kG);
-  out.poses = solver_sim::simulate(out.truth, solver_sim::pose_plan(plan), kG, noise, 200, rng, attach);
+  out.truth = solver_sim::random_truth(rng, s, kStandardGravityMps2);
+  out.poses =
+      solver_sim::simulate(out.truth, solver_sim::pose_plan(plan), kStandardGravityMps2, noise, 200, rng, attach);
   return out;
 }
 
@@ -98,7 +98,8 @@ TEST(Methods, KnownWithoutGravityDirUsesNearestCanonicalAxis) {
   // Mixed: the 6 canonical poses are used, the 12 others left out with a warning.
   std::vector<PoseWindow> mixed = s.poses;
   std::mt19937_64 rng(4);
-  const auto extra = solver_sim::simulate(s.truth, solver_sim::pose_plan(12), kG, 0.003, 200, rng, false);
+  const auto extra =
+      solver_sim::simulate(s.truth, solver_sim::pose_plan(12), kStandardGravityMps2, 0.003, 200, rng, false);
   mixed.insert(mixed.end(), extra.begin(), extra.end());
   auto m = solve(mixed, opt);
   ASSERT_TRUE(m.has_value()) << m.error().message;
@@ -130,12 +131,12 @@ TEST(Methods, InvalidPairsAreClearErrors) {
 TEST(Methods, QuadraticTermsAreRecovered) {
   std::mt19937_64 rng(9);
   solver_sim::TruthSpread spread;
-  const Truth t = solver_sim::random_truth(rng, spread, kG);
+  const Truth t = solver_sim::random_truth(rng, spread, kStandardGravityMps2);
   const Eigen::Vector3d q(0.02, -0.015, 0.01);  // per input unit (g): 2 % at 1 g
   std::normal_distribution<double> nd(0.0, 0.001);
   std::vector<PoseWindow> poses;
   for (const auto& d : solver_sim::pose_plan(26)) {
-    const Eigen::Vector3d v = t.k.inverse() * (kG * d);
+    const Eigen::Vector3d v = t.k.inverse() * (kStandardGravityMps2 * d);
     PoseWindow w;
     for (int i = 0; i < 3; ++i) w.mean(i) = t.b(i) + (-1.0 + std::sqrt(1.0 + 4.0 * q(i) * v(i))) / (2.0 * q(i));
     w.mean += Eigen::Vector3d(nd(rng), nd(rng), nd(rng)) / std::sqrt(400.0);
@@ -165,7 +166,7 @@ TEST(Methods, QuadraticTermsAreRecovered) {
 TEST(Methods, TemperatureTermsAreRecovered) {
   std::mt19937_64 rng(13);
   solver_sim::TruthSpread spread;
-  const Truth t = solver_sim::random_truth(rng, spread, kG);
+  const Truth t = solver_sim::random_truth(rng, spread, kStandardGravityMps2);
   const Eigen::Vector3d btc(2e-4, -1e-4, 3e-4), stc(1e-4, -2e-4, 5e-5);
   std::normal_distribution<double> nd(0.0, 0.003 / std::sqrt(400.0));
   std::vector<PoseWindow> poses;
@@ -177,7 +178,8 @@ TEST(Methods, TemperatureTermsAreRecovered) {
       const double dt = w.temp_c - 30.0;
       Eigen::Matrix3d kt = t.k;
       for (int c = 0; c < 3; ++c) kt.col(c) *= 1.0 + stc(c) * dt;
-      w.mean = kt.inverse() * (kG * plan[i]) + t.b + btc * dt + Eigen::Vector3d(nd(rng), nd(rng), nd(rng));
+      w.mean =
+          kt.inverse() * (kStandardGravityMps2 * plan[i]) + t.b + btc * dt + Eigen::Vector3d(nd(rng), nd(rng), nd(rng));
       w.cov = Eigen::Matrix3d::Identity() * 9e-6;
       w.n = 400;
       poses.push_back(w);

@@ -3,6 +3,7 @@
 // statistics, adapts to the noise level, splits at sample gaps and honours min duration.
 #include <gtest/gtest.h>
 
+#include "calib/solver/gravity.hpp"
 #include "calib/solver/solve.hpp"
 #include "calib/solver/static_detector.hpp"
 #include "synthetic_recording.hpp"
@@ -10,27 +11,25 @@
 namespace calib::solver {
 namespace {
 
-constexpr double kG = 9.80665;
-
-solver_sim::Truth truth() {
+solver_sim::Truth detector_truth() {
   std::mt19937_64 rng(3);
   solver_sim::TruthSpread s;
   s.units_per_g = 16384;
-  return solver_sim::random_truth(rng, s, kG);
+  return solver_sim::random_truth(rng, s, kStandardGravityMps2);
 }
 
 TEST(StaticDetector, FindsEveryPoseAtAnyNoiseLevel) {
   const auto dirs = solver_sim::pose_plan(18);
   for (double noise : {2.0, 20.0, 200.0}) {  // counts per sample
-    const auto rec = solver_test::make_recording(truth(), dirs, kG, noise, 100, 4.0, 1.5, 5);
+    const auto rec = solver_test::make_recording(detector_truth(), dirs, kStandardGravityMps2, noise, 100, 4.0, 1.5, 5);
     auto rep = detect_static(rec, {});
     ASSERT_TRUE(rep.has_value()) << rep.error().message;
     ASSERT_EQ(rep->poses.size(), dirs.size()) << "noise " << noise;
     EXPECT_NEAR(rep->noise_variance, 3 * noise * noise, 0.3 * 3 * noise * noise);
-    const Eigen::Matrix3d m = truth().k.inverse();
+    const Eigen::Matrix3d m = detector_truth().k.inverse();
     for (std::size_t i = 0; i < dirs.size(); ++i) {
       const auto& p = rep->poses[i];
-      const Eigen::Vector3d expected = m * (kG * dirs[i]) + truth().b;
+      const Eigen::Vector3d expected = m * (kStandardGravityMps2 * dirs[i]) + detector_truth().b;
       EXPECT_LT((p.mean - expected).norm(), 6.0 * noise / std::sqrt(p.n)) << i;
       EXPECT_NEAR(p.cov.trace(), 3 * noise * noise, 0.4 * 3 * noise * noise);
       EXPECT_GE(p.t_end_s - p.t_start_s, 1.0);
@@ -40,7 +39,8 @@ TEST(StaticDetector, FindsEveryPoseAtAnyNoiseLevel) {
 }
 
 TEST(StaticDetector, MinimumDurationDropsShortPoses) {
-  const auto rec = solver_test::make_recording(truth(), solver_sim::pose_plan(6), kG, 5.0, 100, 1.6, 1.0, 6);
+  const auto rec = solver_test::make_recording(detector_truth(), solver_sim::pose_plan(6), kStandardGravityMps2, 5.0,
+                                               100, 1.6, 1.0, 6);
   StaticDetectorOptions opt;
   opt.min_still_s = 0.5;
   EXPECT_EQ(detect_static(rec, opt)->poses.size(), 6u);
@@ -50,7 +50,8 @@ TEST(StaticDetector, MinimumDurationDropsShortPoses) {
 }
 
 TEST(StaticDetector, NoIntervalSpansASampleGap) {
-  auto rec = solver_test::make_recording(truth(), solver_sim::pose_plan(6), kG, 5.0, 100, 8.0, 1.0, 7);
+  auto rec = solver_test::make_recording(detector_truth(), solver_sim::pose_plan(6), kStandardGravityMps2, 5.0, 100,
+                                         8.0, 1.0, 7);
   // Remove 1 s in the middle of the first pose: a gap.
   for (std::size_t i = 400; i < rec.t_s.size(); ++i) rec.t_s[i] += 1.0;
   auto rep = detect_static(rec, {});
@@ -62,7 +63,8 @@ TEST(StaticDetector, NoIntervalSpansASampleGap) {
 }
 
 TEST(StaticDetector, RejectsTimeGoingBackwardsButKeepsEqualStamps) {
-  auto rec = solver_test::make_recording(truth(), solver_sim::pose_plan(6), kG, 5.0, 100, 3.0, 1.0, 8);
+  auto rec = solver_test::make_recording(detector_truth(), solver_sim::pose_plan(6), kStandardGravityMps2, 5.0, 100,
+                                         3.0, 1.0, 8);
   rec.t_s[50] = rec.t_s[49];  // host stamps: two rows received together
   EXPECT_TRUE(detect_static(rec, {}).has_value());
   rec.t_s[50] = rec.t_s[49] - 0.001;
@@ -73,7 +75,8 @@ TEST(StaticDetector, RejectsTimeGoingBackwardsButKeepsEqualStamps) {
 }
 
 TEST(StaticDetector, AveragesTemperature) {
-  auto rec = solver_test::make_recording(truth(), solver_sim::pose_plan(6), kG, 5.0, 100, 3.0, 1.0, 9);
+  auto rec = solver_test::make_recording(detector_truth(), solver_sim::pose_plan(6), kStandardGravityMps2, 5.0, 100,
+                                         3.0, 1.0, 9);
   for (std::size_t i = 0; i < rec.t_s.size(); ++i) rec.temp_c.push_back(20.0 + rec.t_s[i]);
   auto rep = detect_static(rec, {});
   ASSERT_TRUE(rep.has_value());
@@ -81,8 +84,9 @@ TEST(StaticDetector, AveragesTemperature) {
 }
 
 TEST(StaticDetector, EndToEndCalibratesASimulatedRecording) {
-  const auto t = truth();
-  const auto rec = solver_test::make_recording(t, solver_sim::pose_plan(18), kG, 20.0, 100, 4.0, 1.5, 10);
+  const auto t = detector_truth();
+  const auto rec =
+      solver_test::make_recording(t, solver_sim::pose_plan(18), kStandardGravityMps2, 20.0, 100, 4.0, 1.5, 10);
   auto poses = detect_static_intervals(rec, {});
   ASSERT_TRUE(poses.has_value());
   SolveOptions opt;
@@ -103,10 +107,10 @@ namespace {
 // Every still pose found once, with a mean within 6σ of the truth.
 void expect_poses(const DetectionReport& rep, const std::vector<Eigen::Vector3d>& dirs, double noise) {
   ASSERT_EQ(rep.poses.size(), dirs.size());
-  const solver_sim::Truth t = truth();
+  const solver_sim::Truth t = detector_truth();
   const Eigen::Matrix3d m = t.k.inverse();
   for (std::size_t i = 0; i < dirs.size(); ++i) {
-    const Eigen::Vector3d expected = m * (kG * dirs[i]) + t.b;
+    const Eigen::Vector3d expected = m * (kStandardGravityMps2 * dirs[i]) + t.b;
     EXPECT_LT((rep.poses[i].mean - expected).norm(), 6.0 * noise / std::sqrt(rep.poses[i].n)) << i;
   }
 }
@@ -114,7 +118,7 @@ void expect_poses(const DetectionReport& rep, const std::vector<Eigen::Vector3d>
 TEST(StaticDetectorLoggers, RowsRepeatedFourTimes) {
   // A logger writing at 400 rows/s from a sensor updating at 100 Hz: every update appears 4×.
   const auto dirs = solver_sim::pose_plan(12);
-  const auto src = solver_test::make_recording(truth(), dirs, kG, 20.0, 100, 4.0, 1.5, 21);
+  const auto src = solver_test::make_recording(detector_truth(), dirs, kStandardGravityMps2, 20.0, 100, 4.0, 1.5, 21);
   Recording rec;
   for (std::size_t i = 0; i < src.accel.size(); ++i)
     for (int k = 0; k < 4; ++k) {
@@ -139,7 +143,7 @@ TEST(StaticDetectorLoggers, BurstyHostTimestamps) {
   // Host receive stamps: samples arrive in bursts of 1–4 stamped 0.2 ms apart, spacing 0.2 to
   // ~40 ms (median ≈ 0.2 ms), mean 10 ms.
   const auto dirs = solver_sim::pose_plan(12);
-  auto rec = solver_test::make_recording(truth(), dirs, kG, 20.0, 100, 4.0, 1.5, 22);
+  auto rec = solver_test::make_recording(detector_truth(), dirs, kStandardGravityMps2, 20.0, 100, 4.0, 1.5, 22);
   std::mt19937_64 rng(5);
   std::uniform_int_distribution<int> burst(1, 4);
   for (std::size_t i = 0; i < rec.t_s.size();) {
@@ -157,7 +161,7 @@ TEST(StaticDetectorLoggers, BurstyHostTimestamps) {
 TEST(StaticDetectorLoggers, TapsAtPoseStartAndEnd) {
   // The operator's hand taps the sensor 0.3 s after it comes to rest and 0.3 s before it moves.
   const auto dirs = solver_sim::pose_plan(12);
-  auto rec = solver_test::make_recording(truth(), dirs, kG, 20.0, 100, 5.0, 1.5, 23);
+  auto rec = solver_test::make_recording(detector_truth(), dirs, kStandardGravityMps2, 20.0, 100, 5.0, 1.5, 23);
   const std::size_t pose_len = 500, move_len = 150;
   for (std::size_t p = 0; p < dirs.size(); ++p) {
     const std::size_t start = p * (pose_len + move_len);
@@ -173,12 +177,12 @@ TEST(StaticDetectorLoggers, TapsAtPoseStartAndEnd) {
 TEST(StaticDetectorLoggers, SlowTiltIsSplit) {
   // One pose tilts by 5° over its 6 s: the interval is split so that no piece averages the arc.
   const auto dirs = solver_sim::pose_plan(6);
-  auto rec = solver_test::make_recording(truth(), dirs, kG, 20.0, 100, 6.0, 1.5, 24);
-  const Eigen::Matrix3d m = truth().k.inverse();
+  auto rec = solver_test::make_recording(detector_truth(), dirs, kStandardGravityMps2, 20.0, 100, 6.0, 1.5, 24);
+  const Eigen::Matrix3d m = detector_truth().k.inverse();
   for (std::size_t k = 0; k < 600; ++k) {
     const double angle = 5.0 * M_PI / 180.0 * static_cast<double>(k) / 600.0;
     const Eigen::Vector3d tilted = Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitY()) * dirs[0];
-    rec.accel[k] += m * (kG * (tilted - dirs[0]));
+    rec.accel[k] += m * (kStandardGravityMps2 * (tilted - dirs[0]));
   }
   auto rep = detect_static(rec, {});
   ASSERT_TRUE(rep.has_value());

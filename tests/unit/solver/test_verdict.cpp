@@ -6,14 +6,13 @@
 // (predicted_error_high).
 #include <gtest/gtest.h>
 
+#include "calib/solver/gravity.hpp"
 #include "calib/solver/solve.hpp"
 #include "calib/solver/verify.hpp"
 #include "calib/solver_sim/simulate.hpp"
 
 namespace calib::solver {
 namespace {
-
-constexpr double kG = 9.80665;
 
 struct Consumer {
   solver_sim::Truth truth;
@@ -26,10 +25,10 @@ Consumer consumer(unsigned seed, bool directions, double units_per_g = 1.0) {
   s.units_per_g = units_per_g;
   s.full = directions;
   Consumer c;
-  c.truth = solver_sim::random_truth(rng, s, kG);
+  c.truth = solver_sim::random_truth(rng, s, kStandardGravityMps2);
   const auto dirs = solver_sim::pose_plan(26);
-  c.poses = solver_sim::simulate(c.truth, dirs, kG, 0.003 * units_per_g, std::vector<int>(dirs.size(), 300),
-                                 1.0 * kMgMps2, rng, directions);
+  c.poses = solver_sim::simulate(c.truth, dirs, kStandardGravityMps2, 0.003 * units_per_g,
+                                 std::vector<int>(dirs.size(), 300), 1.0 * kMgMps2, rng, directions);
   return c;
 }
 
@@ -93,14 +92,14 @@ TEST(Verdict, ScaleOffByTwoPercentFailsVerification) {
   // New poses of the same sensor (same truth, other noise): the right calibration fits them.
   std::mt19937_64 rng(99);
   const Consumer first = consumer(5, false);
-  const auto check = solver_sim::simulate(first.truth, solver_sim::pose_plan(18), kG, 0.003, std::vector<int>(18, 300),
-                                          1.0 * kMgMps2, rng, false);
-  auto good = verify_calibration(*r, check, kG, kDefaultToleranceMg);
+  const auto check = solver_sim::simulate(first.truth, solver_sim::pose_plan(18), kStandardGravityMps2, 0.003,
+                                          std::vector<int>(18, 300), 1.0 * kMgMps2, rng, false);
+  auto good = verify_calibration(*r, check, kStandardGravityMps2, kDefaultToleranceMg);
   ASSERT_TRUE(good.has_value());
   EXPECT_TRUE(good->accepted) << good->max_abs_mg;
   CalibrationResult wrong = *r;
   wrong.matrix.row(1) *= 1.02;  // y scale 2 % off
-  auto bad = verify_calibration(wrong, check, kG, kDefaultToleranceMg);
+  auto bad = verify_calibration(wrong, check, kStandardGravityMps2, kDefaultToleranceMg);
   ASSERT_TRUE(bad.has_value());
   EXPECT_FALSE(bad->accepted);
   EXPECT_TRUE(has(bad->reasons, "calibration_mismatch"));

@@ -19,6 +19,7 @@
 
 #include "calib/drivers/device.hpp"
 #include "calib/drivers/transport.hpp"
+#include "calib/drivers/units.hpp"
 
 namespace calib::drivers {
 
@@ -26,7 +27,6 @@ enum class TextUnits : std::uint8_t { kCounts, kG, kMps2 };
 enum class TextTimeUnits : std::uint8_t { kSeconds, kMillis, kMicros };
 
 inline constexpr double kTextFixedCountsPerG = 1e6;
-inline constexpr double kStandardGravityMps2 = 9.80665;
 
 struct TextFormat {
   TextUnits units = TextUnits::kG;
