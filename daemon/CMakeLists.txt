@@ -85,6 +85,7 @@ add_library(calib_service STATIC
   service/device_methods.cpp
   service/session_methods.cpp
   service/session_start_checks.cpp
+  service/device_busy.cpp
   service/flash_methods.cpp
   service/calibd_service.cpp)
 target_include_directories(calib_service PUBLIC service ${CMAKE_CURRENT_BINARY_DIR}/generated)

@@ -28,6 +28,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <charconv>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -62,7 +63,11 @@ struct Options {
   std::string log_level = "info";
   std::string cli_log_level;  // --log-level, which wins over the config file, also on reload
   std::string socket_group;
-  std::string admin_group;
+  mode_t socket_mode = 0660;
+  // The two roles of docs/access.md; an empty operator_group lets everyone who can open the
+  // socket operate (the socket's mode and group are then the only gate).
+  std::string admin_group = "calibd-admins";
+  std::string operator_group = "calibd-operators";
   std::vector<uid_t> admin_uids;
   calib::session::SessionOptions defaults;
   double event_retention_days = 30.0;       // 0: keep progress events forever
@@ -105,6 +110,20 @@ bool apply_config(const std::string& path, Options& o) {
     o.log_level = j.value("log_level", o.log_level);
     o.socket_group = j.value("socket_group", o.socket_group);
     o.admin_group = j.value("admin_group", o.admin_group);
+    o.operator_group = j.value("operator_group", o.operator_group);
+    if (j.contains("socket_mode")) {
+      // An octal string, "0660" or "0666" (JSON has no octal numbers).
+      const auto text = j["socket_mode"].get<std::string>();
+      unsigned mode = 0;
+      const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), mode, 8);
+      if (text.empty() || ec != std::errc() || end != text.data() + text.size() || mode > 0777 ||
+          (mode & 0600) != 0600) {
+        std::fprintf(stderr, "calibd: config %s: socket_mode: an octal mode like \"0660\" with rw for the owner\n",
+                     path.c_str());
+        return false;
+      }
+      o.socket_mode = static_cast<mode_t>(mode);
+    }
     if (j.contains("admin_uids")) o.admin_uids = j["admin_uids"].get<std::vector<uid_t>>();
     o.event_retention_days = j.value("event_retention_days", o.event_retention_days);
     o.stored_progress_interval_s = j.value("stored_progress_interval_s", o.stored_progress_interval_s);
@@ -235,10 +254,17 @@ int run(Options& o) {
   so.socket_path = o.socket;
   if (*passed) so.inherited_listen_fd = **passed;
   so.socket_group = o.socket_group;
+  so.socket_mode = o.socket_mode;
   so.admin_group = o.admin_group;
+  so.operator_group = o.operator_group;
   so.admin_uids = o.admin_uids;
-  // The user who runs a personal daemon administers it.
-  if (geteuid() != 0) so.admin_uids.push_back(geteuid());
+  // The daemon's own user administers it (a personal daemon's user, the service's calibd).
+  so.admin_uids.push_back(geteuid());
+  for (const auto* group : {&o.admin_group, &o.operator_group}) {
+    if (!group->empty() && !control::group_id(*group)) {
+      spdlog::warn("access: group {} does not exist; nobody has its role until it is created (docs/access.md)", *group);
+    }
+  }
   control::VarlinkServer server(loop, so);
   server.add_interface(std::string(control::kCalibdInterfaceName), std::string(control::calibd_interface_idl()));
 

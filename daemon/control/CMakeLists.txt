@@ -12,6 +12,7 @@ add_library(calib_control STATIC
   varlink_message.cpp
   varlink_reply.cpp
   varlink_server.cpp
+  peer_access.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/varlink_idl.cpp)
 target_include_directories(calib_control PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(calib_control PUBLIC calib_runtime calib_proto nlohmann_json::nlohmann_json Threads::Threads)

@@ -20,8 +20,8 @@ constexpr std::size_t kReadChunkBytes = 64 * 1024;
 }  // namespace
 
 Connection::Connection(VarlinkServer& server, runtime::EventLoop& loop, int fd, std::uint64_t id, PeerCredentials peer,
-                       bool admin)
-    : server_(server), loop_(loop), fd_(fd), id_(id), peer_(peer), admin_(admin) {}
+                       Role role, std::string user)
+    : server_(server), loop_(loop), fd_(fd), id_(id), peer_(peer), role_(role), user_(std::move(user)) {}
 
 Connection::~Connection() {
   if (fd_ >= 0) ::close(fd_);
@@ -108,7 +108,8 @@ bool Connection::parse_one(std::string_view text) {
   call.oneway = decoded->oneway;
   call.peer = peer_;
   call.client_id = id_;
-  call.peer_is_admin = admin_;
+  call.role = role_;
+  call.peer_user = user_;
   pending_.push_back(std::move(call));
   return true;
 }

@@ -21,8 +21,8 @@ namespace calib::control {
 
 class Connection : public std::enable_shared_from_this<Connection> {
  public:
-  Connection(VarlinkServer& server, runtime::EventLoop& loop, int fd, std::uint64_t id, PeerCredentials peer,
-             bool admin);
+  Connection(VarlinkServer& server, runtime::EventLoop& loop, int fd, std::uint64_t id, PeerCredentials peer, Role role,
+             std::string user);
   ~Connection();
   Connection(const Connection&) = delete;
   Connection& operator=(const Connection&) = delete;
@@ -55,7 +55,8 @@ class Connection : public std::enable_shared_from_this<Connection> {
   int fd_;
   std::uint64_t id_;
   PeerCredentials peer_;
-  bool admin_;
+  Role role_;
+  std::string user_;
 
   std::string in_;
   std::string out_;

@@ -1,16 +1,14 @@
 // SPDX-License-Identifier: MIT
 // The varlink server: listening socket setup with its permissions, accept with
-// SO_PEERCRED, the admin rule, method routing and the built-in org.varlink.service.
+// SO_PEERCRED, the role rule, method routing and the built-in org.varlink.service.
 //
 // Failures it survives: a stale socket file from a crashed daemon (replaced), a live one
 // (refused, kBusy), EMFILE/ENFILE on accept (logged, retried on the next event), handlers
 // that throw (io.calibd.InternalError to that caller only), calls for unknown interfaces
-// or methods (typed errors), peers whose credentials cannot be read (not admin).
+// or methods (typed errors), peers whose credentials cannot be read (no role).
 #include "varlink_server.hpp"
 
 #include <fcntl.h>
-#include <grp.h>
-#include <pwd.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
@@ -69,30 +67,29 @@ std::string errno_text(const std::string& what) {
 }
 
 Result<gid_t> lookup_group(const std::string& name) {
-  std::vector<char> buf(16384);
-  group gr{};
-  group* found = nullptr;
-  const int rc = ::getgrnam_r(name.c_str(), &gr, buf.data(), buf.size(), &found);
-  if (rc != 0 || found == nullptr) return fail(ErrorCode::kNotFound, "no such group: " + name);
-  return found->gr_gid;
+  auto gid = group_id(name);
+  if (!gid) return fail(ErrorCode::kNotFound, "no such group: " + name);
+  return *gid;
 }
 
-bool uid_in_group(uid_t uid, gid_t primary_gid, gid_t group) {
-  if (primary_gid == group) return true;
-  std::vector<char> buf(16384);
-  passwd pw{};
-  passwd* found = nullptr;
-  if (::getpwuid_r(uid, &pw, buf.data(), buf.size(), &found) != 0 || found == nullptr) {
-    return false;
+// The directory's mode for a socket of `socket_mode`: search and read for whoever may connect.
+mode_t directory_mode(mode_t socket_mode) {
+  mode_t mode = 0700;
+  if ((socket_mode & 0060) != 0) mode |= 0050;
+  if ((socket_mode & 0006) != 0) mode |= 0005;
+  return mode;
+}
+
+// "a member of calibd-admins" or "a member of calibd-admins or calibd-operators"; the groups
+// that do not exist are named as such, so the operator sees a missing group at once.
+std::string members_of(const std::vector<std::string>& groups) {
+  std::string out;
+  for (const auto& g : groups) {
+    if (g.empty()) continue;
+    if (!out.empty()) out += " or ";
+    out += "'" + g + "'" + (group_id(g) ? "" : " (no such group)");
   }
-  int count = 64;
-  std::vector<gid_t> groups(static_cast<std::size_t>(count));
-  if (::getgrouplist(found->pw_name, found->pw_gid, groups.data(), &count) < 0) {
-    groups.resize(static_cast<std::size_t>(count));
-    if (::getgrouplist(found->pw_name, found->pw_gid, groups.data(), &count) < 0) return false;
-  }
-  groups.resize(static_cast<std::size_t>(count));
-  return std::find(groups.begin(), groups.end(), group) != groups.end();
+  return out.empty() ? out : "a member of " + out;
 }
 
 // True when something accepts connections on `path`.
@@ -122,8 +119,8 @@ void VarlinkServer::add_interface(std::string name, std::string idl_text) {
   interfaces_[std::move(name)] = std::move(idl_text);
 }
 
-void VarlinkServer::add_method(std::string fq_method, Handler handler, bool admin) {
-  methods_[std::move(fq_method)] = Method{std::move(handler), admin};
+void VarlinkServer::add_method(std::string fq_method, Handler handler, Role required) {
+  methods_[std::move(fq_method)] = Method{std::move(handler), required};
 }
 
 Result<void> VarlinkServer::start() {
@@ -147,7 +144,8 @@ Result<void> VarlinkServer::start() {
   if (!dir.empty() && !fs::exists(dir, ec)) {
     fs::create_directories(dir, ec);
     if (ec) return fail(ErrorCode::kIo, "create " + dir.string() + ": " + ec.message());
-    if (::chmod(dir.c_str(), 0750) != 0) return fail(ErrorCode::kIo, errno_text("chmod dir"));
+    if (::chmod(dir.c_str(), directory_mode(options_.socket_mode)) != 0)
+      return fail(ErrorCode::kIo, errno_text("chmod dir"));
     if (socket_gid != static_cast<gid_t>(-1) && ::chown(dir.c_str(), static_cast<uid_t>(-1), socket_gid) != 0) {
       return fail(ErrorCode::kIo, errno_text("chown dir"));
     }
@@ -173,7 +171,7 @@ Result<void> VarlinkServer::start() {
     return err;
   }
   created_socket_ = true;
-  if (::chmod(path.c_str(), 0660) != 0 ||
+  if (::chmod(path.c_str(), options_.socket_mode & 0777) != 0 ||
       (socket_gid != static_cast<gid_t>(-1) && ::chown(path.c_str(), static_cast<uid_t>(-1), socket_gid) != 0)) {
     auto err = fail(ErrorCode::kIo, errno_text("chmod/chown " + path));
     ::close(fd);
@@ -231,16 +229,34 @@ void VarlinkServer::stop() {
   }
 }
 
-bool VarlinkServer::peer_is_admin(const PeerCredentials& peer) const {
-  if (peer.uid == 0 && options_.root_is_admin) return true;
-  if (std::find(options_.admin_uids.begin(), options_.admin_uids.end(), peer.uid) != options_.admin_uids.end()) {
-    return true;
+AccessRules VarlinkServer::access_rules() const {
+  AccessRules rules;
+  rules.root_is_admin = options_.root_is_admin;
+  rules.admin_uids = options_.admin_uids;
+  if (!options_.admin_group.empty()) rules.admin_gid = group_id(options_.admin_group);
+  rules.everyone_is_operator = options_.operator_group.empty();
+  if (!rules.everyone_is_operator) rules.operator_gid = group_id(options_.operator_group);
+  return rules;
+}
+
+nlohmann::json VarlinkServer::permission_denied(const VarlinkCall& call, const std::string& what, Role needed) const {
+  std::string who = "uid " + std::to_string(call.peer.uid);
+  if (!call.peer_user.empty()) who += " (" + call.peer_user + ")";
+  std::string may;
+  if (needed == Role::kAdmin) {
+    may = std::string("admin rights: ") + (options_.root_is_admin ? "root, " : "") +
+          "the daemon's own user or a configured admin uid";
+    if (const auto m = members_of({options_.admin_group}); !m.empty()) may += ", or " + m;
+  } else {
+    may = "operator rights: " + members_of({options_.operator_group, options_.admin_group});
+    if (may.ends_with(": ")) may += "an admin";
   }
-  if (!options_.admin_group.empty()) {
-    auto gid = lookup_group(options_.admin_group);
-    if (gid && uid_in_group(peer.uid, peer.gid, *gid)) return true;
-  }
-  return false;
+  const std::string has = call.role == Role::kOperator ? "is an operator" : "has neither role";
+  return {{"method", call.method},
+          {"uid", call.peer.uid},
+          {"required", role_name(needed)},
+          {"role", role_name(call.role)},
+          {"reason", what + " needs " + may + "; " + who + " " + has + " (docs/access.md)"}};
 }
 
 void VarlinkServer::on_accept() {
@@ -259,15 +275,17 @@ void VarlinkServer::on_accept() {
       return;
     }
     PeerCredentials peer{};
-    bool known_peer = false;
+    Role role = Role::kNone;  // a peer whose credentials cannot be read has no role
+    PeerIdentity identity;
     ucred cred{};
     socklen_t len = sizeof cred;
     if (::getsockopt(fd, SOL_SOCKET, SO_PEERCRED, &cred, &len) == 0 && len == sizeof cred) {
       peer = PeerCredentials{cred.pid, cred.uid, cred.gid};
-      known_peer = true;
+      identity = resolve_peer(cred.uid, cred.gid);
+      role = decide_role(access_rules(), cred.uid, identity.groups);
     }
     const std::uint64_t id = next_client_id_++;
-    auto conn = std::make_shared<Connection>(*this, loop_, fd, id, peer, known_peer && peer_is_admin(peer));
+    auto conn = std::make_shared<Connection>(*this, loop_, fd, id, peer, role, std::move(identity.user));
     if (auto attached = conn->attach(); !attached) {
       std::fprintf(stderr, "calibd: %s\n", attached.error().message.c_str());
       continue;  // ~Connection closes fd
@@ -314,8 +332,8 @@ void VarlinkServer::dispatch(VarlinkCall call, std::shared_ptr<VarlinkReply> rep
     }
     return;
   }
-  if (it->second.admin && !call.peer_is_admin) {
-    reply->error(kErrPermissionDenied, {{"method", fq}, {"uid", call.peer.uid}});
+  if (call.role < it->second.required) {
+    reply->error(kErrPermissionDenied, permission_denied(call, fq.substr(dot + 1), it->second.required));
     return;
   }
   // Copy the handler: it may register or replace methods while it runs.

@@ -10,7 +10,7 @@
 //                                                 std::shared_ptr<VarlinkReply> reply) {
 //     reply->reply({{"devices", nlohmann::json::array()}});   // final reply
 //   });
-//   server.add_method("io.calibd.WriteCalibration", handler, /*admin=*/true);
+//   server.add_method("io.calibd.WriteCalibration", handler, Role::kAdmin);
 //   if (auto ok = server.start(); !ok) { ... }               // binds and listens
 //
 // Handlers run on the event-loop thread. A handler may answer at once or keep the
@@ -21,10 +21,13 @@
 // are dispatched one after another, so their replies come back in order: the next call is
 // handed to its handler once the previous one has sent its final reply (or was oneway).
 //
-// Security: the socket directory is created 0750 and the socket is 0660, both chowned to
-// `socket_group` when set. SO_PEERCRED is read on accept. A method registered admin=true
-// is refused with io.calibd.PermissionDenied unless the peer is admin: uid 0 (when
-// root_is_admin), a uid in admin_uids, or a member of admin_group.
+// Security (docs/access.md): the socket gets socket_mode (default 0660) and its directory, when
+// the server creates it, the same read/search bits (0750 for 0660, 0755 for 0666), both
+// chowned to `socket_group` when set. On accept SO_PEERCRED is read and the peer's role is
+// decided once (peer_access.hpp: root when root_is_admin, admin_uids and admin_group are
+// admins; operator_group members operators; empty operator_group: everyone who can connect).
+// A method registered with a required role is refused with io.calibd.PermissionDenied
+// {method, uid, required, role, reason} to a peer below it; org.varlink.service is open.
 //
 // Limits: a message (or an unterminated prefix) over max_message_bytes gets
 // io.calibd.MessageTooLarge and the connection is closed; malformed JSON, a non-object
@@ -46,6 +49,7 @@
 
 #include "calib/result.hpp"
 #include "calib/runtime/event_loop.hpp"
+#include "peer_access.hpp"
 
 namespace calib::control {
 
@@ -70,7 +74,8 @@ struct VarlinkCall {
   bool oneway = false;
   PeerCredentials peer{};
   std::uint64_t client_id = 0;  // unique per connection for the server's lifetime
-  bool peer_is_admin = false;   // the admin rule above, evaluated on accept
+  Role role = Role::kNone;      // the role rule above, decided on accept
+  std::string peer_user;        // the peer's passwd name (empty without an entry)
 };
 
 class Connection;
@@ -121,9 +126,11 @@ struct ServerOptions {
   // A listening socket handed over by the service manager (systemd socket activation); when
   // set, start() serves it instead of creating socket_path, and stop() leaves the file alone.
   int inherited_listen_fd = -1;
-  std::string socket_group;  // group name for dir + socket; empty: unchanged
+  std::string socket_group;   // group name for dir + socket; empty: unchanged
+  mode_t socket_mode = 0660;  // the socket file's mode; the directory gets its r bits as r-x
   std::vector<uid_t> admin_uids;
-  std::string admin_group;  // members are admin; empty: none
+  std::string admin_group;     // members are admin; empty: none
+  std::string operator_group;  // members are operators; empty: every peer that can connect
   bool root_is_admin = true;
   std::size_t max_message_bytes = 1u << 20;            // one call, without the NUL
   std::size_t max_queued_bytes_per_client = 4u << 20;  // unsent output before a drop
@@ -151,7 +158,11 @@ class VarlinkServer {
 
   // Register before or after start(); names are fully qualified.
   void add_interface(std::string name, std::string idl_text);
-  void add_method(std::string fq_method, Handler handler, bool admin = false);
+  void add_method(std::string fq_method, Handler handler, Role required = Role::kNone);
+  // The parameters of io.calibd.PermissionDenied for `call` refused `what` (e.g.
+  // "StartSession with write: true"), which needs `needed`: the peer's uid and role and a
+  // sentence saying who may (the configured groups by name) that clients print as it is.
+  nlohmann::json permission_denied(const VarlinkCall& call, const std::string& what, Role needed) const;
   // Called on the loop thread with the client_id of every connection that closes (peer hung
   // up, dropped, protocol error) — not for the connections stop() closes at shutdown.
   void on_client_closed(std::function<void(std::uint64_t client_id)> callback);
@@ -171,7 +182,7 @@ class VarlinkServer {
   friend class Connection;
   struct Method {
     Handler handler;
-    bool admin = false;
+    Role required = Role::kNone;
   };
 
   Result<void> adopt_listen_socket(int fd);
@@ -180,7 +191,7 @@ class VarlinkServer {
   void dispatch(VarlinkCall call, std::shared_ptr<VarlinkReply> reply);
   void service_call(const VarlinkCall& call, const std::shared_ptr<VarlinkReply>& reply);
   void connection_closed(std::uint64_t client_id);
-  bool peer_is_admin(const PeerCredentials& peer) const;
+  AccessRules access_rules() const;  // groups looked up now: one created later counts
 
   runtime::EventLoop& loop_;
   ServerOptions options_;

@@ -10,6 +10,7 @@
 #include "calib/flash/device_commit_target.hpp"
 #include "calib/runtime/clock.hpp"
 #include "calib/solver/result_json.hpp"
+#include "device_busy.hpp"
 #include "method_binding.hpp"
 
 namespace calib::service {
@@ -18,7 +19,7 @@ using nlohmann::json;
 }  // namespace
 
 void FlashMethods::register_methods(control::VarlinkServer& server) {
-  bind_method(server, "io.calibd.WriteCalibration", this, &FlashMethods::write_calibration, /*admin=*/true);
+  bind_method(server, "io.calibd.WriteCalibration", this, &FlashMethods::write_calibration, control::Role::kAdmin);
 }
 
 bool FlashMethods::samples(const std::string& serial, std::span<const drivers::Sample> samples) {
@@ -62,11 +63,11 @@ void FlashMethods::write_calibration(const VarlinkCall& call, ReplyPtr reply) {
     return;
   }
   if (auto s = sessions_.active_of(d->serial)) {
-    reply->error(idl_errors::kDeviceBusy, {{"id", d->id}, {"session", s->id()}});
+    reply->error(idl_errors::kDeviceBusy, device_busy(d->id, *s));
     return;
   }
   if (busy(d->serial)) {
-    reply->error(idl_errors::kDeviceBusy, {{"id", d->id}, {"session", nullptr}});
+    reply->error(idl_errors::kDeviceBusy, device_being_written(d->id));
     return;
   }
   const auto& caps = d->device->capabilities();

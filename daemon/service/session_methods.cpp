@@ -11,6 +11,7 @@
 
 #include "calib/session/options_codec.hpp"
 #include "calib/solver/minimum_poses.hpp"
+#include "device_busy.hpp"
 #include "event_json.hpp"
 #include "method_binding.hpp"
 #include "session_export.hpp"
@@ -36,9 +37,17 @@ std::string new_session_id() {
 // Session control (ConfirmPose, SkipPose, RedoPose, Abort) belongs to the session's owner
 // (the uid that started it) and to admins; anyone else gets PermissionDenied naming the owner.
 bool may_control(const VarlinkCall& call, std::uint32_t owner_uid, const ReplyPtr& reply) {
-  if (call.peer_is_admin || call.peer.uid == owner_uid) return true;
+  if (call.role == control::Role::kAdmin || call.peer.uid == owner_uid) return true;
+  const std::string method = call.method.substr(call.method.rfind('.') + 1);
   reply->error(idl_errors::kPermissionDenied,
-               {{"method", call.method}, {"uid", call.peer.uid}, {"owner_uid", owner_uid}});
+               {{"method", call.method},
+                {"uid", call.peer.uid},
+                {"owner_uid", owner_uid},
+                {"required", "admin"},
+                {"role", control::role_name(call.role)},
+                {"reason", method + ": the session belongs to " + control::describe_uid(owner_uid) +
+                               "; only its owner or an admin may control it (you are " +
+                               control::describe_uid(call.peer.uid) + ")"}});
   return false;
 }
 
@@ -93,8 +102,11 @@ std::optional<SessionMethods::StartRequest> SessionMethods::checked_start(const 
   r.options = std::move(*decoded);
   session::SessionOptions& o = r.options;
   o.uid = call.peer.uid;
-  if (o.write && !call.peer_is_admin) {
-    reply->error(idl_errors::kPermissionDenied, {{"method", call.method + " (write: true)"}, {"uid", call.peer.uid}});
+  if (o.write && call.role != control::Role::kAdmin) {
+    const std::string what = call.method.substr(call.method.rfind('.') + 1) + " with write: true";
+    json denied = ctx_.server.permission_denied(call, what, control::Role::kAdmin);
+    denied["method"] = call.method + " (write: true)";
+    reply->error(idl_errors::kPermissionDenied, denied);
     return std::nullopt;
   }
   if (auto refused = check_plan(o)) {
@@ -118,11 +130,11 @@ std::optional<SessionMethods::StartRequest> SessionMethods::checked_start(const 
       return std::nullopt;
     }
     if (auto busy = sessions_.active_of(d->serial)) {
-      reply->error(idl_errors::kDeviceBusy, {{"id", d->id}, {"session", busy->id()}});
+      reply->error(idl_errors::kDeviceBusy, device_busy(d->id, *busy));
       return std::nullopt;
     }
     if (flash_.busy(d->serial)) {
-      reply->error(idl_errors::kDeviceBusy, {{"id", d->id}, {"session", nullptr}});
+      reply->error(idl_errors::kDeviceBusy, device_being_written(d->id));
       return std::nullopt;
     }
     if (auto refused = check_device(o, d->id, d->device->capabilities(), r.warnings)) {

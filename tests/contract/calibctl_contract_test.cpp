@@ -8,8 +8,8 @@
 #include <fstream>
 #include <mutex>
 
-#include "test_server.hpp"
 #include "test_paths.hpp"
+#include "test_server.hpp"
 
 namespace calib::contract {
 namespace {
@@ -159,7 +159,7 @@ class FakeCalibd : public ::testing::Test {
           write_params_ = c.parameters;
           r->reply({{"generation", 5}, {"previous_generation", 4}, {"verified", true}});
         },
-        /*admin=*/true);
+        control::Role::kAdmin);
     s.add_method("io.calibd.Export", [](const VarlinkCall& c, std::shared_ptr<VarlinkReply> r) {
       r->reply({{"format", c.parameters.value("format", "")}, {"content", "pose,x\n0,1\n"}});
     });

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
-// Contract: the socket's permissions, SO_PEERCRED and the admin rule. Admin methods from a
-// non-admin peer get io.calibd.PermissionDenied; a live socket is never stolen; a stale one
-// is replaced.
+// Contract: the socket's permissions, SO_PEERCRED and the role rule (docs/access.md). Admin
+// methods from a non-admin peer and operator methods from a peer without a role get
+// io.calibd.PermissionDenied with the required and actual role and a sentence; a live socket
+// is never stolen; a stale one is replaced.
 #include <grp.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -59,6 +60,71 @@ TEST(Security, AdminGroupMembershipGrantsAdmin) {
   auto r = client.call("test.echo.Admin", json::object(), 2000);
   ASSERT_TRUE(r);
   EXPECT_TRUE(r->error.empty()) << r->error;
+}
+
+TEST(Security, OperatorMethodFromAPeerWithoutARoleIsRefusedWithASentence) {
+  control::ServerOptions o = non_admin_options();
+  o.operator_group = "calibd-no-such-operators";
+  o.admin_group = "calibd-no-such-admins";
+  TestServer server(o);
+  ASSERT_TRUE(server.start());
+  auto client = server.connect();
+  auto r = client.call("test.echo.Operate", json::object(), 2000);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->error, "io.calibd.PermissionDenied");
+  EXPECT_EQ(r->parameters.at("required"), "operator");
+  EXPECT_EQ(r->parameters.at("role"), "none");
+  const std::string reason = r->parameters.at("reason");
+  EXPECT_NE(reason.find("Operate needs operator rights"), std::string::npos) << reason;
+  EXPECT_NE(reason.find("'calibd-no-such-operators' (no such group)"), std::string::npos) << reason;
+  EXPECT_NE(reason.find("uid " + std::to_string(::getuid())), std::string::npos) << reason;
+  // What needs no role (and the introspection) still answers.
+  r = client.call("test.echo.Echo", json::object(), 2000);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->parameters.at("role"), "none");
+  r = client.call("org.varlink.service.GetInfo", json::object(), 2000);
+  ASSERT_TRUE(r);
+  EXPECT_TRUE(r->error.empty()) << r->error;
+}
+
+TEST(Security, OperatorGroupMemberOperatesButIsRefusedAdmin) {
+  group* gr = ::getgrgid(::getgid());
+  ASSERT_NE(gr, nullptr);
+  control::ServerOptions o = non_admin_options();
+  o.operator_group = gr->gr_name;
+  TestServer server(o);
+  ASSERT_TRUE(server.start());
+  auto client = server.connect();
+  auto r = client.call("test.echo.Operate", json::object(), 2000);
+  ASSERT_TRUE(r);
+  EXPECT_TRUE(r->error.empty()) << r->error;
+  r = client.call("test.echo.Admin", json::object(), 2000);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->error, "io.calibd.PermissionDenied");
+  EXPECT_EQ(r->parameters.at("required"), "admin");
+  EXPECT_EQ(r->parameters.at("role"), "operator");
+  EXPECT_NE(r->parameters.at("reason").get<std::string>().find("is an operator"), std::string::npos);
+}
+
+TEST(Security, WithoutAnOperatorGroupEveryPeerOperates) {
+  TestServer server(non_admin_options());  // operator_group empty
+  ASSERT_TRUE(server.start());
+  auto client = server.connect();
+  auto r = client.call("test.echo.Operate", json::object(), 2000);
+  ASSERT_TRUE(r);
+  EXPECT_TRUE(r->error.empty()) << r->error;
+}
+
+TEST(Security, SocketMode0666GivesA0755Directory) {
+  control::ServerOptions o;
+  o.socket_mode = 0666;
+  TestServer server(o);
+  ASSERT_TRUE(server.start());
+  struct stat st {};
+  ASSERT_EQ(::stat(server.socket_path().c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0666u);
+  ASSERT_EQ(::stat((server.dir() / "run").c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0755u);
 }
 
 TEST(Security, SocketIs0660InA0750Directory) {

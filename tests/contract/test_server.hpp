@@ -91,15 +91,23 @@ class TestServer {
     using control::VarlinkCall;
     using control::VarlinkReply;
     server_->add_method("test.echo.Echo", [](const VarlinkCall& call, std::shared_ptr<VarlinkReply> r) {
-      r->reply(
-          {{"value", call.parameters.value("value", json())}, {"uid", call.peer.uid}, {"admin", call.peer_is_admin}});
+      r->reply({{"value", call.parameters.value("value", json())},
+                {"uid", call.peer.uid},
+                {"admin", call.role == control::Role::kAdmin},
+                {"role", control::role_name(call.role)}});
     });
     server_->add_method(
         "test.echo.Admin",
         [](const VarlinkCall&, std::shared_ptr<VarlinkReply> r) {
           r->reply({{"done", true}});
         },
-        /*admin=*/true);
+        control::Role::kAdmin);
+    server_->add_method(
+        "test.echo.Operate",
+        [](const VarlinkCall&, std::shared_ptr<VarlinkReply> r) {
+          r->reply({{"done", true}});
+        },
+        control::Role::kOperator);
     server_->add_method("test.echo.Throw", [](const VarlinkCall&, std::shared_ptr<VarlinkReply>) {
       throw std::runtime_error("handler bug");
     });

@@ -40,14 +40,20 @@ std::string describe_error(const std::string& fq_error, const nlohmann::json& p)
   if (fq_error == "io.calibd.DeviceNotFound") return "no such device: " + s("id");
   if (fq_error == "io.calibd.SessionNotFound") return "no such session: " + s("session");
   if (fq_error == "io.calibd.InvalidParameter") return "invalid " + s("parameter") + ": " + s("reason");
+  // The daemon's own sentence, when it sends one (it names the groups it is configured with).
+  const auto reason = p.find("reason");
+  const bool has_reason = reason != p.end() && reason->is_string() && !reason->get<std::string>().empty();
   if (fq_error == "io.calibd.PermissionDenied") {
+    if (has_reason) return "permission denied: " + s("reason");
     if (p.contains("owner_uid") && !p["owner_uid"].is_null()) {
       return "permission denied: " + s("method") + ": the session belongs to uid " + s("owner_uid") +
              "; only its owner or an admin may control it (your uid " + s("uid") + ")";
     }
     return "permission denied: " + s("method") + " needs admin rights (your uid " + s("uid") + ")";
   }
-  if (fq_error == "io.calibd.DeviceBusy") return "device " + s("id") + " is busy (session " + s("session") + ")";
+  if (fq_error == "io.calibd.DeviceBusy") {
+    return has_reason ? "device busy: " + s("reason") : "device " + s("id") + " is busy (session " + s("session") + ")";
+  }
   if (fq_error == "io.calibd.DeviceGone") return "device " + s("id") + " is unplugged";
   if (fq_error == "io.calibd.Unsupported") return "device " + s("id") + " cannot do this: " + s("reason");
   if (fq_error == "io.calibd.InsufficientPlan") {

@@ -27,7 +27,10 @@ TEST(SessionRights, OnlyTheOwnerOrAnAdminMayAbortSkipRedoOrConfirm) {
   TempDir dir;
   {
     std::ofstream cfg(dir / "calibd.json");
-    cfg << R"({"admin_uids": [)" << kConfiguredAdminUid << "]}";
+    // These uids have no passwd entries, hence no groups: with an empty operator_group every
+    // peer that can open the socket is an operator (docs/access.md), which is what this test
+    // of ownership needs; access_sim_test.cpp covers the roles.
+    cfg << R"({"operator_group": "", "admin_uids": [)" << kConfiguredAdminUid << "]}";
   }
   auto mock = start_rigged_mock(dir);
   auto calibd = start_calibd_with(dir, {"--config", dir / "calibd.json"});

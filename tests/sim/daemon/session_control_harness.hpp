@@ -35,11 +35,22 @@ inline std::unique_ptr<Process> start_calibd_with(const TempDir& dir, std::vecto
   return p;
 }
 
-// A child process run as `uid` (gid = uid, no supplementary groups) with a minimal
-// environment; stdout and stderr go to `out_file`.
+// Who a child process runs as: a bare uid (gid = uid, no supplementary groups), or a real
+// user's uid, primary gid and groups.
+struct Credentials {
+  uid_t uid = 0;
+  gid_t gid = 0;
+  std::vector<gid_t> groups;
+};
+
+// A child process run with `who`'s credentials (fork, setgroups, setgid, setuid, exec) and a
+// minimal environment; stdout and stderr go to `out_file`.
 class UidProcess {
  public:
   UidProcess(uid_t uid, std::vector<std::string> args, const std::string& out_file,
+             std::vector<std::string> env = {"PATH=/usr/bin:/bin"})
+      : UidProcess(Credentials{uid, uid, {}}, std::move(args), out_file, std::move(env)) {}
+  UidProcess(const Credentials& who, std::vector<std::string> args, const std::string& out_file,
              std::vector<std::string> env = {"PATH=/usr/bin:/bin"})
       : out_file_(out_file) {
     pid_ = ::fork();
@@ -49,7 +60,9 @@ class UidProcess {
         ::dup2(fd, 1);
         ::dup2(fd, 2);
       }
-      if (::setgroups(0, nullptr) != 0 || ::setgid(uid) != 0 || ::setuid(uid) != 0) _exit(126);
+      if (::setgroups(who.groups.size(), who.groups.data()) != 0 || ::setgid(who.gid) != 0 || ::setuid(who.uid) != 0) {
+        _exit(126);
+      }
       std::vector<char*> argv;
       for (auto& a : args) argv.push_back(a.data());
       argv.push_back(nullptr);
@@ -93,13 +106,19 @@ class UidProcess {
   int status_ = 0;
 };
 
-// Runs calibctl as `uid` to completion: {exit status, output}.
-inline std::pair<int, std::string> run_calibctl_as(uid_t uid, const TempDir& dir, std::vector<std::string> args,
-                                                   const std::string& out_name, double timeout_s = 20.0) {
+// Runs calibctl as `who` to completion: {exit status, output}.
+inline std::pair<int, std::string> run_calibctl_as(const Credentials& who, const TempDir& dir,
+                                                   std::vector<std::string> args, const std::string& out_name,
+                                                   double timeout_s = 20.0) {
   args.insert(args.begin(), Binaries{}.calibctl);
-  UidProcess p(uid, args, dir / out_name);
+  UidProcess p(who, args, dir / out_name);
   const int rc = p.wait(timeout_s);
   return {rc, p.output()};
+}
+
+inline std::pair<int, std::string> run_calibctl_as(uid_t uid, const TempDir& dir, std::vector<std::string> args,
+                                                   const std::string& out_name, double timeout_s = 20.0) {
+  return run_calibctl_as(Credentials{uid, uid, {}}, dir, std::move(args), out_name, timeout_s);
 }
 
 // One varlink call made as `uid` from a forked child; its reply ({"parameters"} or
