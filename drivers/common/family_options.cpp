@@ -57,10 +57,9 @@ bool in_choices(std::string_view choices, std::string_view v) {
 std::string choice_list(std::string_view choices) {
   std::string out(choices);
   const std::size_t last = out.rfind('|');
-  for (std::size_t i = 0; i < out.size(); ++i) {
-    if (out[i] == '|' && i != last) out.replace(i, 1, ", ");
-  }
-  if (const std::size_t l = out.rfind('|'); l != std::string::npos) out.replace(l, 1, " or ");
+  if (last == std::string::npos) return out;
+  out.replace(last, 1, " or ");  // the last first: the other replacements shift the indices
+  for (std::size_t bar = out.find('|'); bar != std::string::npos; bar = out.find('|', bar)) out.replace(bar, 1, ", ");
   return out;
 }
 
