@@ -86,6 +86,18 @@ Result<void> validate_spec_options(const DeviceSpec& spec, FamilyList families) 
   return {};
 }
 
+Result<void> check_device_spec(const DeviceSpec& spec, FamilyList families) {
+  if (auto v = validate_spec_options(spec, families); !v) return v;
+  const std::string family = default_family(spec);
+  if (family == kAutoFamily) return {};  // the probe chain decides at open
+  const FamilyDescriptor* f = find_family(family, families);
+  if (f == nullptr) return fail(ErrorCode::kInvalidArgument, "unknown family '" + family + "'");
+  auto options = FamilyOptions::resolve(spec, f->options);
+  if (!options) return std::unexpected(options.error());
+  if (f->check_options != nullptr) return f->check_options(*options);
+  return {};
+}
+
 Result<std::unique_ptr<Transport>> make_transport(const DeviceSpec& spec) {
   DeviceSpec transport_only = spec;
   std::erase_if(transport_only.options, [](const auto& kv) {
@@ -143,7 +155,7 @@ Result<std::unique_ptr<Device>> open_device(const DeviceSpec& spec, FamilyList f
     entry = find_family(family, families);
     if (entry == nullptr) return fail(ErrorCode::kInvalidArgument, name + ": unknown family '" + family + "'");
   }
-  if (auto v = validate_spec_options(spec, families); !v) return fail(v.error().code, name + ": " + v.error().message);
+  if (auto v = check_device_spec(spec, families); !v) return fail(v.error().code, name + ": " + v.error().message);
   auto transport = make_transport(spec);
   if (!transport) return fail(transport.error().code, name + ": " + transport.error().message);
   if (auto r = (*transport)->open(); !r) return fail(r.error().code, name + ": " + r.error().message);

@@ -104,7 +104,12 @@ void DeviceMethods::list_devices(const VarlinkCall&, ReplyPtr reply) {
                       {"session", s ? json(s->id()) : json(nullptr)}});
     }
   }
-  reply->reply({{"devices", list}});
+  // Configured specs that can never open (device_pool.hpp): the operator sees why.
+  json refused = json::array();
+  if (ctx_.pool != nullptr) {
+    for (const auto& r : ctx_.pool->refused()) refused.push_back({{"spec", r.spec}, {"reason", r.reason}});
+  }
+  reply->reply({{"devices", list}, {"refused", refused}});
 }
 
 void DeviceMethods::describe_device(const VarlinkCall& call, ReplyPtr reply) {

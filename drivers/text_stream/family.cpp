@@ -36,7 +36,7 @@ bool match(std::span<const std::uint8_t> received) {
   return parsed >= 2;
 }
 
-Result<std::unique_ptr<Device>> open(std::unique_ptr<Transport> transport, const FamilyOptions& options) {
+TextStreamOptions text_options(const FamilyOptions& options) {
   TextStreamOptions opt;
   opt.serial = options.text("serial");
   const std::string units = options.text("units");
@@ -48,7 +48,15 @@ Result<std::unique_ptr<Device>> open(std::unique_ptr<Transport> transport, const
   opt.format.counts_per_g = options.number("counts_per_g");
   opt.rate_hz = options.unsigned_value("rate");
   opt.probe_timeout_ms = options.integer("probe_ms");
-  return open_text_stream_device(std::move(transport), std::move(opt));
+  return opt;
+}
+
+Result<std::unique_ptr<Device>> open(std::unique_ptr<Transport> transport, const FamilyOptions& options) {
+  return open_text_stream_device(std::move(transport), text_options(options));
+}
+
+Result<void> check(const FamilyOptions& options) {
+  return check_text_stream_options(text_options(options));
 }
 
 }  // namespace
@@ -60,6 +68,7 @@ const FamilyDescriptor kFamily{
     .options = kOptions,
     .probe = {.listen_match = &match, .listen_ms = 600},
     .open = &open,
+    .check_options = &check,
 };
 
 }  // namespace calib::drivers::text_stream

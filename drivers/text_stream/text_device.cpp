@@ -164,15 +164,20 @@ class TextStreamDevice final : public StreamingDevice {
 
 }  // namespace
 
-Result<std::unique_ptr<Device>> open_text_stream_device(std::unique_ptr<Transport> transport,
-                                                        TextStreamOptions options) {
-  if (!transport) return fail(ErrorCode::kInvalidArgument, "text-stream: no transport");
+Result<void> check_text_stream_options(const TextStreamOptions& options) {
   if (options.serial.empty()) {
     return fail(ErrorCode::kInvalidArgument, "text-stream: a serial number must be configured (serial=...)");
   }
   if (options.format.units == TextUnits::kCounts && !(options.format.counts_per_g > 0.0)) {
     return fail(ErrorCode::kInvalidArgument, "text-stream: units=counts needs counts_per_g=...");
   }
+  return {};
+}
+
+Result<std::unique_ptr<Device>> open_text_stream_device(std::unique_ptr<Transport> transport,
+                                                        TextStreamOptions options) {
+  if (!transport) return fail(ErrorCode::kInvalidArgument, "text-stream: no transport");
+  if (auto ok = check_text_stream_options(options); !ok) return std::unexpected(ok.error());
   auto dev = std::make_unique<TextStreamDevice>(std::move(transport), std::move(options));
   if (auto r = dev->start(); !r) return std::unexpected(r.error());
   return std::unique_ptr<Device>(std::move(dev));

@@ -47,6 +47,11 @@ int cmd_devices(const std::string& socket, bool as_json) {
                 terminal_safe(d.value("state", "")).c_str(), st.value("samples_received", 0ull),
                 st.value("sequence_gaps", 0ull), st.value("ring_overruns", 0ull), st.value("frames_rejected", 0ull));
   }
+  // Configured specs the daemon refused (they can never open as written; not retried).
+  for (const auto& r : reply->value("refused", json::array())) {
+    std::printf("refused %s: %s\n", terminal_safe(r.value("spec", "")).c_str(),
+                terminal_safe(r.value("reason", "")).c_str());
+  }
   return kExitOk;
 }
 

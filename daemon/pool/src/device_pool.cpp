@@ -32,10 +32,19 @@ DevicePool::~DevicePool() {
 }
 
 Result<void> DevicePool::start() {
+  specs_.clear();
+  refused_.clear();
   for (const auto& spec : options_.specs) {
-    if (auto parsed = drivers::parse_device_spec(spec); !parsed) {
-      return fail(ErrorCode::kInvalidArgument, "--device " + spec + ": " + parsed.error().message);
+    auto parsed = drivers::parse_device_spec(spec);
+    const Result<void> ok =
+        parsed ? drivers::check_device_spec(*parsed) : Result<void>(std::unexpected(parsed.error()));
+    if (ok) {
+      specs_.push_back(spec);
+      continue;
     }
+    spdlog::error("device {}: refused, it can never open as written: {} (not retried; fix the spec and restart calibd)",
+                  spec, ok.error().message);
+    refused_.push_back({spec, ok.error().message});
   }
   if (options_.discover) {
     auto discovery = drivers::DeviceDiscovery::create(drivers::HotplugOptions{});
@@ -119,7 +128,7 @@ void DevicePool::opener_main() {
       if (stopping_) break;
       dead.swap(graveyard_);
       discovered.swap(to_start_);
-      for (const auto& spec : options_.specs) {
+      for (const auto& spec : specs_) {
         if (open_specs_.insert(spec).second) specs.push_back(spec);
       }
     }

@@ -96,6 +96,34 @@ TEST(Registry, ExplicitTableAndOptionErrors) {
   ASSERT_FALSE(no_usb);  // no such USB device on this machine (or any without one plugged in)
 }
 
+// What the spec alone decides (check_device_spec): refused, never retried, by the daemon.
+TEST(Registry, SpecsThatCanNeverOpenAreToldApartFromPortsThatMayAppear) {
+  auto check = [](const char* text) { return check_device_spec(*parse_device_spec(text)); };
+  const auto bad_unit = check("text:/nonexistent/imu?serial=A&units=count");
+  ASSERT_FALSE(bad_unit);
+  EXPECT_NE(bad_unit.error().message.find("units=count (expected counts, g or mps2)"), std::string::npos)
+      << bad_unit.error().message;
+  const auto no_serial = check("text:/nonexistent/imu");
+  ASSERT_FALSE(no_serial);
+  EXPECT_NE(no_serial.error().message.find("serial=..."), std::string::npos) << no_serial.error().message;
+  const auto no_sensitivity = check("text:/nonexistent/imu?serial=A&units=counts");
+  ASSERT_FALSE(no_sensitivity);
+  EXPECT_NE(no_sensitivity.error().message.find("counts_per_g"), std::string::npos);
+  EXPECT_FALSE(check("/dev/null?family=nope"));
+  EXPECT_FALSE(check("/dev/null?baud=fast"));
+  EXPECT_FALSE(check("/dev/null?rate=100"));  // a text-stream option on a calibd-wire port
+  // Missing ports, a probe to come: nothing the spec says rules them out.
+  EXPECT_TRUE(check("text:/nonexistent/imu?serial=A&units=counts&counts_per_g=16384"));
+  EXPECT_TRUE(check("/nonexistent/tty"));
+  EXPECT_TRUE(check("/nonexistent/tty?family=auto&rate=100"));
+  EXPECT_TRUE(check("usb:1209:ca1b"));
+  // open_device refuses the same specs with the same reason, before touching the port.
+  const auto opened = open_device(*parse_device_spec("text:/dev/null"));
+  ASSERT_FALSE(opened);
+  EXPECT_EQ(opened.error().code, ErrorCode::kInvalidArgument);
+  EXPECT_NE(opened.error().message.find("serial=..."), std::string::npos) << opened.error().message;
+}
+
 TEST(Registry, OpensWireDeviceOnPtyAndTextFromFile) {
   testing::Pty pty;
   testing::FakeWirePeer peer(::dup(pty.master), {});

@@ -101,6 +101,10 @@ struct FamilyDescriptor {
   // Opens the device on an open transport; runs the family's own identification
   // (e.g. GET_INFO) and fails with a reason when the device does not answer as expected.
   Result<std::unique_ptr<Device>> (*open)(std::unique_ptr<Transport> transport, const FamilyOptions& options) = nullptr;
+  // Optional: what the options alone show can never open (text-stream without serial=, or
+  // units=counts without counts_per_g), checked before any port is touched so that such a
+  // spec is refused with this reason instead of retried (registry.hpp check_device_spec).
+  Result<void> (*check_options)(const FamilyOptions& options) = nullptr;
 };
 
 using FamilyList = std::span<const FamilyDescriptor* const>;

@@ -32,6 +32,12 @@ const FamilyDescriptor* find_family(std::string_view name, FamilyList families =
 // family's options against its type.
 Result<void> validate_spec_options(const DeviceSpec& spec, FamilyList families = device_families());
 
+// Everything `spec` alone decides, before any port is opened: validate_spec_options, the
+// family (named, or text-stream for a text: spec) exists, the values of its options have
+// their types and pass the family's check_options. A failure means the spec can never open
+// (the daemon refuses it instead of retrying); success says nothing about the port.
+Result<void> check_device_spec(const DeviceSpec& spec, FamilyList families = device_families());
+
 // The transport a spec names (not yet opened).
 Result<std::unique_ptr<Transport>> make_transport(const DeviceSpec& spec);
 

@@ -86,6 +86,8 @@ struct TextStreamOptions {
   int probe_timeout_ms = 1000;  // wait this long for one parsable line; 0 = skip the check
 };
 
+// What the options alone rule out: no serial, units=counts without counts_per_g.
+Result<void> check_text_stream_options(const TextStreamOptions& options);
 Result<std::unique_ptr<Device>> open_text_stream_device(std::unique_ptr<Transport> transport,
                                                         TextStreamOptions options);
 

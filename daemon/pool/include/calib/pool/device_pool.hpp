@@ -10,6 +10,10 @@
 // reopen_ms, so the same serial re-attaches by itself. A ring and its device are released
 // together (device first, so the reader thread stops before its ring goes away), and the
 // last reference is dropped on the opener thread because a driver's destructor may block.
+// A spec that can never open as written (it does not parse, names an unknown family or
+// option, gives a bad value, or breaks its family's rules: a text: spec without serial=) is
+// refused at start with the reason — logged once, listed by refused(), never retried. A spec
+// whose port is missing or silent may work later and is retried.
 #pragma once
 
 #include <condition_variable>
@@ -42,6 +46,11 @@ struct PoolDevice {
   drivers::SampleRing* ring = nullptr;
 };
 
+struct RefusedSpec {
+  std::string spec;
+  std::string reason;
+};
+
 struct DevicePoolOptions {
   std::vector<std::string> specs;
   bool discover = true;
@@ -63,12 +72,14 @@ class DevicePool {
   DevicePool(const DevicePool&) = delete;
   DevicePool& operator=(const DevicePool&) = delete;
 
-  // Validates the specs, starts the opener thread, discovery and the drain timer.
+  // Checks the specs (refusing those that can never open), starts the opener thread,
+  // discovery and the drain timer.
   Result<void> start();
   void stop();
 
   const std::map<std::string, PoolDevice>& devices() const noexcept { return devices_; }
   const PoolDevice* find(const std::string& id_or_serial) const;
+  const std::vector<RefusedSpec>& refused() const noexcept { return refused_; }
 
  private:
   struct Opened {
@@ -87,6 +98,8 @@ class DevicePool {
   runtime::EventLoop& loop_;
   DevicePoolOptions options_;
   DevicePoolCallbacks callbacks_;
+  std::vector<std::string> specs_;             // the specs that may open (fixed by start())
+  std::vector<RefusedSpec> refused_;           // the others, with their reasons
   std::map<std::string, PoolDevice> devices_;  // serial → device (loop thread)
   std::vector<drivers::Sample> buffer_;
   runtime::TimerId timer_ = 0;
