@@ -5,8 +5,8 @@
 // (fork, setgroups, setgid, setuid, exec). Both sides of every line are checked: an operator
 // runs a session and is refused a write, an admin writes, a user in neither group is refused
 // a session (and may still introspect), and a device an operator holds is DeviceBusy to an
-// admin, naming the session and its owner, until the admin aborts it.
-// Needs root (skipped otherwise, with the reason).
+// admin, naming the session and its owner, until the admin aborts it. AccessRoles.* need root
+// (skipped otherwise, with the reason); AccessConfig.* (a bad socket_mode) does not.
 #include <grp.h>
 #include <gtest/gtest.h>
 #include <pwd.h>
@@ -234,4 +234,20 @@ TEST(AccessRoles, ADeviceAnOperatorHoldsIsBusyToAnAdminWhoMayAbortTheHolder) {
   EXPECT_EQ(mine["parameters"]["owner_uid"], s.admin->uid);
   Varlink root(s.sock);
   root.call("io.calibd.Abort", {{"session", mine["parameters"]["session"]}});
+}
+
+TEST(AccessConfig, ASocketModeThatIsNotAnOctalOwnerWritableModeStopsTheDaemonWithTheReason) {
+  for (const char* mode : {"0777x", "rw-rw-rw-", "0066", "1777", ""}) {
+    TempDir dir;
+    {
+      std::ofstream cfg(dir / "calibd.json");
+      cfg << json{{"socket_mode", mode}}.dump();
+    }
+    Process calibd({Binaries{}.calibd, "--config", dir / "calibd.json", "--socket", dir / "calibd.sock", "--db",
+                    dir / "calibd.db", "--no-discover"},
+                   dir / "calibd.log");
+    EXPECT_EQ(calibd.wait(10), 1) << mode;
+    EXPECT_NE(calibd.output().find("socket_mode: an octal mode"), std::string::npos) << mode << ": " << calibd.output();
+    EXPECT_FALSE(std::filesystem::exists(dir / "calibd.sock")) << mode;
+  }
 }
