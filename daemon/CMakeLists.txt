@@ -13,7 +13,8 @@
 # calib_core bundles them for tests and benchmarks; calibd is main.cpp on top.
 add_subdirectory(solver)
 
-add_library(calib_runtime STATIC runtime/src/event_loop.cpp runtime/src/worker_thread.cpp runtime/src/clock.cpp)
+add_library(calib_runtime STATIC runtime/src/event_loop.cpp runtime/src/worker_thread.cpp runtime/src/clock.cpp
+  runtime/src/lanes.cpp)
 target_include_directories(calib_runtime PUBLIC runtime/include)
 target_link_libraries(calib_runtime PUBLIC calib_common Threads::Threads)
 calib_target_defaults(calib_runtime)
@@ -34,7 +35,8 @@ add_library(calib_flash STATIC
   flash/src/verification.cpp
   flash/src/verification_window.cpp
   flash/src/commit_flow.cpp
-  flash/src/device_commit_target.cpp)
+  flash/src/device_commit_target.cpp
+  flash/src/lost_record.cpp)
 target_include_directories(calib_flash PUBLIC flash/include)
 target_link_libraries(calib_flash PUBLIC calib_runtime calib_signal calib_solver calib_drivers calib_proto
   Eigen3::Eigen nlohmann_json::nlohmann_json)
@@ -86,6 +88,7 @@ add_library(calib_service STATIC
   service/session_methods.cpp
   service/session_start_checks.cpp
   service/flash_methods.cpp
+  service/pending_restores.cpp
   service/calibd_service.cpp)
 target_include_directories(calib_service PUBLIC service ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(calib_service PUBLIC calib_session calib_store calib_pool calib_flash calib_control

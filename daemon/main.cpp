@@ -19,8 +19,9 @@
 // more than event_retention_days ago are pruned at start and daily.
 //
 // Threads: the event loop (this thread) owns all device and session state; the drivers'
-// reader threads only fill ring buffers; one worker runs the solver and blocking device
-// requests; the pool's opener thread opens and releases devices. Every thread entry point
+// reader threads only fill ring buffers; one worker runs the solver; one lane thread per
+// device runs that device's blocking requests (runtime::Lanes), so a silent device delays
+// only itself; the pool's opener thread opens and releases devices. Every thread entry point
 // catches everything; an error at start-up is printed and exits with status 1.
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -42,6 +43,7 @@
 #include "calib/runtime/clock.hpp"
 #include "calib/runtime/event_loop.hpp"
 #include "calib/runtime/executor.hpp"
+#include "calib/runtime/lanes.hpp"
 #include "calib/session/options_codec.hpp"
 #include "calib/socket_path.hpp"
 #include "calib/store/store.hpp"
@@ -67,6 +69,7 @@ struct Options {
   calib::session::SessionOptions defaults;
   double event_retention_days = 30.0;       // 0: keep progress events forever
   double stored_progress_interval_s = 1.0;  // at most one stored progress event per session per interval
+  calib::service::ServiceLimits limits;     // device request deadline and queue cap, lost-device wait
 };
 
 // How long a stop waits for running flash flows (write step, restore, raw output).
@@ -108,6 +111,21 @@ bool apply_config(const std::string& path, Options& o) {
     if (j.contains("admin_uids")) o.admin_uids = j["admin_uids"].get<std::vector<uid_t>>();
     o.event_retention_days = j.value("event_retention_days", o.event_retention_days);
     o.stored_progress_interval_s = j.value("stored_progress_interval_s", o.stored_progress_interval_s);
+    if (j.contains("device_request_deadline_s")) {
+      const double s = j["device_request_deadline_s"].get<double>();
+      if (!(s > 0 && s <= 3600)) {
+        std::fprintf(stderr, "calibd: config %s: device_request_deadline_s is in (0, 3600]\n", path.c_str());
+        return false;
+      }
+      o.limits.device_request_deadline = std::chrono::milliseconds(static_cast<long long>(s * 1000.0));
+    }
+    o.limits.max_queued_requests_per_uid = j.value("max_queued_requests_per_uid", o.limits.max_queued_requests_per_uid);
+    o.limits.device_return_wait_s = j.value("device_return_wait_s", o.limits.device_return_wait_s);
+    if (o.limits.max_queued_requests_per_uid < 1 || !(o.limits.device_return_wait_s >= 0)) {
+      std::fprintf(stderr, "calibd: config %s: max_queued_requests_per_uid is >= 1, device_return_wait_s >= 0\n",
+                   path.c_str());
+      return false;
+    }
     if (o.event_retention_days < 0 || o.stored_progress_interval_s < 0) {
       std::fprintf(stderr, "calibd: config %s: event_retention_days and stored_progress_interval_s are >= 0\n",
                    path.c_str());
@@ -242,8 +260,9 @@ int run(Options& o) {
   control::VarlinkServer server(loop, so);
   server.add_interface(std::string(control::kCalibdInterfaceName), std::string(control::calibd_interface_idl()));
 
-  auto worker = std::make_unique<runtime::WorkerThread>(loop);
-  auto calibd = std::make_unique<service::CalibdService>(loop, server, **store, *worker, o.defaults);
+  auto worker = std::make_unique<runtime::WorkerThread>(loop);  // the solver
+  auto lanes = std::make_unique<runtime::Lanes>(loop);          // every blocking device request
+  auto calibd = std::make_unique<service::CalibdService>(loop, server, **store, *worker, *lanes, o.defaults, o.limits);
   calibd->register_methods();
 
   pool::DevicePoolOptions po;
@@ -320,7 +339,8 @@ int run(Options& o) {
   service_manager::notify_ready("serving on " + where);
   auto ran = loop.run();
   pool.stop();
-  worker.reset();  // joins; queued jobs are dropped, continuations never run
+  lanes.reset();  // joins; queued jobs are dropped, continuations never run
+  worker.reset();
   server.stop();
   calibd.reset();
   if (!ran) {

@@ -57,6 +57,10 @@ struct NullObserver final : session::SessionObserver {
     return {};
   }
   Result<void> on_state(const std::string&, session::SessionState, double) override { return {}; }
+  Result<void> on_restore_pending(const std::string&, const std::string&, std::uint32_t,
+                                  const flash::LostRecord&) override {
+    return {};
+  }
 };
 
 struct DropExecutor final : runtime::Executor {

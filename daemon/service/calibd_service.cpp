@@ -7,10 +7,16 @@
 namespace calib::service {
 
 CalibdService::CalibdService(runtime::EventLoop& loop, control::VarlinkServer& server, store::Store& store,
-                             runtime::Executor& executor, session::SessionOptions defaults)
-    : ctx_{loop, server, store, executor, std::move(defaults), nullptr},
-      sessions_(ctx_),
-      flash_(ctx_, sessions_),
+                             runtime::Executor& solver_worker, runtime::Lanes& device_lanes,
+                             session::SessionOptions defaults, ServiceLimits limits)
+    : ctx_{loop, server, store, solver_worker, device_lanes, std::move(defaults), limits, nullptr},
+      restores_(ctx_,
+                [this](const std::string& serial, const flash::RestoreReport& report) {
+                  flash_.restore_done(serial, report);
+                  sessions_.restore_done(serial, report);
+                }),
+      sessions_(ctx_, restores_),
+      flash_(ctx_, sessions_, restores_),
       devices_(ctx_, sessions_, flash_),
       session_methods_(ctx_, sessions_, flash_) {}
 
@@ -22,10 +28,11 @@ void CalibdService::register_methods() {
 
 void CalibdService::on_attached(const pool::PoolDevice& device) {
   devices_.attached(device);
+  restores_.attached(device);  // the first request on the device's lane
   if (device.device->capabilities().calibrated_output) {
     auto dev = device.device;
     const std::string serial = device.serial;
-    ctx_.executor.submit([dev, serial]() -> runtime::Continuation {
+    ctx_.lanes.lane(serial).submit([dev, serial]() -> runtime::Continuation {
       auto raw = dev->set_output_mode(drivers::OutputMode::kRaw);
       return [serial, raw] {
         if (!raw) spdlog::warn("device {}: cannot switch to raw output: {}", serial, raw.error().message);

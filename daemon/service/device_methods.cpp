@@ -107,6 +107,36 @@ void DeviceMethods::list_devices(const VarlinkCall&, ReplyPtr reply) {
   reply->reply({{"devices", list}});
 }
 
+void DeviceMethods::queue(const VarlinkCall& call, const ReplyPtr& reply, const pool::PoolDevice& d,
+                          const std::string& id, runtime::WorkerJob job) {
+  const std::uint32_t uid = call.peer.uid;
+  const int limit = ctx_.limits.max_queued_requests_per_uid;
+  int& waiting = queued_[uid];
+  if (waiting >= limit) {
+    reply->error(idl_errors::kTooManyRequests, {{"uid", uid}, {"limit", limit}});
+    return;
+  }
+  ++waiting;
+  std::weak_ptr<bool> alive = alive_;
+  auto release = [this, alive, uid] {
+    if (alive.expired()) return;
+    if (auto it = queued_.find(uid); it != queued_.end() && --it->second <= 0) queued_.erase(it);
+  };
+  ctx_.lanes.submit_by(
+      d.serial, ctx_.limits.device_request_deadline,
+      [job = std::move(job), release]() -> runtime::Continuation {
+        auto next = job();
+        return [next = std::move(next), release] {
+          release();
+          if (next) next();
+        };
+      },
+      [reply, id, release] {
+        release();
+        reply->error(idl_errors::kTimeout, {{"id", id}, {"step", "queued"}});
+      });
+}
+
 void DeviceMethods::describe_device(const VarlinkCall& call, ReplyPtr reply) {
   std::string id;
   if (!get_string(call.parameters, "id", id, reply)) return;
@@ -117,7 +147,7 @@ void DeviceMethods::describe_device(const VarlinkCall& call, ReplyPtr reply) {
   }
   json dev = device_json(*d);
   auto target = std::make_shared<flash::DeviceCommitTarget>(d->device);
-  ctx_.executor.submit([target, dev, reply]() -> runtime::Continuation {
+  queue(call, reply, *d, id, [target, dev, reply]() -> runtime::Continuation {
     auto info = target->read();
     json cal = info ? flash::calibration_json(*info) : json(nullptr);
     return [reply, dev, cal]() { reply->reply({{"device", dev}, {"calibration", cal}}); };
@@ -133,7 +163,7 @@ void DeviceMethods::read_calibration(const VarlinkCall& call, ReplyPtr reply) {
     return;
   }
   auto target = std::make_shared<flash::DeviceCommitTarget>(d->device);
-  ctx_.executor.submit([target, reply, id]() -> runtime::Continuation {
+  queue(call, reply, *d, id, [target, reply, id]() -> runtime::Continuation {
     auto info = target->read();
     if (!info) {
       const Error e = info.error();

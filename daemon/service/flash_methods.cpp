@@ -36,6 +36,13 @@ void FlashMethods::detached(const std::string& serial) {
   }
 }
 
+void FlashMethods::restore_done(const std::string& serial, const flash::RestoreReport& report) {
+  if (auto it = writes_.find(serial); it != writes_.end()) {
+    auto flow = it->second;
+    flow->restore_done(report);
+  }
+}
+
 void FlashMethods::tick() {
   std::vector<std::shared_ptr<flash::CommitFlow>> flows;
   for (const auto& [serial, flow] : writes_) flows.push_back(flow);
@@ -65,7 +72,7 @@ void FlashMethods::write_calibration(const VarlinkCall& call, ReplyPtr reply) {
     reply->error(idl_errors::kDeviceBusy, {{"id", d->id}, {"session", s->id()}});
     return;
   }
-  if (busy(d->serial)) {
+  if (busy(d->serial)) {  // a write, or the restore of a lost write, runs
     reply->error(idl_errors::kDeviceBusy, {{"id", d->id}, {"session", nullptr}});
     return;
   }
@@ -90,6 +97,7 @@ void FlashMethods::write_calibration(const VarlinkCall& call, ReplyPtr reply) {
   request.verify.still_factor = defaults.thresholds.still_factor;
   request.verify.still_ceiling_mps2 = defaults.thresholds.still_threshold_mps2;
   request.verify.timeout_s = defaults.verify_timeout_s;
+  request.return_wait_s = ctx_.limits.device_return_wait_s;
   const std::string serial = d->serial;
   const std::uint32_t uid = call.peer.uid;
   std::weak_ptr<bool> alive = alive_;
@@ -99,6 +107,9 @@ void FlashMethods::write_calibration(const VarlinkCall& call, ReplyPtr reply) {
     // A failure is logged and halts the daemon (Store::halt_reason): the device holds a record the store does not.
     if (!alive.expired()) (void)sessions_.on_flash_write("", serial, uid, a.old_generation, a.new_generation, a.text);
   };
+  callbacks.lost = [this, alive, serial, uid](const flash::LostRecord& lost) {
+    if (!alive.expired()) (void)restores_.lost("", serial, uid, lost);
+  };
   callbacks.done = [this, alive, serial, id, reply](const flash::CommitOutcome& o) {
     if (!alive.expired()) finish(serial, id, reply, o);
   };
@@ -107,8 +118,8 @@ void FlashMethods::write_calibration(const VarlinkCall& call, ReplyPtr reply) {
                  {{"message", "nothing written: the store cannot record the write: " + begun.error().message}});
     return;
   }
-  auto flow = std::make_shared<flash::CommitFlow>(std::make_shared<flash::DeviceCommitTarget>(d->device), ctx_.executor,
-                                                  std::move(request), std::move(callbacks));
+  auto flow = std::make_shared<flash::CommitFlow>(std::make_shared<flash::DeviceCommitTarget>(d->device),
+                                                  ctx_.lanes.lane(serial), std::move(request), std::move(callbacks));
   writes_[serial] = flow;
   flow->start();
 }

@@ -1,9 +1,11 @@
 // SPDX-License-Identifier: MIT
 // What every io.calibd method group shares — the event loop, the varlink server, the store,
-// the worker, the device pool and the session defaults — and the small helpers they all use
-// to read parameters and to reply with the interface's errors (idl_errors.hpp).
+// the solver's worker, the per-device request lanes, the device pool, the session defaults
+// and the request limits — and the small helpers they all use to read parameters and to
+// reply with the interface's errors (idl_errors.hpp).
 #pragma once
 
+#include <chrono>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -12,6 +14,7 @@
 #include "calib/pool/device_pool.hpp"
 #include "calib/runtime/event_loop.hpp"
 #include "calib/runtime/executor.hpp"
+#include "calib/runtime/lanes.hpp"
 #include "calib/service/idl_errors.hpp"
 #include "calib/session/session_types.hpp"
 #include "calib/store/store.hpp"
@@ -22,12 +25,27 @@ namespace calib::service {
 using ReplyPtr = std::shared_ptr<control::VarlinkReply>;
 using control::VarlinkCall;
 
+// Bounds on device requests and on a device lost during a flash write (docs/daemon.md §requests).
+struct ServiceLimits {
+  // A DescribeDevice / ReadCalibration that has not reached its device by then is answered
+  // Timeout (step "queued") without touching the device.
+  std::chrono::milliseconds device_request_deadline{5000};
+  // DescribeDevice / ReadCalibration calls of one uid waiting for their devices at a time;
+  // more are refused with TooManyRequests.
+  int max_queued_requests_per_uid = 16;
+  // How long a flash flow whose device vanished with an unverified record active waits for
+  // the device to return before it ends with the restore pending.
+  double device_return_wait_s = 60.0;
+};
+
 struct ServiceContext {
   runtime::EventLoop& loop;
   control::VarlinkServer& server;
   store::Store& store;
-  runtime::Executor& executor;
+  runtime::Executor& executor;       // the solver's worker (never a device request)
+  runtime::Lanes& lanes;             // one lane per device serial: every blocking device request
   session::SessionOptions defaults;  // thresholds, collect_s, verify_s, ... from the config file
+  ServiceLimits limits;
   pool::DevicePool* pool = nullptr;
 
   const pool::PoolDevice* device(const std::string& id_or_serial) const {

@@ -17,6 +17,8 @@ std::shared_ptr<session::Session> SessionRegistry::create(const std::string& id,
                                                           std::vector<session::SlotSpec> slots) {
   session::SessionDeps deps;
   deps.executor = &ctx_.executor;
+  deps.device_executor = [this](const std::string& serial) -> runtime::Executor& { return ctx_.lanes.lane(serial); };
+  deps.device_return_wait_s = ctx_.limits.device_return_wait_s;
   deps.observer = this;
   deps.solve = [](std::span<const solver::PoseWindow> poses, const solver::SolveOptions& opt) {
     return solver::solve(poses, opt);
@@ -144,6 +146,15 @@ void SessionRegistry::samples(const std::string& serial, std::span<const drivers
   if (auto s = active_of(serial)) s->feed(serial, samples);
 }
 
+void SessionRegistry::restore_done(const std::string& serial, const flash::RestoreReport& report) {
+  // Every session of this run that used the device: an aborted one's flow may still wait.
+  std::vector<std::shared_ptr<session::Session>> users;
+  for (const auto& [id, s] : sessions_) {
+    if (s->uses(serial)) users.push_back(s);
+  }
+  for (const auto& s : users) s->restore_done(serial, report);
+}
+
 void SessionRegistry::tick() {
   const auto now = MonoClock::now();
   std::vector<std::shared_ptr<session::Session>> idle;
@@ -261,6 +272,11 @@ Result<void> SessionRegistry::on_flash_write(const std::string& session_id, cons
   return logged(
       ctx_.store.add_flash_write({session_id, serial, uid, runtime::wall_s(), old_generation, new_generation, text}),
       "flash write audit");
+}
+
+Result<void> SessionRegistry::on_restore_pending(const std::string& session_id, const std::string& serial,
+                                                 std::uint32_t uid, const flash::LostRecord& lost) {
+  return restores_.lost(session_id, serial, uid, lost);
 }
 
 Result<void> SessionRegistry::on_state(const std::string& session_id, session::SessionState state, double wall_s) {

@@ -24,13 +24,14 @@
 #include <vector>
 
 #include "calib/session/session.hpp"
+#include "pending_restores.hpp"
 #include "service_context.hpp"
 
 namespace calib::service {
 
 class SessionRegistry final : public session::SessionObserver {
  public:
-  explicit SessionRegistry(ServiceContext& ctx) : ctx_(ctx) {}
+  SessionRegistry(ServiceContext& ctx, PendingRestores& restores) : ctx_(ctx), restores_(restores) {}
 
   std::shared_ptr<session::Session> create(const std::string& id, session::SessionOptions options,
                                            std::vector<session::SlotSpec> slots);
@@ -53,6 +54,8 @@ class SessionRegistry final : public session::SessionObserver {
   void attached(const pool::PoolDevice& device);
   void detached(const std::string& serial);
   void samples(const std::string& serial, std::span<const drivers::Sample> samples);
+  // PendingRestores ran the restore of a device lost while a session verified it.
+  void restore_done(const std::string& serial, const flash::RestoreReport& report);
   void tick();
 
   // Live events of `session_id` go to `reply` until the session finishes or it closes.
@@ -69,6 +72,8 @@ class SessionRegistry final : public session::SessionObserver {
                               std::optional<std::uint32_t> old_generation, std::optional<std::uint32_t> new_generation,
                               const std::string& text) override;
   Result<void> on_state(const std::string& session_id, session::SessionState state, double wall_s) override;
+  Result<void> on_restore_pending(const std::string& session_id, const std::string& serial, std::uint32_t uid,
+                                  const flash::LostRecord& lost) override;
 
  private:
   struct Subscriber {
@@ -86,6 +91,7 @@ class SessionRegistry final : public session::SessionObserver {
   void abort_session(const std::shared_ptr<session::Session>& s, const std::string& reason, const std::string& why);
 
   ServiceContext& ctx_;
+  PendingRestores& restores_;
   std::map<std::string, std::shared_ptr<session::Session>> sessions_;  // this run's sessions
   std::map<std::string, std::vector<Subscriber>> subscribers_;
   std::map<std::string, Tracking> tracking_;

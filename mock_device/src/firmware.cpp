@@ -150,6 +150,7 @@ FirmwareEvents Firmware::handle_cal(const proto::FrameView& f, std::vector<std::
   switch (f.header.type) {
     case MsgType::kCalRead:
       if (!f.payload.empty()) break;
+      if (config_.silent_cal_read) return ev;  // never answered
       cal_info(f, out);
       return ev;
     case MsgType::kCalStage: {

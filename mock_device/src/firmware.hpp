@@ -38,6 +38,9 @@ struct FirmwareConfig {
   // applies its record wrongly, so the host's verification pose fails).
   enum class FailStep { kNone, kReadback, kCommit, kConfirm, kOutput, kApply };
   FailStep fail_step = FailStep::kNone;
+  // A silent device (--silent-cal-read): CAL_READ gets no reply at all, so every host read
+  // of the calibration runs into its timeouts (the one exception to "exactly one reply").
+  bool silent_cal_read = false;
   std::uint32_t declared_rate_hz = 0;  // nonzero: the rate INFO reports instead of the real one
 };
 

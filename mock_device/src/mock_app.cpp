@@ -182,6 +182,7 @@ struct App {
                             : o.fail_cal_step == "apply"   ? FailStep::kApply
                                                            : FailStep::kNone;
       c.firmware.fail_step = faulty ? step : FailStep::kNone;
+      c.firmware.silent_cal_read = faulty && o.silent_cal_read;
       if (faulty) c.faults = {o.corrupt_rate, o.garbage_rate, o.drop_rate};
       c.fault_seed = device_seed(o.seed, i) ^ 0x6661756C74ULL;
       c.gyro = o.gyro;

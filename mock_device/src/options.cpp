@@ -27,6 +27,7 @@ Result<Options> parse_options(int argc, char** argv, int& exit_status) {
   app.add_flag("--nak-writes", o.nak_writes, "refuse CAL_STAGE / CAL_COMMIT / CAL_REVERT");
   app.add_option("--fail-cal-step", o.fail_cal_step, "make one calibration step fail")
       ->check(CLI::IsMember({"none", "readback", "commit", "confirm", "output", "apply"}));
+  app.add_flag("--silent-cal-read", o.silent_cal_read, "never answer CAL_READ (a silent device)");
   app.add_option("--power-cut-at-op", o.power_cut_at_op, "end abruptly at the N-th flash program/erase op");
   app.add_option("--torn", o.torn, "how the cut op is torn")
       ->check(CLI::IsMember({"none", "one-bit", "all-but-one-bit"}));

@@ -25,6 +25,7 @@ struct Options {
   double drop_rate = 0.0;
   bool nak_writes = false;
   std::string fail_cal_step = "none";  // none, readback, commit, confirm, output, apply
+  bool silent_cal_read = false;        // CAL_READ is never answered
   std::uint64_t power_cut_at_op = 0;   // 0: never
   std::string torn = "none";
   std::string stats_out;

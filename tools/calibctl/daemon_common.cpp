@@ -57,6 +57,10 @@ std::string describe_error(const std::string& fq_error, const nlohmann::json& p)
   }
   if (fq_error == "io.calibd.SolveFailed") return "solving " + s("device") + " failed: " + s("reason");
   if (fq_error == "io.calibd.Timeout") return "device " + s("id") + " did not answer in time (" + s("step") + ")";
+  if (fq_error == "io.calibd.TooManyRequests") {
+    return "calibd refused the request: uid " + s("uid") + " already has " + s("limit") +
+           " device requests waiting; retry once some are answered";
+  }
   if (fq_error == "io.calibd.MessageTooLarge")
     return "request too large for calibd (at most " + s("max_bytes") + " bytes)";
   if (fq_error == "io.calibd.ProtocolError") return "calibd refused the request: " + s("reason");

@@ -107,7 +107,9 @@ std::string failure_text(const CommitFailure& f) {
 std::string CommitOutcome::error_text() const {
   if (!failure) return note;
   std::string s = failure_text(*failure);
-  if (restored) {
+  if (restore_pending) {
+    s += "; " + note;
+  } else if (restored) {
     s += "; the previous calibration is active again (" + generation_text(active_generation) + ")";
   } else if (written_generation && active_generation == written_generation) {
     s += "; the new calibration could not be removed: the device applies " + generation_text(active_generation);
@@ -276,6 +278,12 @@ void CommitFlow::feed(std::span<const drivers::Sample> samples) {
 }
 
 void CommitFlow::tick() {
+  if (phase_ == CommitPhase::kAwaitingDevice && callbacks_.mono_s() > deadline_s_) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "the device did not return within %.0f s", request_.return_wait_s);
+    give_up_waiting(buf);
+    return;
+  }
   if (phase_ == CommitPhase::kVerifying && callbacks_.mono_s() > deadline_s_) {
     end_verification(CommitFailure{
         CommitStep::kVerify, Error{ErrorCode::kTimeout, "no still calibrated output within the verification timeout"},
@@ -284,15 +292,44 @@ void CommitFlow::tick() {
 }
 
 void CommitFlow::target_gone() {
-  if (phase_ != CommitPhase::kVerifying) return;
-  end_verification(CommitFailure{CommitStep::kVerify,
-                                 Error{ErrorCode::kDeviceGone, "device unplugged during the verification pose"},
-                                 std::nullopt});
+  if (phase_ != CommitPhase::kVerifying) return;  // a running device request fails on its own
+  window_.reset();
+  outcome_.failure = CommitFailure{
+      CommitStep::kVerify, Error{ErrorCode::kDeviceGone, "device lost during the verification pose"}, std::nullopt};
+  await_device(*outcome_.written_generation, "verify: device lost during the verification pose");
 }
 
 void CommitFlow::cancel(const std::string& reason) {
+  if (phase_ == CommitPhase::kAwaitingDevice) {
+    give_up_waiting(reason);
+    return;
+  }
   if (phase_ != CommitPhase::kVerifying) return;
   end_verification(CommitFailure{CommitStep::kVerify, Error{ErrorCode::kState, reason}, std::nullopt});
+}
+
+void CommitFlow::await_device(std::uint32_t unverified_generation, const std::string& text) {
+  lost_ = LostRecord{unverified_generation, outcome_.previous_generation, previous_value_};
+  outcome_.active_generation = unverified_generation;
+  deadline_s_ = callbacks_.mono_s() + request_.return_wait_s;
+  // Stored before it is announced: the record to restore survives a daemon restart.
+  if (callbacks_.lost) callbacks_.lost(*lost_);
+  callbacks_.audit({unverified_generation, unverified_generation, text + ": " + pending_text(*lost_)});
+  enter(CommitPhase::kAwaitingDevice);
+}
+
+void CommitFlow::give_up_waiting(const std::string& why) {
+  outcome_.restore_pending = true;
+  outcome_.note = pending_text(*lost_) + ": " + why + "; the daemon restores it when the device is attached again";
+  finish({});
+}
+
+void CommitFlow::restore_done(const RestoreReport& report) {
+  if (phase_ != CommitPhase::kAwaitingDevice || report.pending) return;  // still waiting
+  outcome_.active_generation = report.active_generation;
+  outcome_.restored = report.restored;
+  if (!report.restored) outcome_.note = report.text;
+  finish(report.raw);
 }
 
 void CommitFlow::end_verification(std::optional<CommitFailure> failure) {
@@ -329,6 +366,10 @@ void CommitFlow::restore(CommitFailure failure, std::uint32_t active_generation)
     return [self, raw, st, how, previous_generation, active_generation]() {
       auto& o = self->outcome_;
       const std::string after = "restore after " + std::string(step_name(o.failure->step)) + " failure";
+      if (!st && st.error().code == ErrorCode::kDeviceGone) {
+        self->await_device(active_generation, after + ": device gone");  // the record stays until it returns
+        return;
+      }
       if (!st) {
         o.active_generation = active_generation;
         o.note = "restoring the previous calibration failed: " + error_text(st.error());

@@ -144,11 +144,15 @@ void Session::detach(const std::string& serial) {
   if (slot == nullptr || !slot->device) return;
   slot->device.reset();
   if (is_terminal(state_)) return;
+  const bool flashing = slot->phase == Phase::kVerifying || slot->phase == Phase::kWriting ||
+                        slot->phase == Phase::kRestoring || slot->phase == Phase::kAwaitingDevice;
   SessionEvent ev = new_event(EventType::kDevicePaused);
   ev.device = slot->spec.id;
-  ev.message = "device " + slot->spec.serial + " is gone; the session resumes when it comes back";
+  ev.message = "device " + slot->spec.serial +
+               (flashing ? " is gone during its flash write; its previous calibration is restored when it comes back"
+                         : " is gone; the session resumes when it comes back");
   emit(std::move(ev));
-  if (slot->phase == Phase::kVerifying || slot->phase == Phase::kWriting || slot->phase == Phase::kRestoring) {
+  if (flashing) {
     // A running device request fails on its own; a verification cannot continue without samples.
     slot->commit->target_gone();
     return;
@@ -328,6 +332,23 @@ void Session::abort(const std::string& reason) {
   finished_mono_s_ = deps_.mono_s();
   set_state(SessionState::kAborted);
   emit(new_event(EventType::kFinished));
+  // A device lost while verifying stays unverified until it is back: the flow ends with the
+  // restore pending (stored as the outcome; the service restores at the next attach).
+  for (auto& s : slots_) {
+    if (s.commit && s.commit->phase() == flash::CommitPhase::kAwaitingDevice) {
+      auto flow = s.commit;
+      flow->cancel("the session was aborted");
+    }
+  }
+}
+
+void Session::restore_done(const std::string& serial, const flash::RestoreReport& report) {
+  Slot* slot = find(serial);
+  // Also after an abort: the flow's outcome (restored or not) still goes to the store.
+  if (slot != nullptr && slot->commit && slot->commit->phase() == flash::CommitPhase::kAwaitingDevice) {
+    auto flow = slot->commit;  // finishing may drop the slot's reference
+    flow->restore_done(report);
+  }
 }
 
 // ---------------------------------------------------------------- store failures

@@ -3,6 +3,7 @@
 // commit flow (flash::CommitFlow) when write was asked, the outcome and the end of the
 // session (see session.hpp).
 #include <algorithm>
+#include <cstdio>
 
 #include "calib/flash/calibration_value.hpp"
 #include "calib/flash/device_commit_target.hpp"
@@ -107,6 +108,7 @@ void Session::begin_write(std::size_t i) {
   request.verify.still_factor = options_.thresholds.still_factor;
   request.verify.still_ceiling_mps2 = options_.thresholds.still_threshold_mps2;
   request.verify.timeout_s = options_.verify_timeout_s;
+  request.return_wait_s = deps_.device_return_wait_s;
   std::weak_ptr<Session> weak = weak_from_this();
   const std::string serial = slot.spec.serial;
   flash::CommitCallbacks callbacks;
@@ -118,14 +120,20 @@ void Session::begin_write(std::size_t i) {
                          "flash write record");
     }
   };
+  callbacks.lost = [weak, serial](const flash::LostRecord& lost) {
+    // A failure halts the daemon (the store's halt_reason); the flow waits all the same.
+    if (auto self = weak.lock())
+      (void)self->deps_.observer->on_restore_pending(self->id_, serial, self->options_.uid, lost);
+  };
   callbacks.phase = [weak, i](flash::CommitPhase p, const flash::CommitOutcome& o) {
     if (auto self = weak.lock()) self->on_commit_phase(i, p, o);
   };
   callbacks.done = [weak, i](const flash::CommitOutcome& o) {
     if (auto self = weak.lock()) self->on_commit_done(i, o);
   };
-  slot.commit = std::make_shared<flash::CommitFlow>(std::make_shared<flash::DeviceCommitTarget>(slot.device),
-                                                    *deps_.executor, std::move(request), std::move(callbacks));
+  runtime::Executor& lane = deps_.device_executor ? deps_.device_executor(serial) : *deps_.executor;
+  slot.commit = std::make_shared<flash::CommitFlow>(std::make_shared<flash::DeviceCommitTarget>(slot.device), lane,
+                                                    std::move(request), std::move(callbacks));
   slot.commit->start();
 }
 
@@ -145,6 +153,20 @@ void Session::on_commit_phase(std::size_t i, flash::CommitPhase phase, const fla
   auto& slot = slots_[i];
   if (phase == flash::CommitPhase::kRestoring) {
     slot.phase = Phase::kRestoring;
+    return;
+  }
+  if (phase == flash::CommitPhase::kAwaitingDevice) {
+    slot.phase = Phase::kAwaitingDevice;
+    apply_commit(slot.outcome, o);
+    SessionEvent ev = new_event(EventType::kLog);
+    ev.device = slot.spec.id;
+    char wait[32];
+    std::snprintf(wait, sizeof wait, "%.0f s", deps_.device_return_wait_s);
+    ev.message = "device " + slot.spec.serial + " lost before its new calibration was verified (" +
+                 flash::failure_text(*o.failure) + "): unverified generation " +
+                 std::to_string(o.active_generation.value_or(0)) +
+                 " is active; the previous calibration is restored as soon as it is back (waiting up to " + wait + ")";
+    emit(std::move(ev));
     return;
   }
   if (phase != flash::CommitPhase::kVerifying) return;
@@ -201,7 +223,8 @@ void Session::maybe_finish() {
     bool verifying = false;
     bool writing = false;
     for (const auto& s : slots_) {
-      verifying = verifying || s.phase == Phase::kVerifying || s.phase == Phase::kRestoring;
+      verifying = verifying || s.phase == Phase::kVerifying || s.phase == Phase::kRestoring ||
+                  s.phase == Phase::kAwaitingDevice;
       writing = writing || s.phase == Phase::kWriting;
     }
     if (verifying && state_ != SessionState::kVerifying)

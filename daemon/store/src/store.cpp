@@ -49,6 +49,9 @@ CREATE TABLE IF NOT EXISTS results (
 CREATE TABLE IF NOT EXISTS flash_writes (
   id INTEGER PRIMARY KEY AUTOINCREMENT, session TEXT, serial TEXT NOT NULL, uid INTEGER NOT NULL,
   time_s REAL NOT NULL, old_generation INTEGER, new_generation INTEGER, error TEXT);
+CREATE TABLE IF NOT EXISTS pending_restores (
+  serial TEXT PRIMARY KEY, session TEXT, uid INTEGER NOT NULL, since_s REAL NOT NULL,
+  unverified_generation INTEGER NOT NULL, previous_generation INTEGER, text TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS events (
   session TEXT NOT NULL REFERENCES sessions(id) ON DELETE CASCADE, seq INTEGER NOT NULL,
   event TEXT NOT NULL, PRIMARY KEY (session, seq));

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // The flash audit trail of the store: the two-step record of a flash write (begun, then
-// completed) and its reading (see store.hpp).
+// completed), its reading, and the restores pending for lost devices (see store.hpp).
 #include <sqlite3.h>
 
 #include "calib/store/store.hpp"
@@ -97,6 +97,56 @@ Result<std::vector<FlashWriteRow>> Store::flash_writes(const std::string& serial
     out.push_back(std::move(w));
   }
   return out;
+}
+
+Result<void> Store::put_pending_restore(const PendingRestoreRow& row) {
+  auto stored = [&]() -> Result<void> {
+    if (auto ok = writable(); !ok) return ok;
+    Stmt s(db_,
+           "INSERT OR REPLACE INTO pending_restores(serial,session,uid,since_s,unverified_generation,"
+           "previous_generation,text) VALUES(?1,?2,?3,?4,?5,?6,?7)");
+    s.text(1, row.serial);
+    if (row.session.empty()) {
+      s.null(2);
+    } else {
+      s.text(2, row.session);
+    }
+    s.integer(3, row.uid).real(4, row.time_s).integer(5, row.unverified_generation);
+    s.opt_integer(6, row.previous_generation).text(7, row.text);
+    return s.run();
+  }();
+  if (!stored && !halt_) {
+    halt_ = "device " + row.serial + " was lost with " + row.text + ", and the store could not record it (" +
+            stored.error().message + ")";
+  }
+  return stored;
+}
+
+Result<std::optional<PendingRestoreRow>> Store::pending_restore(const std::string& serial) {
+  Stmt s(db_,
+         "SELECT session,uid,since_s,unverified_generation,previous_generation,text FROM pending_restores "
+         "WHERE serial=?1");
+  if (!s.ok()) return s.error("prepare");
+  s.text(1, serial);
+  const int rc = s.step();
+  if (rc == SQLITE_DONE) return std::optional<PendingRestoreRow>{};
+  if (rc != SQLITE_ROW) return s.error("select pending restore");
+  PendingRestoreRow row;
+  row.serial = serial;
+  row.session = s.col_text(0);
+  row.uid = static_cast<std::uint32_t>(s.col_int(1));
+  row.time_s = s.col_real(2);
+  row.unverified_generation = static_cast<std::uint32_t>(s.col_int(3));
+  if (!s.col_null(4)) row.previous_generation = static_cast<std::uint32_t>(s.col_int(4));
+  row.text = s.col_text(5);
+  return std::optional<PendingRestoreRow>(std::move(row));
+}
+
+Result<void> Store::clear_pending_restore(const std::string& serial) {
+  if (auto ok = writable(); !ok) return ok;
+  Stmt s(db_, "DELETE FROM pending_restores WHERE serial=?1");
+  s.text(1, serial);
+  return s.run();
 }
 
 }  // namespace calib::store

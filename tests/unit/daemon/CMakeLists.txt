@@ -13,10 +13,11 @@ calib_add_gtest(daemon_unit_tests LABEL unit
     test_options_codec.cpp
   LIBS calib_core yaml-cpp)
 
-# runtime and control: event loop, calibctl's varlink client and UI pieces.
+# runtime and control: event loop, device lanes, calibctl's varlink client and UI pieces.
 calib_add_gtest(control_unit_test LABEL unit
   SOURCES
     control_event_loop_test.cpp
+    runtime_lanes_test.cpp
     control_varlink_client_test.cpp
     control_calibctl_ui_test.cpp
     ${PROJECT_SOURCE_DIR}/tools/calibctl/daemon_rig.cpp

@@ -197,6 +197,12 @@ struct Recorder final : session::SessionObserver {
     states.push_back(s);
     return {};
   }
+  std::vector<flash::LostRecord> lost;  // restores pending
+  Result<void> on_restore_pending(const std::string&, const std::string&, std::uint32_t,
+                                  const flash::LostRecord& record) override {
+    lost.push_back(record);
+    return {};
+  }
 
   int count(const std::string& type) const {
     int n = 0;

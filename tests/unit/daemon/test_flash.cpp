@@ -35,6 +35,7 @@ class ScriptedTarget final : public flash::CommitTarget {
   enum class Fail { kNone, kRead, kStage, kReadback, kCommit, kConfirm, kOutput, kRevert };
   Fail fail_at = Fail::kNone;
   bool revert_supported = true;
+  bool gone = false;                                // unplugged: every request fails with kDeviceGone
   std::optional<drivers::CalibrationState> active;  // none: empty state
   std::optional<drivers::CalibrationState> other;   // the other slot
   drivers::OutputMode mode = drivers::OutputMode::kRaw;
@@ -43,11 +44,13 @@ class ScriptedTarget final : public flash::CommitTarget {
   bool can_store() const override { return true; }
   bool can_apply() const override { return true; }
   Result<drivers::CalibrationState> read() override {
+    if (gone) return fail(ErrorCode::kDeviceGone, "gone");
     if (fail_at == Fail::kRead) return fail(ErrorCode::kTimeout, "no reply");
     return state();
   }
   Result<drivers::CalibrationState> write(const drivers::Calibration& v, std::uint32_t generation) override {
     ++writes;
+    if (gone) return fail(ErrorCode::kDeviceGone, "gone");
     if (fail_at == Fail::kStage) return fail(ErrorCode::kNak, "stage: NAK write_refused");
     if (fail_at == Fail::kReadback) return fail(ErrorCode::kVerifyFailed, "readback: differs in bias[0]");
     if (fail_at == Fail::kCommit) return fail(ErrorCode::kNak, "commit: NAK flash_error");
@@ -57,6 +60,7 @@ class ScriptedTarget final : public flash::CommitTarget {
     return state();
   }
   Result<drivers::CalibrationState> revert(std::uint32_t generation) override {
+    if (gone) return fail(ErrorCode::kDeviceGone, "gone");
     if (!revert_supported) return fail(ErrorCode::kUnsupported, "no revert");
     if (fail_at == Fail::kRevert) return fail(ErrorCode::kTimeout, "no reply");
     if (!active || active->generation != generation) return fail(ErrorCode::kNak, "generation_mismatch");
@@ -65,6 +69,7 @@ class ScriptedTarget final : public flash::CommitTarget {
     return state();
   }
   Result<void> set_output(drivers::OutputMode m) override {
+    if (gone) return fail(ErrorCode::kDeviceGone, "gone");
     if (m == drivers::OutputMode::kCalibrated && fail_at == Fail::kOutput) return fail(ErrorCode::kNak, "flash_error");
     mode = m;
     return {};
@@ -93,6 +98,7 @@ struct FlowRun {
   test::QueueExecutor exec;
   std::shared_ptr<ScriptedTarget> target = std::make_shared<ScriptedTarget>();
   std::vector<flash::AuditEntry> audit;
+  std::vector<flash::LostRecord> lost;
   std::optional<flash::CommitOutcome> done;
   std::shared_ptr<flash::CommitFlow> flow;
   double clock_s = 100.0;
@@ -106,6 +112,7 @@ struct FlowRun {
     cb.audit = [this](const flash::AuditEntry& a) { audit.push_back(a); };
     cb.done = [this](const flash::CommitOutcome& o) { done = o; };
     cb.mono_s = [this] { return clock_s; };
+    cb.lost = [this](const flash::LostRecord& l) { lost.push_back(l); };
     flow = std::make_shared<flash::CommitFlow>(target, exec, std::move(req), std::move(cb));
     flow->start();
     exec.run_all();
@@ -228,8 +235,8 @@ TEST(FlashCommit, EveryStepFailureLeavesThePreviousState) {
   }
 }
 
-TEST(FlashCommit, TimeoutUnplugAndCancelRestoreToo) {
-  for (int how = 0; how < 3; ++how) {
+TEST(FlashCommit, TimeoutAndCancelRestoreToo) {
+  for (int how = 0; how < 2; ++how) {
     FlowRun run;
     run.target->active = previous_record();
     run.start(kGood);
@@ -237,8 +244,6 @@ TEST(FlashCommit, TimeoutUnplugAndCancelRestoreToo) {
     if (how == 0) {
       run.clock_s += 21.0;
       run.flow->tick();
-    } else if (how == 1) {
-      run.flow->target_gone();
     } else {
       run.flow->cancel("aborted");
     }
@@ -246,6 +251,126 @@ TEST(FlashCommit, TimeoutUnplugAndCancelRestoreToo) {
     ASSERT_TRUE(run.done);
     EXPECT_EQ(run.done->failure->step, CommitStep::kVerify);
     EXPECT_TRUE(same(run.target->state(), previous_record())) << how;
+  }
+}
+
+// Unplugged during the verification pose: the flow waits with the unverified record active,
+// hands over exactly what to restore, and reports the restore once the device is back.
+TEST(FlashCommit, LostDuringVerificationWaitsAndReportsTheRestoreOnReturn) {
+  FlowRun run;
+  run.target->active = previous_record();
+  run.start(kGood);
+  ASSERT_EQ(run.flow->phase(), flash::CommitPhase::kVerifying);
+  run.target->gone = true;
+  run.flow->target_gone();
+  EXPECT_EQ(run.exec.pending(), 0U) << "nothing is sent to a device that is gone";
+  ASSERT_EQ(run.flow->phase(), flash::CommitPhase::kAwaitingDevice);
+  EXPECT_FALSE(run.done);
+  ASSERT_EQ(run.lost.size(), 1U);
+  EXPECT_EQ(run.lost[0].unverified_generation, 6U);
+  EXPECT_EQ(run.lost[0].previous_generation, 5U);
+  ASSERT_EQ(run.audit.size(), 2U);
+  EXPECT_EQ(run.audit[1].new_generation, 6U);
+  EXPECT_NE(run.audit[1].text.find("unverified generation 6 active, restore pending"), std::string::npos)
+      << run.audit[1].text;
+  run.clock_s += 30.0;
+  run.flow->tick();
+  EXPECT_FALSE(run.done) << "still within the wait";
+  // Back (the same flash): the service runs the restore and reports it.
+  run.target->gone = false;
+  run.target->mode = drivers::OutputMode::kCalibrated;
+  const auto report = flash::restore_lost_record(*run.target, run.lost[0]);
+  EXPECT_FALSE(report.pending);
+  EXPECT_TRUE(report.restored);
+  EXPECT_EQ(report.text.rfind("restore at re-attach (revert): generation 5 active", 0), 0U) << report.text;
+  run.flow->restore_done(report);
+  ASSERT_TRUE(run.done);
+  EXPECT_TRUE(run.done->restored);
+  EXPECT_FALSE(run.done->restore_pending);
+  EXPECT_EQ(run.done->active_generation, 5U);
+  EXPECT_TRUE(same(run.target->state(), previous_record()));
+  EXPECT_EQ(run.target->mode, drivers::OutputMode::kRaw);
+}
+
+TEST(FlashCommit, LostDeviceNotBackInTimeEndsWithTheRestorePending) {
+  for (int how = 0; how < 2; ++how) {
+    FlowRun run;
+    run.start(kGood);  // a fresh device: the empty state comes back later
+    run.target->gone = true;
+    run.flow->target_gone();
+    if (how == 0) {
+      run.clock_s += 61.0;
+      run.flow->tick();
+    } else {
+      run.flow->cancel("calibd is stopping");
+    }
+    ASSERT_TRUE(run.done) << how;
+    EXPECT_TRUE(run.done->restore_pending);
+    EXPECT_FALSE(run.done->restored);
+    EXPECT_EQ(run.done->active_generation, 1U);
+    EXPECT_NE(run.done->error_text().find(
+                  "unverified generation 1 active, restore pending (to the empty state (no calibration))"),
+              std::string::npos)
+        << run.done->error_text();
+    // A report that comes after the flow ended changes nothing.
+    run.flow->restore_done(flash::RestoreReport{false, true, std::nullopt, "late", {}});
+    EXPECT_FALSE(run.done->restored);
+  }
+}
+
+// Unplugged while a failed verification is being undone: the revert cannot reach the device.
+TEST(FlashCommit, LostDuringTheRestoreWaitsToo) {
+  FlowRun run;
+  run.target->active = previous_record();
+  run.start(kGood);
+  run.target->gone = true;
+  run.flow->feed(calibrated_samples(0.5, 300));  // fails the verdict → restore
+  run.exec.run_all();
+  ASSERT_EQ(run.flow->phase(), flash::CommitPhase::kAwaitingDevice);
+  ASSERT_EQ(run.lost.size(), 1U);
+  EXPECT_EQ(run.lost[0].unverified_generation, 6U);
+  EXPECT_NE(run.audit.back().text.find("restore after verify failure: device gone"), std::string::npos)
+      << run.audit.back().text;
+}
+
+TEST(FlashCommit, RestoreOfALostRecordNeverRemovesARecordItDidNotWrite) {
+  const flash::LostRecord lost{6, 5, std::nullopt};
+  {
+    ScriptedTarget t;  // the unverified record did not stay (e.g. a power cut before the commit finished)
+    t.active = previous_record();
+    const auto r = flash::restore_lost_record(t, lost);
+    EXPECT_TRUE(r.restored);
+    EXPECT_FALSE(r.pending);
+    EXPECT_NE(r.text.find("already active"), std::string::npos) << r.text;
+  }
+  {
+    ScriptedTarget t;  // someone else wrote generation 9 meanwhile
+    t.active = previous_record();
+    t.active->generation = 9;
+    const auto r = flash::restore_lost_record(t, lost);
+    EXPECT_FALSE(r.restored);
+    EXPECT_FALSE(r.pending);
+    EXPECT_EQ(t.active->generation, 9U);
+    EXPECT_NE(r.text.find("left unchanged"), std::string::npos) << r.text;
+  }
+  {
+    ScriptedTarget t;  // gone again before it answered
+    t.gone = true;
+    const auto r = flash::restore_lost_record(t, lost);
+    EXPECT_TRUE(r.pending);
+    EXPECT_FALSE(r.restored);
+  }
+  {
+    ScriptedTarget t;  // no revert: the previous parameters come back as a new generation
+    t.revert_supported = false;
+    t.active = previous_record();
+    t.active->generation = 6;
+    flash::LostRecord with_value = lost;
+    with_value.previous_value = previous_record().value;
+    const auto r = flash::restore_lost_record(t, with_value);
+    EXPECT_TRUE(r.restored);
+    EXPECT_EQ(r.active_generation, 7U);
+    EXPECT_EQ(t.active->value, previous_record().value);
   }
 }
 

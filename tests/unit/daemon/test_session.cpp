@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <random>
 
+#include "calib/flash/device_commit_target.hpp"
 #include "calib/solver/result_json.hpp"
 #include "calib/solver/solve.hpp"
 #include "fake_device.hpp"
@@ -324,6 +325,60 @@ TEST(Session, FailedVerificationRestoresPreviousCalibration) {
       << rig.rec.writes[1].error;
   EXPECT_EQ(rig.devices[0]->info().record.model_id, CAL_MODEL_M6);
   EXPECT_EQ(rig.devices[0]->mode(), drivers::OutputMode::kRaw);
+}
+
+// The device vanishes during the verification pose: the session keeps verifying with the
+// unverified record reported as pending, and once the service has restored the previous
+// record on the device's return the session reports it and ends failed.
+TEST(Session, DeviceLostWhileVerifyingReportsTheRestoreOnItsReturn) {
+  for (const bool returns : {true, false}) {
+    Rig rig;
+    rig.add_device("A1", 7);
+    cal_record old{};
+    old.generation = 3;
+    old.model_id = CAL_MODEL_M6;
+    for (int k = 0; k < 3; ++k) old.matrix[k * 4] = static_cast<float>(9.80665 / 16384.0);
+    old.g_mps2 = 9.80665F;
+    rig.devices[0]->set_record(old);
+    rig.create(options(12, true));
+    for (const auto& p : rig.session->options().plan) rig.pose(p.up);
+    rig.exec.run_all();
+    ASSERT_EQ(rig.session->state(), SessionState::kVerifying);
+    rig.session->detach("A1");
+    ASSERT_EQ(rig.rec.lost.size(), 1U);
+    EXPECT_EQ(rig.rec.lost[0].unverified_generation, 4U);
+    EXPECT_EQ(rig.rec.lost[0].previous_generation, 3U);
+    EXPECT_EQ(rig.session->state(), SessionState::kVerifying) << "waits for the device";
+    bool told = false;
+    for (const auto& e : rig.rec.events) {
+      const std::string m = e.contains("message") && e["message"].is_string() ? e["message"].get<std::string>() : "";
+      if (m.find("unverified generation 4 is active") != std::string::npos) told = true;
+      EXPECT_EQ(m.find("the session resumes"), std::string::npos) << m;
+    }
+    EXPECT_TRUE(told);
+    if (returns) {
+      rig.session->attach("A1", rig.devices[0]);
+      flash::DeviceCommitTarget target(rig.devices[0]);
+      rig.session->restore_done("A1", flash::restore_lost_record(target, rig.rec.lost[0]));
+    } else {
+      rig.clock_s += 61.0;  // the default wait is 60 s
+      rig.session->tick();
+    }
+    ASSERT_EQ(rig.session->state(), SessionState::kFailed);
+    const auto out = rig.session->outcomes();
+    ASSERT_TRUE(out[0].error);
+    if (returns) {
+      EXPECT_EQ(out[0].generation, 3U);
+      EXPECT_EQ(rig.devices[0]->info().generation, 3U);
+      EXPECT_NE(out[0].error->find("the previous calibration is active again (generation 3)"), std::string::npos)
+          << *out[0].error;
+    } else {
+      EXPECT_EQ(out[0].generation, 4U);
+      EXPECT_NE(out[0].error->find("unverified generation 4 active, restore pending (to generation 3)"),
+                std::string::npos)
+          << *out[0].error;
+    }
+  }
 }
 
 TEST(Session, SkipRedoAndAbort) {

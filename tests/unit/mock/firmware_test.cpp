@@ -179,6 +179,26 @@ TEST_F(FirmwareTest, NakWritesRefusesStageAndCommit) {
   EXPECT_EQ(flash_.ops(), 0U);
 }
 
+TEST_F(FirmwareTest, SilentCalReadLeavesOnlyCalReadUnanswered) {
+  FirmwareConfig c = config();
+  c.silent_cal_read = true;
+  Firmware fw(c, flash_);
+  proto::EncodedFrame frame{};
+  const auto n = proto::encode_frame(MsgType::kCalRead, 77, {}, frame);
+  ASSERT_TRUE(n);
+  std::vector<std::uint8_t> out;
+  int frames = 0;
+  proto::FrameDecoder d;
+  d.feed(std::span(frame.data(), *n), [&](const proto::FrameView& v) {
+    ++frames;
+    fw.handle(v, out);
+  });
+  EXPECT_EQ(frames, 1);
+  EXPECT_TRUE(out.empty()) << "CAL_READ must get no reply at all";
+  EXPECT_EQ(send(fw, MsgType::kGetInfo).at(0).header.type, MsgType::kInfo);
+  EXPECT_EQ(send(fw, MsgType::kCalStage, record_bytes(record(1))).at(0).header.type, MsgType::kAck);
+}
+
 TEST_F(FirmwareTest, FlashFailureDuringCommitIsAFlashErrorNak) {
   Firmware fw(config(), flash_);
   EXPECT_EQ(send(fw, MsgType::kCalStage, record_bytes(record(1)))[0].header.type, MsgType::kAck);

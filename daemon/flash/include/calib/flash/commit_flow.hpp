@@ -16,6 +16,14 @@
 //   restoring: raw output, then revert the new record so that the previous record — or the
 //              empty state on a fresh device — is active again (a target that cannot revert
 //              gets the previous value written back as a new generation)
+//   awaiting:  the device vanished during the verification pose (target_gone) or during the
+//              restore (the target reports kDeviceGone): the unverified record stays active
+//              until it returns. callbacks.lost hands the LostRecord to the service, which
+//              keeps it in the store and runs restore_lost_record() when the same serial
+//              attaches again, then reports through restore_done(). Without a report within
+//              CommitRequest::return_wait_s (or on cancel) the flow ends with the restore
+//              pending (outcome.restore_pending): the service restores at the next attach,
+//              also after a daemon restart.
 //   done:      raw output; the outcome says what is active
 // Any failure after the write is confirmed (confirm, output, verify) leads to restoring; a
 // failure before it (read, stage, readback, commit) leaves the device's previous record
@@ -40,6 +48,7 @@
 
 #include "calib/drivers/calibration.hpp"
 #include "calib/flash/commit_target.hpp"
+#include "calib/flash/lost_record.hpp"
 #include "calib/flash/verification.hpp"
 #include "calib/flash/verification_window.hpp"
 #include "calib/proto/wire.hpp"
@@ -73,6 +82,9 @@ struct CommitOutcome {
   std::optional<std::uint32_t> active_generation;    // active at the end (none: empty state)
   bool verified = false;
   bool restored = false;  // the previous state is active again
+  // The device vanished with the unverified written_generation active and did not return
+  // within the wait: the service restores it at the next attach (docs/daemon.md).
+  bool restore_pending = false;
   std::optional<VerifyCheck> check;
   std::optional<CommitFailure> failure;
   std::string note;  // restore or raw-output trouble, for the operator
@@ -98,15 +110,19 @@ struct CommitRequest {
   drivers::Calibration value;        // the generation is assigned by the flow
   solver::CalibrationResult result;  // the fit, for the verification tolerance
   VerifySettings verify;
+  double return_wait_s = 60.0;  // how long a lost device is waited for (awaiting)
 };
 
-enum class CommitPhase { kWriting, kVerifying, kRestoring, kDone };
+enum class CommitPhase { kWriting, kVerifying, kRestoring, kAwaitingDevice, kDone };
 
 struct CommitCallbacks {
   std::function<void(const AuditEntry&)> audit;
   std::function<void(CommitPhase, const CommitOutcome&)> phase;  // entering a phase (not kDone)
   std::function<void(const CommitOutcome&)> done;
   std::function<double()> mono_s;  // monotonic seconds (verification deadline)
+  // Entering awaiting: the record to restore when the device is back. Its failure (the
+  // store could not keep it) is the caller's to act on; the flow waits all the same.
+  std::function<void(const LostRecord&)> lost;
 };
 
 class CommitFlow : public std::enable_shared_from_this<CommitFlow> {
@@ -118,8 +134,10 @@ class CommitFlow : public std::enable_shared_from_this<CommitFlow> {
   void start();
   void feed(std::span<const drivers::Sample> samples);  // samples of this device while verifying
   void tick();                                          // verification timeout
-  void target_gone();                                   // unplugged: a running verification fails
-  void cancel(const std::string& reason);               // e.g. Abort: a running verification fails
+  void target_gone();                                   // unplugged: a running verification awaits the device
+  void cancel(const std::string& reason);  // e.g. Abort: a running verification fails, awaiting ends pending
+  // awaiting: the service ran restore_lost_record() on the returned device.
+  void restore_done(const RestoreReport& report);
   CommitPhase phase() const noexcept { return phase_; }
 
   // Process-wide, event-loop thread only (see the shutdown note above).
@@ -134,6 +152,8 @@ class CommitFlow : public std::enable_shared_from_this<CommitFlow> {
   void on_output(Result<void> r);
   void end_verification(std::optional<CommitFailure> failure);
   void restore(CommitFailure failure, std::uint32_t active_generation);
+  void await_device(std::uint32_t unverified_generation, const std::string& text);
+  void give_up_waiting(const std::string& why);
   void finish(const Result<void>& raw);
   void enter(CommitPhase p);
 
@@ -145,7 +165,8 @@ class CommitFlow : public std::enable_shared_from_this<CommitFlow> {
   CommitOutcome outcome_;
   std::optional<drivers::Calibration> previous_value_;
   std::unique_ptr<VerificationWindow> window_;
-  double deadline_s_ = 0.0;
+  double deadline_s_ = 0.0;         // verification (verifying) or the device's return (awaiting)
+  std::optional<LostRecord> lost_;  // awaiting
 };
 
 }  // namespace calib::flash

@@ -22,7 +22,11 @@
 // device is solved on the worker, and (if accepted and write was asked) handed to the flash
 // commit flow (flash::CommitFlow: write, calibrated output, verification from its own still
 // samples, raw output; the previous calibration restored on any failure, also on Abort
-// during the verification pose). A failure ends only that device's outcome.
+// during the verification pose). A failure ends only that device's outcome. A device lost
+// during the verification pose keeps the session verifying while its flow waits for it
+// (SessionDeps::device_return_wait_s): the service restores the previous record when it is
+// back and restore_done() reports it; otherwise the device's outcome ends with the restore
+// pending, which the service carries out at the next attach (also after a restart).
 //
 // Threading: every method runs on the event-loop thread; blocking work goes through the
 // Executor and comes back as a continuation that holds only a weak_ptr to the session.
@@ -67,13 +71,19 @@ class SessionObserver {
                                       std::optional<std::uint32_t> old_generation,
                                       std::optional<std::uint32_t> new_generation, const std::string& error) = 0;
   virtual Result<void> on_state(const std::string& session_id, SessionState state, double wall_s) = 0;
+  // A device was lost with an unverified record active: what its next attach must restore.
+  virtual Result<void> on_restore_pending(const std::string& session_id, const std::string& serial, std::uint32_t uid,
+                                          const flash::LostRecord& lost) = 0;
 };
 
 using SolveFn =
     std::function<Result<solver::CalibrationResult>(std::span<const solver::PoseWindow>, const solver::SolveOptions&)>;
 
 struct SessionDeps {
-  runtime::Executor* executor = nullptr;
+  runtime::Executor* executor = nullptr;  // the solver, and device requests without device_executor
+  // The lane of a device's blocking requests (the flash commit flow); empty: `executor`.
+  std::function<runtime::Executor&(const std::string& serial)> device_executor;
+  double device_return_wait_s = 60.0;  // how long a device lost while verifying is waited for
   SessionObserver* observer = nullptr;
   SolveFn solve;
   std::function<double()> now_s;   // wall clock, seconds since the epoch: timestamps only
@@ -113,6 +123,8 @@ class Session : public std::enable_shared_from_this<Session> {
   // Ends the session (aborted). `reason` is recorded: "requested" (Abort), "client_disconnected",
   // "idle_timeout"; every event from here on and the outcomes carry it.
   void abort(const std::string& reason = "requested");
+  // The service restored (or found) the record of a device lost while verifying.
+  void restore_done(const std::string& serial, const flash::RestoreReport& report);
 
   const std::string& id() const noexcept { return id_; }
   SessionState state() const noexcept { return state_; }
@@ -128,7 +140,7 @@ class Session : public std::enable_shared_from_this<Session> {
   const std::optional<std::string>& abort_reason() const noexcept { return abort_reason_; }
 
  private:
-  enum class Phase { kCollect, kSolving, kSolved, kWriting, kVerifying, kRestoring, kFinal };
+  enum class Phase { kCollect, kSolving, kSolved, kWriting, kVerifying, kRestoring, kAwaitingDevice, kFinal };
 
   struct Slot {
     SlotSpec spec;

@@ -19,6 +19,9 @@
 //    touched (no row, no write) and add_flash_write() after; if that second write fails the
 //    device holds a record the store does not, and halt_reason() says so. A row still "in
 //    progress" at the next start (a daemon killed mid-write) is settled as interrupted.
+//  - a device lost with an unverified record active has a pending_restores row (one per
+//    serial) until the record is restored at its next attach, also after a restart; a
+//    failure to write that row also sets halt_reason().
 //  - progress events are coalesced: within StoreOptions::progress_interval_s a progress
 //    event replaces the session's last row when that is a progress event, so at most one
 //    progress row per session per interval is added (every other event is kept, and the
@@ -28,7 +31,8 @@
 // prepares its directory (0750) and the one-daemon-per-database lock.
 //
 // Schema (version 1): devices, sessions, session_devices, pose_status, pose_windows, results,
-// flash_writes (audit: uid, time, old/new generation, error), events. See docs/daemon.md.
+// flash_writes (audit: uid, time, old/new generation, error), pending_restores, events. See
+// docs/daemon.md.
 #pragma once
 
 #include <cstdint>
@@ -84,6 +88,18 @@ struct FlashWriteRow {
   std::string error;
 };
 
+// A device that vanished with an unverified record active (flash::LostRecord): the
+// generation believed active and the one its next attach must bring back.
+struct PendingRestoreRow {
+  std::string serial;
+  std::string session;  // empty for a direct WriteCalibration
+  std::uint32_t uid = 0;
+  double time_s = 0.0;
+  std::uint32_t unverified_generation = 0;
+  std::optional<std::uint32_t> previous_generation;  // none: the empty state
+  std::string text;                                  // "unverified generation N active, restore pending (...)"
+};
+
 class Store {
  public:
   // Opens (creating if needed, mode 0640) the database and checks its integrity; ":memory:"
@@ -125,6 +141,11 @@ class Store {
   // Marks rows left in progress by an earlier run as interrupted; how many there were.
   Result<int> settle_interrupted_flash_writes();
   Result<std::vector<FlashWriteRow>> flash_writes(const std::string& serial);
+  // Replaces the serial's row; failing, it also sets halt_reason() (the device applies a
+  // record the store does not know must be restored).
+  Result<void> put_pending_restore(const PendingRestoreRow& row);
+  Result<std::optional<PendingRestoreRow>> pending_restore(const std::string& serial);
+  Result<void> clear_pending_restore(const std::string& serial);
 
   Result<void> add_event(const std::string& session, std::uint64_t seq, const nlohmann::json& event);
   Result<std::vector<nlohmann::json>> events(const std::string& session, std::uint64_t after_seq);
