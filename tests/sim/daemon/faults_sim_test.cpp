@@ -19,6 +19,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <thread>
 
 #include "session_driver.hpp"
 #include "sim_harness.hpp"
@@ -289,9 +290,18 @@ TEST(FaultsSim, ASilentDeviceDelaysOnlyItself) {
     ASSERT_TRUE(queued.back()->send("io.calibd.DescribeDevice", {{"id", silent}}));
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the first read is in flight
-  const Timed describe_busy = timed_call(dir, "io.calibd.DescribeDevice", {{"id", fast}});
-  const Timed read_busy = timed_call(dir, "io.calibd.ReadCalibration", {{"device", fast}});
-  const Timed write_busy = timed_call(dir, "io.calibd.WriteCalibration", write);
+  // All three at once, each on its own connection, while the silent device's queue is full.
+  Timed describe_busy;
+  Timed read_busy;
+  Timed write_busy;
+  {
+    std::thread d([&] { describe_busy = timed_call(dir, "io.calibd.DescribeDevice", {{"id", fast}}); });
+    std::thread r([&] { read_busy = timed_call(dir, "io.calibd.ReadCalibration", {{"device", fast}}); });
+    std::thread w([&] { write_busy = timed_call(dir, "io.calibd.WriteCalibration", write); });
+    d.join();
+    r.join();
+    w.join();
+  }
   ASSERT_FALSE(describe_busy.reply.contains("error")) << describe_busy.reply.dump();
   ASSERT_FALSE(read_busy.reply.contains("error")) << read_busy.reply.dump();
   ASSERT_FALSE(write_busy.reply.contains("error")) << write_busy.reply.dump();
