@@ -250,6 +250,37 @@ TEST(FaultsSim, DeviceThatNeverReturnsIsRestoredAtItsNextAttachAfterARestart) {
   EXPECT_EQ(rows[2], "1|NULL|restore at re-attach (revert): the empty state (no calibration) active");
 }
 
+// A direct WriteCalibration: its reply waits for the device's return and reports the restore.
+TEST(FaultsSim, ADirectWriteWhoseDeviceIsLostRepliesAfterTheRestore) {
+  TempDir dir;
+  auto mock = start_mock(dir, {}, "mock-1.log");
+  auto calibd = start_daemon(dir, {dir / "imu"}, lost_device_config(60.0), "calibd.log");
+  auto serials = wait_devices(dir, 1);
+  ASSERT_EQ(serials.size(), 1U) << calibd->output();
+  Varlink writer(dir / "calibd.sock");
+  ASSERT_TRUE(writer.send("io.calibd.WriteCalibration", {{"device", serials[0]}, {"calibration", truth_solve(dir)}}));
+  // Generation 1 confirmed: the 30 s verification pose runs.
+  ASSERT_TRUE(wait_for([&] { return audit_rows(dir) == std::vector<std::string>{"NULL|1|"}; }, 15.0))
+      << joined(audit_rows(dir));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  mock->kill(SIGKILL);
+  ASSERT_TRUE(wait_for([&] { return !query(dir, "SELECT serial FROM pending_restores").empty(); }, 10.0));
+  EXPECT_FALSE(writer.receive(0.5)) << "the reply waits for the device";
+  mock = start_mock(dir, {}, "mock-2.log");
+  const auto reply = writer.receive(30.0);
+  ASSERT_TRUE(reply) << calibd->output();
+  EXPECT_EQ((*reply)["error"], "io.calibd.Timeout") << reply->dump();
+  EXPECT_NE((*reply)["parameters"]["step"].get<std::string>().find(
+                "device lost during the verification pose; the previous calibration is active again (the empty state"),
+            std::string::npos)
+      << reply->dump();
+  EXPECT_TRUE(device_calibration(dir, serials[0], "after").is_null());
+  const auto rows = audit_rows(dir);
+  ASSERT_EQ(rows.size(), 3U) << joined(rows);
+  EXPECT_EQ(rows[2], "1|NULL|restore at re-attach (revert): the empty state (no calibration) active");
+  EXPECT_TRUE(query(dir, "SELECT serial FROM pending_restores").empty());
+}
+
 // ---------------------------------------------------------------- finding 7
 
 struct Timed {

@@ -202,6 +202,41 @@ TEST(Store, ADeletedDatabaseFailsEveryWriteAndHalts) {
   EXPECT_FALSE(s.set_pose_status("a", 0, "done"));
 }
 
+TEST(Store, APendingRestoreSurvivesAReopenUntilCleared) {
+  TempDir dir;
+  const std::string db = (dir.path / "calibd.db").string();
+  {
+    auto store = Store::open(db);
+    ASSERT_TRUE(store);
+    ASSERT_TRUE((*store)->put_pending_restore({"S1", "a", 1000, 5.0, 2U, 1U, "unverified generation 2 active"}));
+    ASSERT_TRUE((*store)->put_pending_restore({"S2", "", 0, 6.0, 1U, std::nullopt, "unverified generation 1 active"}));
+    // A second loss of the same device replaces its row.
+    ASSERT_TRUE((*store)->put_pending_restore({"S1", "b", 1000, 7.0, 3U, 1U, "unverified generation 3 active"}));
+  }
+  auto store = Store::open(db);
+  ASSERT_TRUE(store);
+  auto& s = **store;
+  auto r1 = s.pending_restore("S1");
+  ASSERT_TRUE(r1 && *r1);
+  EXPECT_EQ((*r1)->session, "b");
+  EXPECT_EQ((*r1)->unverified_generation, 3U);
+  EXPECT_EQ((*r1)->previous_generation, 1U);
+  EXPECT_EQ((*r1)->text, "unverified generation 3 active");
+  auto r2 = s.pending_restore("S2");
+  ASSERT_TRUE(r2 && *r2);
+  EXPECT_TRUE((*r2)->session.empty());
+  EXPECT_FALSE((*r2)->previous_generation);
+  ASSERT_TRUE(s.clear_pending_restore("S1"));
+  auto gone = s.pending_restore("S1");
+  ASSERT_TRUE(gone);
+  EXPECT_FALSE(*gone);
+  EXPECT_FALSE(s.halt_reason());
+  // Not recorded: the daemon must stop (the device applies a record nobody will restore).
+  std::filesystem::remove(db);
+  EXPECT_FALSE(s.put_pending_restore({"S3", "", 0, 8.0, 1U, std::nullopt, "unverified generation 1 active"}));
+  ASSERT_TRUE(s.halt_reason());
+}
+
 TEST(Store, ADamagedFileIsRefusedAtOpen) {
   TempDir dir;
   const std::string db = (dir.path / "calibd.db").string();
