@@ -20,7 +20,7 @@ nlohmann::json device_busy(const std::string& device_id, const session::Session&
 nlohmann::json device_being_written(const std::string& device_id) {
   return {{"id", device_id},
           {"session", nullptr},
-          {"reason", "device " + device_id + " is being written (WriteCalibration); try again when that is done"}};
+          {"reason", "device " + device_id + " is being written or its last write restored; try again when that is done"}};
 }
 
 }  // namespace calib::service

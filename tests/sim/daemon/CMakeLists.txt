@@ -26,3 +26,4 @@ target_compile_definitions(shutdown_clock_sim_tests PRIVATE CALIB_WALL_SHIFT_LIB
 calib_daemon_sim_test(prompts_sim_tests prompts_sim_test.cpp)
 calib_daemon_sim_test(access_sim_tests access_sim_test.cpp)
 calib_daemon_sim_test(refused_specs_sim_tests refused_specs_sim_test.cpp)
+calib_daemon_sim_test(faults_sim_tests faults_sim_test.cpp)
