@@ -21,7 +21,7 @@ if [ ${#harnesses[@]} -eq 0 ]; then
     fuzz_csv fuzz_options)
 fi
 export CCACHE_BASEDIR=${CCACHE_BASEDIR:-$PWD}
-cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCALIB_BUILD_FUZZ=ON -DCALIB_BUILD_BENCH=OFF \
+cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCALIB_BUILD_FUZZ=ON -DCALIB_BUILD_BENCH=OFF -DCMAKE_UNITY_BUILD=ON \
   -DCMAKE_C_COMPILER=clang-16 -DCMAKE_CXX_COMPILER=clang++-16 >/dev/null
 cmake --build "$build" -j "$(nproc)" --target "${harnesses[@]}"
 [ "${CALIB_FUZZ_BUILD_ONLY:-0}" = 0 ] || exit 0

@@ -6,20 +6,14 @@
 #include <cstdio>
 #include <vector>
 
+#include "record_text.hpp"
+
 namespace calib::flash {
+using detail::active_of;
+using detail::error_text;
+using detail::generation_text;
+
 namespace {
-
-std::string error_text(const Error& e) {
-  return std::string(error_code_name(e.code)) + ": " + e.message;
-}
-
-std::string generation_text(std::optional<std::uint32_t> g) {
-  return g ? "generation " + std::to_string(*g) : std::string("the empty state (no calibration)");
-}
-
-std::optional<std::uint32_t> active_of(const drivers::CalibrationState& st) {
-  return st.has_calibration ? std::optional<std::uint32_t>(st.generation) : std::nullopt;
-}
 
 CommitStep step_from_message(const std::string& message) {
   constexpr std::pair<std::string_view, CommitStep> kSteps[] = {
@@ -124,7 +118,7 @@ std::string CommitOutcome::reason_text() const {
   if (!failure) return note;
   std::string s = failure->step == CommitStep::kVerify && failure->check
                       ? failure_text(*failure).substr(std::string("verify: ").size())
-                      : flash::error_text(failure->error);
+                      : detail::error_text(failure->error);
   if (restored) s += "; the new record was removed again";
   if (!note.empty()) s += "; " + note;
   return s;
