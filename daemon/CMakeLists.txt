@@ -81,6 +81,8 @@ add_library(calib_service STATIC
   service/service_context.cpp
   service/event_json.cpp
   service/session_export.cpp
+  service/export_kalibr.cpp
+  service/history_methods.cpp
   service/session_registry.cpp
   service/device_methods.cpp
   service/session_methods.cpp

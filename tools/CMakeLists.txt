@@ -18,9 +18,17 @@ add_executable(calibctl
   calibctl/daemon_sessions.cpp
   calibctl/daemon_watch.cpp
   calibctl/daemon_rig.cpp
+  calibctl/daemon_report.cpp
+  calibctl/history_text.cpp
+  calibctl/report_model.cpp
+  calibctl/report_svg.cpp
+  calibctl/report_device.cpp
+  calibctl/report_html.cpp
+  calibctl/resolve.cpp
   calibctl/ui_args.cpp
   calibctl/ui_events.cpp
   calibctl/ui_render.cpp)
 target_include_directories(calibctl PRIVATE calibctl)
 target_link_libraries(calibctl PRIVATE calib_client calib_proto calib_solver calib_solver_io CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt)
+target_compile_definitions(calibctl PRIVATE CALIBCTL_VERSION="${PROJECT_VERSION}")
 calib_target_defaults(calibctl)

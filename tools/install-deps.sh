@@ -11,7 +11,7 @@ packages=(
   nlohmann-json3-dev libsqlite3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev libspdlog-dev libfmt-dev libsystemd-dev libyaml-cpp-dev
-  python3 help2man ccache
+  python3 help2man ccache chromium
   clang-16 clang-format-16 clang-tidy-16 libclang-rt-16-dev
   systemd udev
 )

@@ -12,12 +12,14 @@ CalibdService::CalibdService(runtime::EventLoop& loop, control::VarlinkServer& s
       sessions_(ctx_),
       flash_(ctx_, sessions_),
       devices_(ctx_, sessions_, flash_),
-      session_methods_(ctx_, sessions_, flash_) {}
+      session_methods_(ctx_, sessions_, flash_),
+      history_(ctx_) {}
 
 void CalibdService::register_methods() {
   devices_.register_methods(ctx_.server);
   session_methods_.register_methods(ctx_.server);
   flash_.register_methods(ctx_.server);
+  history_.register_methods(ctx_.server);
 }
 
 void CalibdService::on_attached(const pool::PoolDevice& device) {

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 // The io.calibd service (proto/control/io.calibd.varlink) assembled from its parts: the
 // session registry (routing, restore, persistence, fan-out) and one group of methods per
-// job — devices, sessions, flash. It routes the device pool's callbacks: samples of a device
+// job — devices, sessions, flash, history. It routes the device pool's callbacks: samples of a device
 // with a running direct write go to that write, all others to the session using the device.
 // Everything runs on the event-loop thread; blocking device requests go to the executor.
 #pragma once
@@ -11,6 +11,7 @@
 
 #include "device_methods.hpp"
 #include "flash_methods.hpp"
+#include "history_methods.hpp"
 #include "service_context.hpp"
 #include "session_methods.hpp"
 #include "session_registry.hpp"
@@ -43,6 +44,7 @@ class CalibdService {
   FlashMethods flash_;
   DeviceMethods devices_;
   SessionMethods session_methods_;
+  HistoryMethods history_;
 };
 
 }  // namespace calib::service

@@ -39,9 +39,51 @@ std::string csv_quoted(const std::string& s) {
   return q + "\"";
 }
 
+// The outcome JSON of `serial` in the document, or null.
+const json* device_result(const json& doc, const std::string& serial) {
+  for (const auto& r : doc["results"]) {
+    if (r.value("serial", "") == serial && r.contains("result") && r["result"].is_object()) return &r["result"];
+  }
+  return nullptr;
+}
+
+constexpr const char* kCsvPoseColumns =
+    "session,serial,pose,label,status,mean_x,mean_y,mean_z,var_x,var_y,var_z,n,temp_c,t_start_s,t_end_s";
+
+// model,method,accepted,K00..K22,K00_std..K22_std,b0..b2,b0_std..b2_std
+std::string csv_parameter_columns() {
+  std::string cols = ",model,method,accepted";
+  for (const char* suffix : {"", "_std"}) {
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) cols += ",K" + std::to_string(r) + std::to_string(c) + suffix;
+    }
+  }
+  for (const char* suffix : {"", "_std"}) {
+    for (int i = 0; i < 3; ++i) cols += ",b" + std::to_string(i) + suffix;
+  }
+  return cols;
+}
+
+// The parameter cells of one device's row; empty cells when it has no result.
+std::string csv_parameter_cells(const json* result) {
+  if (result == nullptr) return std::string(3 + 18 + 6, ',');
+  const json& r = *result;
+  std::string cells =
+      "," + r.value("model", "") + "," + r.value("method", "") + "," + (r.value("accepted", false) ? "true" : "false");
+  for (const char* key : {"matrix", "matrix_std"}) {
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) cells += "," + r.at(key).at(i).at(j).dump();
+    }
+  }
+  for (const char* key : {"bias", "bias_std"}) {
+    for (int i = 0; i < 3; ++i) cells += "," + r.at(key).at(i).dump();
+  }
+  return cells;
+}
+
 std::string csv(const json& doc) {
   std::ostringstream out;
-  out << "session,serial,pose,label,status,mean_x,mean_y,mean_z,var_x,var_y,var_z,n,temp_c,t_start_s,t_end_s\n";
+  out << kCsvPoseColumns << csv_parameter_columns() << "\n";
   const std::string id = doc["session"].get<std::string>();
   for (const auto& pose : doc["poses"]) {
     for (const auto& [serial, w] : pose["devices"].items()) {
@@ -50,10 +92,28 @@ std::string csv(const json& doc) {
           << w["mean"][0].dump() << ',' << w["mean"][1].dump() << ',' << w["mean"][2].dump() << ','
           << w["cov"][0][0].dump() << ',' << w["cov"][1][1].dump() << ',' << w["cov"][2][2].dump() << ','
           << w["n"].dump() << ',' << (w["temp_c"].is_null() ? "" : w["temp_c"].dump()) << ',' << w["t_start_s"].dump()
-          << ',' << w["t_end_s"].dump() << '\n';
+          << ',' << w["t_end_s"].dump() << csv_parameter_cells(device_result(doc, serial)) << '\n';
     }
   }
   return out.str();
+}
+
+// The document without its progress events (they only say how far a collection got, once a
+// second; a 12-pose session has hundreds), and how many went.
+json without_progress_events(const json& doc) {
+  json out = doc;
+  json kept = json::array();
+  int omitted = 0;
+  for (const auto& e : doc.value("events", json::array())) {
+    if (e.is_object() && e.value("type", "") == "progress") {
+      ++omitted;
+    } else {
+      kept.push_back(e);
+    }
+  }
+  out["events"] = std::move(kept);
+  out["progress_events_omitted"] = omitted;
+  return out;
 }
 
 }  // namespace
@@ -91,20 +151,29 @@ json export_document(const ExportInput& in) {
               {"options", opts},
               {"poses", poses},
               {"results", in.results},
-              {"events", in.events}};
+              {"events", in.events},
+              {"nominal_units_per_g", in.units_per_g}};
+}
+
+bool is_export_format(const std::string& format) {
+  for (const char* f : kExportFormats) {
+    if (format == f) return true;
+  }
+  return false;
 }
 
 Result<std::string> render_export(const json& doc, const std::string& format) {
   if (format == "json") return doc.dump(2);
   if (format == "csv") return csv(doc);
+  if (format == "kalibr") return render_kalibr(doc);
   if (format == "yaml") {
     YAML::Emitter out;
-    out << YAML::Comment("calibd session export") << YAML::Newline;
-    emit_yaml(out, doc);
+    out << YAML::Comment("calibd session export (progress events omitted)") << YAML::Newline;
+    emit_yaml(out, without_progress_events(doc));
     if (!out.good()) return fail(ErrorCode::kInternal, "yaml: " + out.GetLastError());
     return std::string(out.c_str()) + "\n";
   }
-  return fail(ErrorCode::kInvalidArgument, "json, yaml or csv");
+  return fail(ErrorCode::kInvalidArgument, "json, yaml, csv or kalibr");
 }
 
 }  // namespace calib::service

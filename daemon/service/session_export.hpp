@@ -1,8 +1,13 @@
 // SPDX-License-Identifier: MIT
 // io.calibd.Export: a stored session as one document and its text forms. Pure: the caller
 // reads the store; nothing here does I/O.
-//   json: the document, indented;  yaml: the same document (yaml-cpp, block style, strings
-//   double-quoted);  csv: one row per device and pose window, the raw material of the solve.
+//   json: the document, indented;
+//   yaml: the same document without its progress events (yaml-cpp, block style, strings
+//         double-quoted; `progress_events_omitted` says how many were left out);
+//   csv: one row per device and pose window, the raw material of the solve, each row followed by
+//        that device's fitted parameters (model, method, verdict, K and b with their 1σ);
+//   kalibr: each device's result in the scale-misalignment form of Kalibr's imu.yaml
+//        (export_kalibr.cpp; the mapping is in docs/calibctl.md "Kalibr").
 #pragma once
 
 #include <map>
@@ -22,11 +27,21 @@ struct ExportInput {
   std::map<int, std::string> pose_status;                            // pose → "done"/"skipped"/...
   std::vector<nlohmann::json> results;
   std::vector<nlohmann::json> events;
+  // serial → the device's nominal sensitivity, input units per g, for the devices the daemon
+  // knows now (the Kalibr form converts input units to m/s² with it).
+  std::map<std::string, double> units_per_g;
 };
 
 nlohmann::json export_document(const ExportInput& in);
 
-// format: "json", "yaml" or "csv"; kInvalidArgument for anything else.
+// The formats render_export knows.
+inline constexpr const char* kExportFormats[] = {"json", "yaml", "csv", "kalibr"};
+bool is_export_format(const std::string& format);
+
+// format: one of kExportFormats; kInvalidArgument for anything else.
 Result<std::string> render_export(const nlohmann::json& document, const std::string& format);
+
+// The Kalibr form alone (export_kalibr.cpp): one `imuN` entry per device in slot order.
+std::string render_kalibr(const nlohmann::json& document);
 
 }  // namespace calib::service

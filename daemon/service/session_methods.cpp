@@ -403,8 +403,8 @@ void SessionMethods::export_session(const VarlinkCall& call, ReplyPtr reply) {
   if (!get_string(call.parameters, "session", id, reply) || !get_string(call.parameters, "format", format, reply)) {
     return;
   }
-  if (format != "json" && format != "yaml" && format != "csv") {
-    invalid(reply, "format", "json, yaml or csv");
+  if (!is_export_format(format)) {
+    invalid(reply, "format", "json, yaml, csv or kalibr");
     return;
   }
   auto& st = ctx_.store;
@@ -430,6 +430,12 @@ void SessionMethods::export_session(const VarlinkCall& call, ReplyPtr reply) {
   take(st.pose_status(id), in.pose_status);
   take(st.results(id), in.results);
   take(st.events(id, 0), in.events);
+  for (const auto& serial : in.session.serials) {
+    const pool::PoolDevice* d = ctx_.device(serial);
+    if (d != nullptr && d->device && d->device->capabilities().counts_per_g > 0.0) {
+      in.units_per_g[serial] = d->device->capabilities().counts_per_g;
+    }
+  }
   if (error) {
     reply->error(idl_errors::kInternalError, {{"message", error->message}});
     return;

@@ -8,8 +8,8 @@
 #include "daemon_rig.hpp"
 #include "idl_checker.hpp"
 #include "process.hpp"
-#include "test_server.hpp"
 #include "test_paths.hpp"
+#include "test_server.hpp"
 
 namespace calib::contract {
 namespace {
@@ -114,6 +114,8 @@ TEST_F(RealCalibd, ErrorsAreDeclaredAndTyped) {
   EXPECT_EQ(checked_call("StartSession", {{"devices", {"no-such-device"}}}).error, "io.calibd.DeviceNotFound");
   EXPECT_EQ(checked_call("Export", {{"session", "no-such-session"}, {"format", "csv"}}).error,
             "io.calibd.SessionNotFound");
+  EXPECT_EQ(checked_call("DeviceHistory", {{"device", "no-such-device"}}).error, "io.calibd.DeviceNotFound");
+  EXPECT_EQ(checked_call("DeviceHistory", {{"device", device_id_}, {"limit", 0}}).error, "io.calibd.InvalidParameter");
   auto r = client_->call("io.calibd.NoSuchMethod", json::object(), 5000);
   ASSERT_TRUE(r);
   EXPECT_EQ(r->error, "org.varlink.service.MethodNotFound");
@@ -163,11 +165,16 @@ TEST_F(RealCalibd, SixPoseSessionStreamsConformingGapFreeEvents) {
   EXPECT_EQ(result.parameters["state"], "done") << result.parameters.dump();
   ASSERT_EQ(result.parameters["devices"].size(), 1u);
   EXPECT_TRUE(result.parameters["devices"][0]["result"].is_object());
-  for (const char* fmt : {"json", "yaml", "csv"}) {
+  for (const char* fmt : {"json", "yaml", "csv", "kalibr"}) {
     auto e = checked_call("Export", {{"session", session}, {"format", fmt}});
     EXPECT_TRUE(e.error.empty()) << fmt;
     EXPECT_FALSE(e.parameters.value("content", "").empty()) << fmt;
   }
+  auto history = checked_call("DeviceHistory", {{"device", device_id_}});
+  ASSERT_TRUE(history.error.empty()) << history.error;
+  ASSERT_EQ(history.parameters["sessions"].size(), 1u) << history.parameters.dump();
+  EXPECT_EQ(history.parameters["sessions"][0]["session"], session);
+  EXPECT_TRUE(history.parameters["sessions"][0]["outcome"]["result"].is_object());
   // A late subscriber gets the stored events replayed, from the given seq on.
   auto late = calibctl::VarlinkClient::connect(socket_);
   ASSERT_TRUE(late);

@@ -12,5 +12,7 @@ void add_offline_commands(CLI::App& app, int& exit_code);
 // devices, calibrate, attach, device-info, write, watch, result, export, sessions, abort,
 // skip, redo, confirm: talk to calibd.
 void add_daemon_commands(CLI::App& app, int& exit_code);
+// report, history, resolve: built on the daemon's Export and DeviceHistory.
+void add_report_commands(CLI::App& app, int& exit_code);
 
 }  // namespace calib::calibctl

@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   int exit_code = 0;
   calib::calibctl::add_offline_commands(app, exit_code);
   calib::calibctl::add_daemon_commands(app, exit_code);
+  calib::calibctl::add_report_commands(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
+#include <span>
 #include <string>
 
 #include "calib/result.hpp"
@@ -51,6 +52,10 @@ nlohmann::json detection_json(const PreparedInput& in);
 
 // Text form of one result (parameters ± 1σ, CRLB, poses, verdict).
 std::string format_result_text(const solver::CalibrationResult& r, const PreparedInput& in);
+// The same from "a = K (u - b)" on: parameters, derived figures, poses, verdict (also
+// `calibctl resolve`); poses are the windows the result was solved from, in its order.
+std::string format_result_table(const solver::CalibrationResult& r, const std::string& units,
+                                std::span<const solver::PoseWindow> poses);
 // How the input was read (separator, header, time and acceleration units), one line each.
 std::string format_input_text(const PreparedInput& in);
 

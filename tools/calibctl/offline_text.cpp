@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// Text form of a calibration result for `calibctl solve --format text`: how the input was read,
+// Text form of a calibration result for `calibctl solve --format text` (and resolve): how the input was read,
 // parameters ± 1σ with the Cramér–Rao 1σ bound beside them, derived figures ± 1σ, per-pose
 // residuals and studentised z, error floor, predicted error, verdict, reasons and warnings.
 #include <fmt/format.h>
@@ -17,7 +17,12 @@ std::string format_result_text(const solver::CalibrationResult& r, const Prepare
   s += fmt::format("{} still poses (noise var {:.4g} {}², threshold {:.4g}, {} gaps, {} saturated dropped)\n",
                    in.poses.size(), in.detection.noise_variance, units, in.detection.threshold, in.detection.gaps,
                    in.detection.saturated_intervals);
-  s += fmt::format("a = K (u - b), u in {}, a in m/s²\n", units);
+  return s + format_result_table(r, units, in.poses);
+}
+
+std::string format_result_table(const solver::CalibrationResult& r, const std::string& units,
+                                std::span<const solver::PoseWindow> poses) {
+  std::string s = fmt::format("a = K (u - b), u in {}, a in m/s²\n", units);
   s += fmt::format("{:<10} {:>16} {:>12} {:>12}\n", "parameter", "value", "1 sigma", "CRLB 1s");
   for (int rr = 0; rr < 3; ++rr)
     for (int c = 0; c < 3; ++c)
@@ -45,9 +50,9 @@ std::string format_result_text(const solver::CalibrationResult& r, const Prepare
   for (int j = 0; j < 3; ++j) s += fmt::format("  {:.4f} ± {:.4f}", r.misalignment_deg(j), r.misalignment_deg_std(j));
   s += "\n";
   s += fmt::format("{:>4} {:>9} {:>9} {:>6} {:>12} {:>7}\n", "pose", "t0 s", "t1 s", "n", "|a|-g m/s²", "z");
-  for (std::size_t i = 0; i < r.poses.size(); ++i)
-    s += fmt::format("{:>4} {:>9.2f} {:>9.2f} {:>6} {:>12.5f} {:>7.2f}{}\n", i, in.poses[i].t_start_s,
-                     in.poses[i].t_end_s, r.poses[i].n, r.poses[i].residual_mps2, r.poses[i].z,
+  for (std::size_t i = 0; i < r.poses.size() && i < poses.size(); ++i)
+    s += fmt::format("{:>4} {:>9.2f} {:>9.2f} {:>6} {:>12.5f} {:>7.2f}{}\n", i, poses[i].t_start_s, poses[i].t_end_s,
+                     r.poses[i].n, r.poses[i].residual_mps2, r.poses[i].z,
                      r.poses[i].outlier                 ? "  outlier (robust loss)"
                      : r.poses[i].z > r.outlier_z_bound ? "  OUTLIER"
                                                         : "");

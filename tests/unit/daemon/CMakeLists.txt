@@ -10,6 +10,7 @@ calib_add_gtest(daemon_unit_tests LABEL unit
     test_flash.cpp
     test_idl_names.cpp
     test_export.cpp
+    test_history.cpp
     test_options_codec.cpp
   LIBS calib_core yaml-cpp)
 
@@ -26,3 +27,17 @@ calib_add_gtest(control_unit_test LABEL unit
   LIBS calib_control calib_client fmt::fmt
   TIMEOUT 60)
 target_include_directories(control_unit_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/calibctl)
+
+# calibctl's report, history and resolve pieces (pure functions; the solver for resolve).
+calib_add_gtest(calibctl_report_unit_tests LABEL unit
+  SOURCES
+    calibctl_report_test.cpp
+    ${PROJECT_SOURCE_DIR}/tools/calibctl/report_model.cpp
+    ${PROJECT_SOURCE_DIR}/tools/calibctl/report_svg.cpp
+    ${PROJECT_SOURCE_DIR}/tools/calibctl/report_device.cpp
+    ${PROJECT_SOURCE_DIR}/tools/calibctl/report_html.cpp
+    ${PROJECT_SOURCE_DIR}/tools/calibctl/history_text.cpp
+    ${PROJECT_SOURCE_DIR}/tools/calibctl/resolve.cpp
+    ${PROJECT_SOURCE_DIR}/tools/calibctl/ui_render.cpp
+  LIBS calib_solver calib_common nlohmann_json::nlohmann_json fmt::fmt Eigen3::Eigen)
+target_include_directories(calibctl_report_unit_tests PRIVATE ${PROJECT_SOURCE_DIR}/tools/calibctl)
