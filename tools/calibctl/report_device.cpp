@@ -118,12 +118,14 @@ std::string pose_plots(const json& r, const json& export_doc, const std::string&
   const json nominal = export_doc.value("nominal_units_per_g", json::object()).value(serial, json());
   const PoseAnalysis a = analyse_poses(r, export_doc, serial, nominal.is_number() ? nominal.get<double>() : 0.0);
   if (a.poses.empty()) return "<p>The result holds no poses.</p>";
-  BarChart norm{"‖a‖ − g per pose, before and after calibration", "mg", {}, {}};
+  const std::string x_label = "pose (numbered as in the table below)";
+  BarChart norm{"‖a‖ − g per pose, before and after calibration", "mg", {}, {}, x_label};
   BarChart axes{a.axis_residual_known ? "per-axis residual a − g·(plan direction)"
                                       : "per-axis residual (a − g·a/‖a‖: the norm error along a)",
                 "mg",
                 {},
-                {}};
+                {},
+                x_label};
   BarSeries before{"before (" + a.before_scale_source + ")", "#b0b0b0", {}};
   BarSeries after{"after", "#3163ce", {}};
   BarSeries ax[3] = {{"x", "#c82828", {}}, {"y", "#2ea043", {}}, {"z", "#3163ce", {}}};
@@ -131,8 +133,8 @@ std::string pose_plots(const json& r, const json& export_doc, const std::string&
   std::string rows;
   for (const auto& p : a.poses) {
     const std::string cat = fmt::format("{} {}", p.index + 1, p.label);
-    norm.categories.push_back(cat);
-    axes.categories.push_back(cat);
+    norm.categories.push_back(std::to_string(p.index + 1));
+    axes.categories.push_back(std::to_string(p.index + 1));
     before.values.push_back(p.before_mps2 * kMgPerMps2);
     after.values.push_back(p.after_mps2 * kMgPerMps2);
     for (int i = 0; i < 3; ++i) ax[i].values.push_back(p.axis_residual(i) * kMgPerMps2);

@@ -14,8 +14,8 @@ constexpr double kWidth = 640.0;
 constexpr double kHeight = 260.0;
 constexpr double kLeft = 70.0;  // room for the y tick labels
 constexpr double kRight = 16.0;
-constexpr double kTop = 30.0;
-constexpr double kBottom = 56.0;  // room for rotated category labels and the legend
+constexpr double kTop = 44.0;     // the title, then the legend line
+constexpr double kBottom = 40.0;  // the category labels and the x caption
 
 std::string open_svg(double w, double h, const std::string& title) {
   return fmt::format(
@@ -131,17 +131,17 @@ std::string svg_bars(const BarChart& chart) {
           gx + static_cast<double>(k) * bar_w, top, std::max(1.0, bar_w - 1.0), h, ser.colour,
           xml_escape(chart.categories[g]), xml_escape(ser.name), v, xml_escape(chart.unit));
     }
-    const double lx = gx + 0.4 * group_w;
-    s += fmt::format(
-        "<text x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"end\" transform=\"rotate(-40 {:.1f} {:.1f})\">{}</text>", lx,
-        plot_bottom + 12.0, lx, plot_bottom + 12.0, xml_escape(chart.categories[g]));
+    s += fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"middle\">{}</text>", gx + 0.4 * group_w,
+                     plot_bottom + 14.0, xml_escape(chart.categories[g]));
   }
   s += fmt::format("<line x1=\"{:.1f}\" y1=\"{:.1f}\" x2=\"{:.1f}\" y2=\"{:.1f}\" stroke=\"#333\"/>", kLeft, y(0.0),
                    plot_right, y(0.0));
-  double lx = kLeft + 200.0;
+  s += fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"middle\">{}</text>", (kLeft + plot_right) / 2.0,
+                   plot_bottom + 32.0, xml_escape(chart.x_label));
+  double lx = kLeft;
   for (const auto& ser : chart.series) {
     s += fmt::format(
-        "<rect x=\"{:.1f}\" y=\"6\" width=\"10\" height=\"10\" fill=\"{}\"/><text x=\"{:.1f}\" y=\"15\">{}</text>", lx,
+        "<rect x=\"{:.1f}\" y=\"24\" width=\"10\" height=\"10\" fill=\"{}\"/><text x=\"{:.1f}\" y=\"33\">{}</text>", lx,
         ser.colour, lx + 14.0, xml_escape(ser.name));
     lx += 24.0 + 7.0 * static_cast<double>(ser.name.size());
   }
@@ -151,10 +151,10 @@ std::string svg_bars(const BarChart& chart) {
 std::string svg_projection(const std::string& title, const std::vector<ProjectedPoint>& points,
                            const std::string& unit) {
   constexpr double kR = 100.0;
-  constexpr double kW = 520.0;
-  constexpr double kH = 290.0;
-  const double cx[2] = {130.0, 370.0};
-  constexpr double kCy = 150.0;
+  constexpr double kW = 640.0;
+  constexpr double kH = 320.0;
+  const double cx[2] = {170.0, 450.0};
+  constexpr double kCy = 172.0;
   double max_abs = 0.0;
   for (const auto& p : points) max_abs = std::max(max_abs, std::abs(p.value));
   std::string s = open_svg(kW, kH, title);
@@ -180,12 +180,11 @@ std::string svg_projection(const std::string& title, const std::vector<Projected
   }
   // Legend: the colour scale from 0 to max |value|.
   for (int i = 0; i < 10; ++i) {
-    s += fmt::format("<rect x=\"{:.1f}\" y=\"26\" width=\"12\" height=\"8\" fill=\"{}\"/>", 300.0 + 12.0 * i,
+    s += fmt::format("<rect x=\"{:.1f}\" y=\"26\" width=\"12\" height=\"8\" fill=\"{}\"/>", 80.0 + 12.0 * i,
                      colour_for(i / 9.0));
   }
-  s += fmt::format(
-      "<text x=\"296\" y=\"34\" text-anchor=\"end\">|‖a‖−g| 0</text><text x=\"424\" y=\"34\">{:.3g} {}</text>", max_abs,
-      xml_escape(unit));
+  s += fmt::format("<text x=\"76\" y=\"34\" text-anchor=\"end\">0</text><text x=\"204\" y=\"34\">{:.3g} {}</text>",
+                   max_abs, xml_escape(unit));
   return s + "</svg>";
 }
 

@@ -29,8 +29,9 @@ struct BarSeries {
 struct BarChart {
   std::string title;
   std::string unit;                     // y axis label
-  std::vector<std::string> categories;  // one group of bars each
+  std::vector<std::string> categories;  // one group of bars each (short: they are not rotated)
   std::vector<BarSeries> series;
+  std::string x_label;  // caption under the categories
 };
 std::string svg_bars(const BarChart& chart);
 

@@ -172,8 +172,8 @@ TEST(ReportSvg, EscapesColoursAndShapes) {
   EXPECT_EQ(colour_for(0.0), "#3163ce");
   EXPECT_EQ(colour_for(1.0), "#c82828");
   EXPECT_EQ(colour_for(NAN), "#3163ce");
-  const std::string bars =
-      svg_bars({"t <1>", "mg", {"p1", "p2"}, {{"after", "#000000", {1.5, -2.5}}, {"before", "#ffffff", {3.0, 4.0}}}});
+  const std::string bars = svg_bars(
+      {"t <1>", "mg", {"p1", "p2"}, {{"after", "#000000", {1.5, -2.5}}, {"before", "#ffffff", {3.0, 4.0}}}, "pose"});
   EXPECT_TRUE(bars.starts_with("<svg "));
   EXPECT_TRUE(bars.ends_with("</svg>"));
   EXPECT_NE(bars.find("t &lt;1&gt;"), std::string::npos);
