@@ -46,7 +46,8 @@ struct NullObserver final : session::SessionObserver {
     ++events;
     return {};
   }
-  Result<void> on_pose_window(const std::string&, const std::string&, int, const solver::PoseWindow&) override {
+  Result<void> on_pose_window(const std::string&, const std::string&, int, const solver::PoseWindow&,
+                              std::span<const drivers::Sample>) override {
     return {};
   }
   Result<void> on_pose_status(const std::string&, int, session::PoseStatus) override { return {}; }

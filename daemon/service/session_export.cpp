@@ -155,6 +155,21 @@ json export_document(const ExportInput& in) {
               {"nominal_units_per_g", in.units_per_g}};
 }
 
+std::string render_samples_csv(const std::string& session, const std::map<std::string, std::map<int, json>>& samples) {
+  std::ostringstream out;
+  out << "session,serial,pose,t_us,x,y,z,temp_c\n";
+  for (const auto& [serial, by_pose] : samples) {
+    for (const auto& [pose, rows] : by_pose) {
+      for (const auto& r : rows) {
+        out << session << ',' << serial << ',' << pose;
+        for (std::size_t i = 0; i < 4; ++i) out << ',' << r.at(i).dump();
+        out << ',' << (r.size() > 4 && !r[4].is_null() ? r[4].dump() : "") << '\n';
+      }
+    }
+  }
+  return out.str();
+}
+
 bool is_export_format(const std::string& format) {
   for (const char* f : kExportFormats) {
     if (format == f) return true;

@@ -44,4 +44,12 @@ Result<std::string> render_export(const nlohmann::json& document, const std::str
 // The Kalibr form alone (export_kalibr.cpp): one `imuN` entry per device in slot order.
 std::string render_kalibr(const nlohmann::json& document);
 
+// Export format "samples": the stored raw samples of the session's pose windows as CSV,
+// session,serial,pose,t_us,x,y,z,temp_c (input units; not part of the document: up to
+// session::kMaxRawSamplesPerPose rows per pose and device). samples: serial → pose → rows as
+// Store::pose_samples returns them.
+inline constexpr const char* kSamplesFormat = "samples";
+std::string render_samples_csv(const std::string& session,
+                               const std::map<std::string, std::map<int, nlohmann::json>>& samples);
+
 }  // namespace calib::service

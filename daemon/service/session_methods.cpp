@@ -403,14 +403,23 @@ void SessionMethods::export_session(const VarlinkCall& call, ReplyPtr reply) {
   if (!get_string(call.parameters, "session", id, reply) || !get_string(call.parameters, "format", format, reply)) {
     return;
   }
-  if (!is_export_format(format)) {
-    invalid(reply, "format", "json, yaml, csv or kalibr");
+  if (!is_export_format(format) && format != kSamplesFormat) {
+    invalid(reply, "format", "json, yaml, csv, kalibr or samples");
     return;
   }
   auto& st = ctx_.store;
   auto row = st.session(id);
   if (row && !*row) {
     reply->error(idl_errors::kSessionNotFound, {{"session", id}});
+    return;
+  }
+  if (format == kSamplesFormat) {
+    auto samples = st.pose_samples(id);
+    if (!samples) {
+      reply->error(idl_errors::kInternalError, {{"message", samples.error().message}});
+      return;
+    }
+    reply->reply({{"format", format}, {"content", render_samples_csv(id, *samples)}});
     return;
   }
   ExportInput in;

@@ -229,8 +229,19 @@ Result<void> SessionRegistry::on_event(const std::string& session_id, const sess
 }
 
 Result<void> SessionRegistry::on_pose_window(const std::string& session_id, const std::string& serial, int pose_index,
-                                             const solver::PoseWindow& window) {
-  return logged(ctx_.store.put_pose_window(session_id, serial, pose_index, window), "pose window");
+                                             const solver::PoseWindow& window, std::span<const drivers::Sample> raw) {
+  if (auto ok = logged(ctx_.store.put_pose_window(session_id, serial, pose_index, window), "pose window"); !ok) {
+    return ok;
+  }
+  if (raw.empty()) return {};
+  // [t_us, x, y, z, temp_c or null] per sample, input units (store.hpp, pose_samples).
+  nlohmann::json rows = nlohmann::json::array();
+  for (const auto& s : raw) {
+    rows.push_back(
+        {s.t_us, s.accel[0], s.accel[1], s.accel[2],
+         (s.flags & drivers::kSampleHasTemp) != 0 ? nlohmann::json(s.temp_centi_c / 100.0) : nlohmann::json(nullptr)});
+  }
+  return logged(ctx_.store.put_pose_samples(session_id, serial, pose_index, rows), "pose samples");
 }
 
 Result<void> SessionRegistry::on_pose_status(const std::string& session_id, int pose_index,

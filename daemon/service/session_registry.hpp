@@ -61,7 +61,7 @@ class SessionRegistry final : public session::SessionObserver {
   // SessionObserver: every store write's result goes back to the session (logged here)
   Result<void> on_event(const std::string& session_id, const session::SessionEvent& event) override;
   Result<void> on_pose_window(const std::string& session_id, const std::string& serial, int pose_index,
-                              const solver::PoseWindow& window) override;
+                              const solver::PoseWindow& window, std::span<const drivers::Sample> raw) override;
   Result<void> on_pose_status(const std::string& session_id, int pose_index, session::PoseStatus status) override;
   Result<void> on_outcome(const std::string& session_id, const session::DeviceOutcome& outcome) override;
   Result<void> on_flash_begin(const std::string& session_id, const std::string& serial, std::uint32_t uid) override;

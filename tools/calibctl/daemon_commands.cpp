@@ -337,8 +337,9 @@ void add_daemon_commands(CLI::App& app, int& exit_code) {
   auto* exp = app.add_subcommand("export", "Export a session's poses, results and events");
   add_socket_option(exp, st->socket);
   exp->add_option("SESSION", st->session, "session id")->required();
-  exp->add_option("--format", st->format, "json, yaml (no progress events), csv (with K and b) or kalibr (imu.yaml)")
-      ->check(CLI::IsMember({"json", "yaml", "csv", "kalibr"}))
+  exp->add_option("--format", st->format,
+                  "json, yaml (no progress events), csv (with K and b), kalibr (imu.yaml) or samples (raw, CSV)")
+      ->check(CLI::IsMember({"json", "yaml", "csv", "kalibr", "samples"}))
       ->capture_default_str();
   exp->add_option("-o,--output", st->output, "file (default stdout)");
   exp->callback([st, &exit_code] { exit_code = cmd_export(st->socket_path(), st->session, st->format, st->output); });

@@ -220,6 +220,8 @@ void Session::feed(const std::string& serial, std::span<const drivers::Sample> s
       }
     }
     slot.last_seq = s.seq;
+    slot.recent.push_back(s);
+    if (slot.recent.size() > kMaxRawSamplesPerPose) slot.recent.pop_front();
     if (auto v = slot.detector->push(s)) {
       on_block(slot, *v);
       if (slot.phase != Phase::kCollect) return;

@@ -176,6 +176,13 @@ void Session::finish_collection(Slot& slot) {
   w.t_end_s = static_cast<double>(slot.acc.t_last_us) * 1e-6;
   w.gravity_dir = options_.plan[static_cast<std::size_t>(pose)].up;
   slot.windows[pose] = w;
+  // The window's samples are the recent ones within its time span (its blocks are contiguous:
+  // a gap or a reset restarts the collection).
+  auto& raw = slot.raw_windows[pose];
+  raw.clear();
+  for (const auto& s : slot.recent) {
+    if (s.t_us >= slot.acc.t_first_us && s.t_us <= slot.acc.t_last_us) raw.push_back(s);
+  }
   slot.collecting = -1;
   slot.acc = signal::BlockStats{};
   slot.hold_pose = pose;
@@ -188,10 +195,14 @@ void Session::check_pose_complete(int pose) {
     if (!s.windows.contains(pose)) return;
   }
   status_[static_cast<std::size_t>(pose)] = PoseStatus::kDone;
-  for (const auto& s : slots_) {
+  for (auto& s : slots_) {
     auto it = s.windows.find(pose);
     if (it == s.windows.end()) continue;
-    if (!stored(deps_.observer->on_pose_window(id_, s.spec.serial, pose, it->second), "pose window")) return;
+    const auto raw = s.raw_windows.find(pose);
+    const std::span<const drivers::Sample> samples =
+        raw == s.raw_windows.end() ? std::span<const drivers::Sample>{} : std::span<const drivers::Sample>(raw->second);
+    if (!stored(deps_.observer->on_pose_window(id_, s.spec.serial, pose, it->second, samples), "pose window")) return;
+    if (raw != s.raw_windows.end()) s.raw_windows.erase(raw);  // stored: memory stays bounded
   }
   if (!stored(deps_.observer->on_pose_status(id_, pose, PoseStatus::kDone), "pose status")) return;
   SessionEvent ev = new_event(EventType::kPoseDone);

@@ -43,6 +43,9 @@ CREATE TABLE IF NOT EXISTS pose_windows (
   pose INTEGER NOT NULL, mean_x REAL, mean_y REAL, mean_z REAL, cov TEXT NOT NULL,
   n INTEGER NOT NULL, temp_c REAL, t_start_s REAL, t_end_s REAL, gravity TEXT,
   PRIMARY KEY (session, serial, pose));
+CREATE TABLE IF NOT EXISTS pose_samples (
+  session TEXT NOT NULL REFERENCES sessions(id) ON DELETE CASCADE, serial TEXT NOT NULL,
+  pose INTEGER NOT NULL, samples TEXT NOT NULL, PRIMARY KEY (session, serial, pose));
 CREATE TABLE IF NOT EXISTS results (
   session TEXT NOT NULL REFERENCES sessions(id) ON DELETE CASCADE, serial TEXT NOT NULL,
   outcome TEXT NOT NULL, PRIMARY KEY (session, serial));
@@ -302,9 +305,34 @@ Result<void> Store::put_pose_window(const std::string& session, const std::strin
 
 Result<void> Store::delete_pose_windows(const std::string& session, int pose) {
   if (auto ok = writable(); !ok) return ok;
-  Stmt s(db_, "DELETE FROM pose_windows WHERE session=?1 AND pose=?2");
-  s.text(1, session).integer(2, pose);
+  for (const char* sql : {"DELETE FROM pose_windows WHERE session=?1 AND pose=?2",
+                          "DELETE FROM pose_samples WHERE session=?1 AND pose=?2"}) {
+    Stmt s(db_, sql);
+    s.text(1, session).integer(2, pose);
+    if (auto ok = s.run(); !ok) return ok;
+  }
+  return {};
+}
+
+Result<void> Store::put_pose_samples(const std::string& session, const std::string& serial, int pose,
+                                     const nlohmann::json& samples) {
+  if (auto ok = writable(); !ok) return ok;
+  Stmt s(db_, "INSERT OR REPLACE INTO pose_samples(session,serial,pose,samples) VALUES(?1,?2,?3,?4)");
+  s.text(1, session).text(2, serial).integer(3, pose).text(4, samples.dump());
   return s.run();
+}
+
+Result<std::map<std::string, std::map<int, nlohmann::json>>> Store::pose_samples(const std::string& session) {
+  Stmt s(db_, "SELECT serial,pose,samples FROM pose_samples WHERE session=?1");
+  if (!s.ok()) return s.error("prepare");
+  s.text(1, session);
+  std::map<std::string, std::map<int, nlohmann::json>> out;
+  while (s.step() == SQLITE_ROW) {
+    auto rows = parse_json(s.col_text(2));
+    if (!rows || !rows->is_array()) return fail(ErrorCode::kCorrupt, "store: bad pose samples");
+    out[s.col_text(0)][static_cast<int>(s.col_int(1))] = std::move(*rows);
+  }
+  return out;
 }
 
 Result<std::map<std::string, std::map<int, solver::PoseWindow>>> Store::pose_windows(const std::string& session) {

@@ -5,7 +5,8 @@
 //    Chromium renders (screenshot not blank, the numbers in the DOM text); without Chromium the
 //    rendering test says so and skips;
 //  - `calibctl history` lists both sessions and the flash write (table and --json);
-//  - `export --format kalibr|csv|yaml` carry the parameters (yaml without progress events);
+//  - `export --format kalibr|csv|yaml` carry the parameters (yaml without progress events), and
+//    `--format samples` the raw samples of every window;
 //  - `calibctl resolve` re-fits the stored windows: the session's own model and method give the
 //    session's result, another model its own.
 #include <fmt/format.h>
@@ -219,6 +220,18 @@ TEST_F(ReportSim, ExportsCarryTheParameters) {
   EXPECT_EQ(yaml.find("\"type\": \"progress\""), std::string::npos);
   EXPECT_NE(yaml.find("\"type\": \"pose_done\""), std::string::npos) << yaml;
   EXPECT_NE(yaml.find("\"progress_events_omitted\""), std::string::npos);
+
+  // The raw samples of the six windows: as many rows as the windows have samples.
+  Varlink v(sock());
+  const json js = v.call("io.calibd.Export", {{"session", bench->second}, {"format", "json"}});
+  const json doc = json::parse(js["parameters"]["content"].get<std::string>());
+  long samples_n = 0;
+  for (const auto& p : doc["poses"]) samples_n += p["devices"][bench->serial]["n"].get<long>();
+  auto [src, raw] =
+      run_calibctl(bench->dir, {"export", "--socket", sock(), bench->second, "--format", "samples"}, 20, "samples.out");
+  ASSERT_EQ(src, 0) << raw;
+  EXPECT_TRUE(raw.starts_with("session,serial,pose,t_us,x,y,z,temp_c\n")) << raw.substr(0, 200);
+  EXPECT_EQ(std::count(raw.begin(), raw.end(), '\n'), samples_n + 1);
 }
 
 TEST_F(ReportSim, ResolveRefitsTheStoredWindows) {

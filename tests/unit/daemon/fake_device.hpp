@@ -162,6 +162,7 @@ class QueueExecutor final : public runtime::Executor {
 struct Recorder final : session::SessionObserver {
   std::vector<nlohmann::json> events;
   std::map<std::string, std::map<int, solver::PoseWindow>> windows;
+  std::map<std::string, std::map<int, std::vector<drivers::Sample>>> raw_samples;  // serial → pose → samples
   std::vector<session::DeviceOutcome> outcomes;
   struct Write {
     std::string serial;
@@ -176,9 +177,10 @@ struct Recorder final : session::SessionObserver {
     events.push_back(service::event_json(id, e));
     return {};
   }
-  Result<void> on_pose_window(const std::string&, const std::string& serial, int pose,
-                              const solver::PoseWindow& w) override {
+  Result<void> on_pose_window(const std::string&, const std::string& serial, int pose, const solver::PoseWindow& w,
+                              std::span<const drivers::Sample> raw) override {
     windows[serial][pose] = w;
+    raw_samples[serial][pose].assign(raw.begin(), raw.end());
     return {};
   }
   Result<void> on_pose_status(const std::string&, int, session::PoseStatus) override { return {}; }

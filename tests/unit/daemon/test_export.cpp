@@ -198,3 +198,13 @@ TEST(Export, KalibrFormIsTheInverseModelInMps2) {
   auto none = service::render_export(service::export_document(sample_input()), "kalibr");
   EXPECT_NE(none->find("no device has a result"), std::string::npos) << *none;
 }
+
+TEST(Export, SamplesCsvHasOneRowPerStoredSample) {
+  const std::map<std::string, std::map<int, nlohmann::json>> samples = {
+      {"S1", {{0, {{1000, 1, -2, 16384, 24.5}, {2000, 3, -4, 16383, nullptr}}}}}};
+  const std::string csv = service::render_samples_csv("sess", samples);
+  EXPECT_EQ(csv,
+            "session,serial,pose,t_us,x,y,z,temp_c\n"
+            "sess,S1,0,1000,1,-2,16384,24.5\n"
+            "sess,S1,0,2000,3,-4,16383,\n");
+}

@@ -186,6 +186,33 @@ TEST(Session, MotionDuringCollectionRestarts) {
   const auto& w = rig.rec.windows["A1"][4];
   EXPECT_GE(w.n, 200);
   EXPECT_LT(w.n, 220);
+  // Its raw samples go with it: exactly the window's (none of the motion or the first,
+  // abandoned collection), so they average to its mean.
+  const auto& raw = rig.rec.raw_samples["A1"][4];
+  ASSERT_EQ(raw.size(), static_cast<std::size_t>(w.n));
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const auto& s : raw) {
+    EXPECT_GE(static_cast<double>(s.t_us) * 1e-6, w.t_start_s - 1e-9);
+    EXPECT_LE(static_cast<double>(s.t_us) * 1e-6, w.t_end_s + 1e-9);
+    sum += Eigen::Vector3d(s.accel[0], s.accel[1], s.accel[2]);
+  }
+  EXPECT_LT((sum / static_cast<double>(raw.size()) - w.mean).norm(), 1e-6);
+}
+
+TEST(Session, RawSamplesOfALongWindowAreBounded) {
+  Rig rig;
+  rig.add_device("A1", 5);
+  SessionOptions o = options(6, false);
+  o.collect_s = 30.0;  // 3000 samples at 100 Hz: more than kept
+  rig.create(o);
+  auto& d = *rig.devices[0];
+  rig.session->feed("A1", d.samples(Eigen::Vector3d::UnitZ(), 3400));
+  ASSERT_EQ(rig.session->poses_done(), 1);
+  const auto& w = rig.rec.windows["A1"][4];
+  const auto& raw = rig.rec.raw_samples["A1"][4];
+  EXPECT_GT(static_cast<std::size_t>(w.n), kMaxRawSamplesPerPose);
+  ASSERT_EQ(raw.size(), kMaxRawSamplesPerPose);
+  EXPECT_NEAR(static_cast<double>(raw.back().t_us) * 1e-6, w.t_end_s, 1e-9);  // the window's last ones
 }
 
 TEST(Session, SequenceGapRestartsCollection) {

@@ -211,3 +211,21 @@ TEST(Store, ADamagedFileIsRefusedAtOpen) {
   EXPECT_EQ(store.error().code, ErrorCode::kCorrupt);
   EXPECT_NE(store.error().message.find("docs/operations.md"), std::string::npos) << store.error().message;
 }
+
+TEST(Store, PoseSamplesRoundTripAndGoWithARedonePose) {
+  auto store = Store::open(":memory:");
+  ASSERT_TRUE(store);
+  ASSERT_TRUE((*store)->create_session(session_row("a", 1.0)));
+  const nlohmann::json rows = {{1000, 1, -2, 16384, 24.5}, {2000, 3, -4, 16383, nullptr}};
+  ASSERT_TRUE((*store)->put_pose_samples("a", "S1", 3, rows));
+  ASSERT_TRUE((*store)->put_pose_samples("a", "S1", 4, rows));
+  auto got = (*store)->pose_samples("a");
+  ASSERT_TRUE(got);
+  EXPECT_EQ((*got)["S1"][3], rows);
+  EXPECT_EQ((*got)["S1"].size(), 2U);
+  ASSERT_TRUE((*store)->delete_pose_windows("a", 3));
+  got = (*store)->pose_samples("a");
+  ASSERT_TRUE(got);
+  EXPECT_FALSE((*got)["S1"].contains(3));
+  EXPECT_TRUE((*got)["S1"].contains(4));
+}

@@ -28,6 +28,7 @@
 // Executor and comes back as a continuation that holds only a weak_ptr to the session.
 #pragma once
 
+#include <deque>
 #include <functional>
 #include <map>
 #include <memory>
@@ -52,13 +53,20 @@ namespace calib::session {
 // Every call that persists returns its failure: the session then stops with store_failed
 // before anything irreversible (see Session::store_failed), so it never goes on with, or
 // writes a device's flash for, state the store does not hold.
+// Raw samples kept per pose and device with its window (the window's samples; its last
+// kMaxRawSamplesPerPose when it is longer), so a stored session can be looked at again sample by
+// sample (docs/operations.md "Raw samples").
+inline constexpr std::size_t kMaxRawSamplesPerPose = 2048;
+
 class SessionObserver {
  public:
   virtual ~SessionObserver() = default;
   // Every event, numbered; the control layer serializes it (io.calibd Event).
   virtual Result<void> on_event(const std::string& session_id, const SessionEvent& event) = 0;
+  // A pose window with its raw samples (at most kMaxRawSamplesPerPose; none for a window
+  // restored from the store).
   virtual Result<void> on_pose_window(const std::string& session_id, const std::string& serial, int pose_index,
-                                      const solver::PoseWindow& window) = 0;
+                                      const solver::PoseWindow& window, std::span<const drivers::Sample> raw) = 0;
   virtual Result<void> on_pose_status(const std::string& session_id, int pose_index, PoseStatus status) = 0;
   virtual Result<void> on_outcome(const std::string& session_id, const DeviceOutcome& outcome) = 0;
   // Before a device's flash is touched: the record that a write begins.
@@ -149,6 +157,9 @@ class Session : public std::enable_shared_from_this<Session> {
     std::optional<Eigen::Vector3d> last_still_mean;
     int matched = -1;
     std::map<int, solver::PoseWindow> windows;  // collected, pose → window
+    // The latest samples while collecting (bounded), and each collected window's share of them.
+    std::deque<drivers::Sample> recent;
+    std::map<int, std::vector<drivers::Sample>> raw_windows;
     // after collection
     Phase phase = Phase::kCollect;
     DeviceOutcome outcome;

@@ -27,8 +27,9 @@
 // The database file is created 0640 (its -wal/-shm inherit that mode); store_lock.hpp
 // prepares its directory (0750) and the one-daemon-per-database lock.
 //
-// Schema (version 1): devices, sessions, session_devices, pose_status, pose_windows, results,
-// flash_writes (audit: uid, time, old/new generation, error), events. See docs/daemon.md.
+// Schema (version 1): devices, sessions, session_devices, pose_status, pose_windows,
+// pose_samples (added later; created in an older file on open), results, flash_writes (audit:
+// uid, time, old/new generation, error), events. See docs/daemon.md.
 #pragma once
 
 #include <cstdint>
@@ -108,9 +109,16 @@ class Store {
   Result<std::map<int, std::string>> pose_status(const std::string& session);
   Result<void> put_pose_window(const std::string& session, const std::string& serial, int pose,
                                const solver::PoseWindow& w);
+  // Also deletes the pose's raw samples.
   Result<void> delete_pose_windows(const std::string& session, int pose);
   // serial → pose → window
   Result<std::map<std::string, std::map<int, solver::PoseWindow>>> pose_windows(const std::string& session);
+  // The raw samples of a pose window: a JSON array of [t_us, x, y, z, temp_c or null] rows
+  // (input units; at most session::kMaxRawSamplesPerPose, docs/operations.md "Raw samples").
+  Result<void> put_pose_samples(const std::string& session, const std::string& serial, int pose,
+                                const nlohmann::json& samples);
+  // serial → pose → rows
+  Result<std::map<std::string, std::map<int, nlohmann::json>>> pose_samples(const std::string& session);
 
   // The outcome of one device (io.calibd DeviceOutcome JSON).
   Result<void> put_result(const std::string& session, const std::string& serial, const nlohmann::json& outcome);
