@@ -35,7 +35,8 @@ Eigen::Matrix3d matrix_of(const json& m) {
 
 void emit_matrix(YAML::Emitter& out, const Eigen::Matrix3d& m) {
   out << YAML::Flow << YAML::BeginSeq;
-  for (int r = 0; r < 3; ++r) out << YAML::Flow << std::vector<double>{m(r, 0), m(r, 1), m(r, 2)};
+  // + 0.0: the structural zeros of an inverted triangular K come out as −0; write them as 0.
+  for (int r = 0; r < 3; ++r) out << YAML::Flow << std::vector<double>{m(r, 0) + 0.0, m(r, 1) + 0.0, m(r, 2) + 0.0};
   out << YAML::EndSeq;
 }
 

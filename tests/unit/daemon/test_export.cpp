@@ -77,7 +77,7 @@ nlohmann::json m9_result() {
           {"method", "autocal"},
           {"accepted", true},
           {"g_mps2", 9.80665},
-          {"matrix", {{0.0006, 0.0, 0.0}, {0.000002, 0.0005, 0.0}, {-0.000001, 0.000003, 0.0004}}},
+          {"matrix", {{0.0006, 0.0, 0.0}, {0.000002, 0.0005, 0.0}, {-0.000001, -0.000003, 0.0004}}},
           {"matrix_std", {{1e-7, 0.0, 0.0}, {2e-7, 3e-7, 0.0}, {4e-7, 5e-7, 6e-7}}},
           {"bias", {12.5, -7.25, 3.0}},
           {"bias_std", {0.5, 0.25, 0.125}},
@@ -149,7 +149,7 @@ TEST(Export, CsvRowsCarryTheDevicesParametersWithTheirSigma) {
   EXPECT_EQ(cell("model"), "m9");
   EXPECT_EQ(cell("accepted"), "true");
   EXPECT_DOUBLE_EQ(std::stod(cell("K00")), 0.0006);
-  EXPECT_DOUBLE_EQ(std::stod(cell("K21")), 0.000003);
+  EXPECT_DOUBLE_EQ(std::stod(cell("K21")), -0.000003);
   EXPECT_DOUBLE_EQ(std::stod(cell("K22_std")), 6e-7);
   EXPECT_DOUBLE_EQ(std::stod(cell("b1")), -7.25);
   EXPECT_DOUBLE_EQ(std::stod(cell("b2_std")), 0.125);
@@ -177,12 +177,13 @@ TEST(Export, KalibrFormIsTheInverseModelInMps2) {
   // a_m = s0·u with s0 = g / 16384:  M = s0·K⁻¹,  b_a = s0·b.
   const double s0 = 9.80665 / 16384.0;
   Eigen::Matrix3d k;
-  k << 0.0006, 0.0, 0.0, 0.000002, 0.0005, 0.0, -0.000001, 0.000003, 0.0004;
+  k << 0.0006, 0.0, 0.0, 0.000002, 0.0005, 0.0, -0.000001, -0.000003, 0.0004;
   const Eigen::Matrix3d m = s0 * k.inverse();
   for (int r = 0; r < 3; ++r) {
     for (int c = 0; c < 3; ++c) EXPECT_NEAR(imu["accelerometers"]["M"][r][c].as<double>(), m(r, c), 1e-9) << r << c;
   }
   EXPECT_DOUBLE_EQ(imu["accelerometers"]["M"][0][1].as<double>(), 0.0);  // lower triangular, like Kalibr's
+  EXPECT_EQ(text->find("-0,"), std::string::npos) << *text;              // and its zeros are not −0
   EXPECT_NEAR(imu["calibd"]["bias_mps2"][1].as<double>(), s0 * -7.25, 1e-12);
   EXPECT_NEAR(imu["calibd"]["input_units_to_mps2"].as<double>(), s0, 1e-15);
   // The window: 200 samples over 2 s (99.5 Hz), variance 4 units² per axis.
