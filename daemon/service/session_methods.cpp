@@ -415,14 +415,23 @@ void SessionMethods::export_session(const VarlinkCall& call, ReplyPtr reply) {
   if (!get_string(call.parameters, "session", id, reply) || !get_string(call.parameters, "format", format, reply)) {
     return;
   }
-  if (format != "json" && format != "yaml" && format != "csv") {
-    invalid(reply, "format", "json, yaml or csv");
+  if (!is_export_format(format) && format != kSamplesFormat) {
+    invalid(reply, "format", "json, yaml, csv, kalibr or samples");
     return;
   }
   auto& st = ctx_.store;
   auto row = st.session(id);
   if (row && !*row) {
     reply->error(idl_errors::kSessionNotFound, {{"session", id}});
+    return;
+  }
+  if (format == kSamplesFormat) {
+    auto samples = st.pose_samples(id);
+    if (!samples) {
+      reply->error(idl_errors::kInternalError, {{"message", samples.error().message}});
+      return;
+    }
+    reply->reply({{"format", format}, {"content", render_samples_csv(id, *samples)}});
     return;
   }
   ExportInput in;
@@ -442,6 +451,12 @@ void SessionMethods::export_session(const VarlinkCall& call, ReplyPtr reply) {
   take(st.pose_status(id), in.pose_status);
   take(st.results(id), in.results);
   take(st.events(id, 0), in.events);
+  for (const auto& serial : in.session.serials) {
+    const pool::PoolDevice* d = ctx_.device(serial);
+    if (d != nullptr && d->device && d->device->capabilities().counts_per_g > 0.0) {
+      in.units_per_g[serial] = d->device->capabilities().counts_per_g;
+    }
+  }
   if (error) {
     reply->error(idl_errors::kInternalError, {{"message", error->message}});
     return;
