@@ -19,6 +19,12 @@ calib_add_gtest(contract_calibctl LABEL contract
 target_include_directories(contract_calibctl PRIVATE ${PROJECT_SOURCE_DIR}/tools/calibctl)
 add_dependencies(contract_calibctl calibctl)
 
+# calibctl's start-up: the shared libraries it loads (the lean offline path of issue 10).
+calib_add_gtest(contract_calibctl_startup LABEL contract
+  SOURCES calibctl_startup_test.cpp
+  TIMEOUT 30)
+add_dependencies(contract_calibctl_startup calibctl)
+
 # The real daemon with a mock device over a pty, checked against the interface.
 calib_add_gtest(contract_calibd LABEL contract
   SOURCES
