@@ -16,11 +16,15 @@
 namespace calib::solver::detail {
 namespace {
 
+// The whitened system at one floor t, stacked: rows k·i … k·i + k − 1 are block i. One matrix
+// product then gives the normal equations; the REML search evaluates this hundreds of times per
+// solve (a grid, a golden section, up to five floor rounds), and with small heap matrices per
+// pose it was a quarter of the instructions of a whole `calibctl solve`.
 struct Whitened {
-  std::vector<Eigen::MatrixXd> x;
-  std::vector<Eigen::VectorXd> y;
-  Eigen::MatrixXd f;  // Σ x̃ᵀ x̃
-  Eigen::VectorXd b;  // Σ x̃ᵀ ỹ
+  Eigen::MatrixXd x;  // x̃ = L_i⁻¹X_i, L_i L_iᵀ = V_i = N_i + t I
+  Eigen::VectorXd y;  // ỹ = L_i⁻¹y_i
+  Eigen::MatrixXd f;  // x̃ᵀ x̃
+  Eigen::VectorXd b;  // x̃ᵀ ỹ
   double yy = 0.0;
   double logdet_v = 0.0;
   bool ok = true;
@@ -29,33 +33,47 @@ struct Whitened {
 Whitened whiten(const ResidualSystem& s, double t) {
   Whitened w;
   const Eigen::Index p = s.x.empty() ? 0 : s.x.front().cols();
-  w.f = Eigen::MatrixXd::Zero(p, p);
-  w.b = Eigen::VectorXd::Zero(p);
+  const Eigen::Index k = s.block;
+  w.x.resize(k * static_cast<Eigen::Index>(s.y.size()), p);
+  w.y.resize(w.x.rows());
+  using Cov = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, 3, 3>;
   for (std::size_t i = 0; i < s.y.size(); ++i) {
-    const Eigen::MatrixXd v = s.noise[i] + t * Eigen::MatrixXd::Identity(s.block, s.block);
-    Eigen::LLT<Eigen::MatrixXd> llt(v);
+    const Eigen::Index row = k * static_cast<Eigen::Index>(i);
+    if (k == 1) {  // the norm methods: V_i is a variance
+      const double v = s.noise[i](0, 0) + t;
+      if (!(v > 0.0)) {
+        w.ok = false;
+        return w;
+      }
+      const double l = std::sqrt(v);
+      w.logdet_v += 2.0 * std::log(l);
+      w.x.row(row) = s.x[i] / l;
+      w.y(row) = s.y[i](0) / l;
+      continue;
+    }
+    Cov v = s.noise[i];
+    v.diagonal().array() += t;
+    const Eigen::LLT<Cov> llt(v);
     if (llt.info() != Eigen::Success) {
       w.ok = false;
       return w;
     }
-    const Eigen::MatrixXd l = llt.matrixL();
-    w.logdet_v += 2.0 * l.diagonal().array().log().sum();
-    w.x.push_back(llt.matrixL().solve(s.x[i]));
-    w.y.push_back(llt.matrixL().solve(s.y[i]));
-    w.f += w.x.back().transpose() * w.x.back();
-    w.b += w.x.back().transpose() * w.y.back();
-    w.yy += w.y.back().squaredNorm();
+    w.logdet_v += 2.0 * llt.matrixLLT().diagonal().array().log().sum();
+    w.x.middleRows(row, k) = llt.matrixL().solve(s.x[i]);
+    w.y.segment(row, k) = llt.matrixL().solve(s.y[i]);
   }
+  w.f = w.x.transpose() * w.x;
+  w.b = w.x.transpose() * w.y;
+  w.yy = w.y.squaredNorm();
   return w;
 }
 
 double reml_objective(const ResidualSystem& s, double t) {
   const Whitened w = whiten(s, t);
   if (!w.ok) return std::numeric_limits<double>::infinity();
-  Eigen::LLT<Eigen::MatrixXd> llt(w.f);
+  const Eigen::LLT<Eigen::MatrixXd> llt(w.f);
   if (llt.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
-  const Eigen::MatrixXd l = llt.matrixL();
-  const double logdet_f = 2.0 * l.diagonal().array().log().sum();
+  const double logdet_f = 2.0 * llt.matrixLLT().diagonal().array().log().sum();
   const double rpr = w.yy - w.b.dot(llt.solve(w.b));
   return w.logdet_v + logdet_f + rpr;
 }
@@ -151,15 +169,20 @@ std::vector<double> studentised_statistics(const ResidualSystem& s, double t) {
   std::vector<double> q(s.y.size(), nan);
   const Whitened w = whiten(s, t);
   if (!w.ok) return q;
-  Eigen::LLT<Eigen::MatrixXd> llt(w.f);
+  const Eigen::LLT<Eigen::MatrixXd> llt(w.f);
   if (llt.info() != Eigen::Success) return q;
+  // Leverages: the diagonal blocks of H = x̃ (x̃ᵀx̃)⁻¹ x̃ᵀ.
+  const Eigen::MatrixXd solved = llt.solve(w.x.transpose());
+  const Eigen::Index k = s.block;
+  using Cov = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, 3, 3>;
   for (std::size_t i = 0; i < s.y.size(); ++i) {
-    const Eigen::MatrixXd h = w.x[i] * llt.solve(w.x[i].transpose());
-    const Eigen::MatrixXd m = Eigen::MatrixXd::Identity(s.block, s.block) - h;
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(m);
+    const Eigen::Index row = k * static_cast<Eigen::Index>(i);
+    const Cov h = w.x.middleRows(row, k) * solved.middleCols(row, k);
+    const Cov m = Cov::Identity(k, k) - h;
+    const Eigen::SelfAdjointEigenSolver<Cov> es(m);
     if (es.info() != Eigen::Success || es.eigenvalues().minCoeff() < 1e-9) continue;
-    q[i] = w.y[i].dot(es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() * es.eigenvectors().transpose() *
-                      w.y[i]);
+    const auto y = w.y.segment(row, k);
+    q[i] = y.dot(es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() * es.eigenvectors().transpose() * y);
   }
   return q;
 }
