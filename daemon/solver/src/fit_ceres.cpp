@@ -13,13 +13,14 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
+#include <string>
+#include <type_traits>
+#include <utility>
 
 #include "fit.hpp"
 
 namespace calib::solver::detail {
 namespace {
-
-constexpr int kStride = 4;
 
 struct NormResidual {
   const ModelLayout* layout;
@@ -54,6 +55,63 @@ struct DirectionResidual {
   }
 };
 
+// Fixed-size autodiff for the layout's parameter count: one pass of Jet<double, N> per residual,
+// on the stack. (DynamicAutoDiffCostFunction evaluates the residual once per 4 parameters and
+// allocates its Jets at every evaluation: it was most of the time of a fit.) The counts are
+// those of the models the iterative fits solve: m6, m9, m9q, m12, m12q, each with or without
+// the 6 temperature terms.
+using FittedSizes = std::integer_sequence<int, 6, 9, 12, 15, 18, 21>;
+
+// The cost function `make(std::integral_constant<int, N>{})` for N == size; nullptr for a size
+// no model has.
+template <typename Make, int... kSizes>
+ceres::CostFunction* cost_for_size(int size, Make&& make, std::integer_sequence<int, kSizes...> /*sizes*/) {
+  ceres::CostFunction* cost = nullptr;
+  (void)((size == kSizes && (cost = make(std::integral_constant<int, kSizes>{}), true)) || ...);
+  return cost;
+}
+
+// The residuals above with the parameter blocks as separate arguments (AutoDiffCostFunction's form).
+struct FixedNormResidual {
+  NormResidual r;
+  template <typename T>
+  bool operator()(const T* theta, T* residual) const {
+    const T* const params[] = {theta};
+    return r(params, residual);
+  }
+};
+
+struct FixedDirectionResidual {
+  DirectionResidual r;
+  template <typename T>
+  bool operator()(const T* theta, const T* d, T* residual) const {
+    const T* const params[] = {theta, d};
+    return r(params, residual);
+  }
+};
+
+ceres::CostFunction* norm_cost(const NormResidual& r, int size) {
+  return cost_for_size(
+      size,
+      [&]<int kN>(std::integral_constant<int, kN>) -> ceres::CostFunction* {
+        return new ceres::AutoDiffCostFunction<FixedNormResidual, 1, kN>(new FixedNormResidual{r});
+      },
+      FittedSizes{});
+}
+
+ceres::CostFunction* direction_cost(const DirectionResidual& r, int size) {
+  return cost_for_size(
+      size,
+      [&]<int kN>(std::integral_constant<int, kN>) -> ceres::CostFunction* {
+        return new ceres::AutoDiffCostFunction<FixedDirectionResidual, 3, kN, 3>(new FixedDirectionResidual{r});
+      },
+      FittedSizes{});
+}
+
+Result<void> unsupported_size(int size) {
+  return fail(ErrorCode::kInternal, "no fitted model has " + std::to_string(size) + " parameters");
+}
+
 ceres::Solver::Options solver_options(int max_iterations) {
   ceres::Solver::Options o;
   o.minimizer_type = ceres::TRUST_REGION;
@@ -87,10 +145,9 @@ Result<FitOutput> fit_autocal(const FitProblem& p, const Eigen::VectorXd& theta0
     ceres::Problem problem;
     for (std::size_t i = 0; i < p.poses.size(); ++i) {
       if (!(p.use.empty() || p.use[i])) continue;
-      auto* cost = new ceres::DynamicAutoDiffCostFunction<NormResidual, kStride>(
-          new NormResidual{&p.layout, p.poses[i].mean, p.dtemp[i], p.g_mps2, 1.0 / sigma[i]});
-      cost->AddParameterBlock(p.layout.size);
-      cost->SetNumResiduals(1);
+      ceres::CostFunction* cost =
+          norm_cost(NormResidual{&p.layout, p.poses[i].mean, p.dtemp[i], p.g_mps2, 1.0 / sigma[i]}, p.layout.size);
+      if (cost == nullptr) return std::unexpected(unsupported_size(p.layout.size).error());
       problem.AddResidualBlock(cost, cauchy_scale > 0.0 ? new ceres::CauchyLoss(cauchy_scale) : nullptr,
                                out.theta.data());
     }
@@ -136,11 +193,9 @@ Result<FitOutput> fit_with_directions(const FitProblem& p, const Eigen::VectorXd
   ceres::Problem problem;
   for (std::size_t i = 0; i < p.poses.size(); ++i) {
     if (!(p.use.empty() || p.use[i])) continue;
-    auto* cost = new ceres::DynamicAutoDiffCostFunction<DirectionResidual, kStride>(
-        new DirectionResidual{&p.layout, p.poses[i].mean, p.dtemp[i], p.g_mps2, pose_whitening(p, i)});
-    cost->AddParameterBlock(p.layout.size);
-    cost->AddParameterBlock(3);
-    cost->SetNumResiduals(3);
+    ceres::CostFunction* cost = direction_cost(
+        DirectionResidual{&p.layout, p.poses[i].mean, p.dtemp[i], p.g_mps2, pose_whitening(p, i)}, p.layout.size);
+    if (cost == nullptr) return std::unexpected(unsupported_size(p.layout.size).error());
     problem.AddResidualBlock(cost, nullptr, out.theta.data(), out.directions[i].data());
     if (free_directions)
       problem.SetManifold(out.directions[i].data(), new ceres::SphereManifold<3>());
