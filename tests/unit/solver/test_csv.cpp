@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <charconv>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
@@ -33,6 +35,73 @@ TEST(CsvRecording, ClearErrors) {
   ASSERT_TRUE(nan.has_value());
   EXPECT_TRUE(std::isnan(nan->accel[0](0)));
   EXPECT_EQ(read_csv_recording("/nonexistent/x.csv").error().code, ErrorCode::kNotFound);
+}
+
+// read_csv maps a regular file; the result must be what parse_csv makes of the same bytes
+// (BOM, CRLF, a trailing blank line, a last line without its line end), and an empty file is
+// still "empty".
+TEST(CsvRecording, MappedFileReadsLikeItsText) {
+  const auto dir = std::filesystem::temp_directory_path() / ("calib_csv_map_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const auto path = (dir / "rec.csv").string();
+  const std::string text = "\xEF\xBB\xBFtime;accX;accY;accZ\r\n0;1.5;-2;3\r\n0.01;1.25;-2;4\r\n\r\n0.02;1;2;3";
+  {
+    std::ofstream f(path, std::ios::binary);
+    f << text;
+  }
+  auto mapped = read_csv(path);
+  auto parsed = parse_csv(text);
+  { std::ofstream f(path, std::ios::binary | std::ios::trunc); }
+  auto empty = read_csv(path);
+  std::filesystem::remove_all(dir);
+  ASSERT_TRUE(mapped.has_value()) << mapped.error().message;
+  ASSERT_TRUE(parsed.has_value());
+  EXPECT_EQ(mapped->rec.t_s, parsed->rec.t_s);
+  EXPECT_EQ(mapped->rec.accel, parsed->rec.accel);
+  EXPECT_EQ(mapped->info.columns, parsed->info.columns);
+  EXPECT_EQ(mapped->rec.accel.size(), 3u);
+  ASSERT_FALSE(empty.has_value());
+  EXPECT_NE(empty.error().message.find("empty"), std::string::npos) << empty.error().message;
+}
+
+// Plain decimals are converted without from_chars (csv_recording.cpp): the double must be the
+// very one from_chars gives, bit for bit, for signs, zeros, every fraction length up to 15
+// digits, and the forms that fall back to from_chars (more digits, exponents).
+TEST(CsvFormats, DecimalsReadBitExactly) {
+  const std::vector<std::string> values = {"0",
+                                           "-0",
+                                           "7",
+                                           "-812",
+                                           "33108",
+                                           "0.029840",
+                                           "511.718",
+                                           "0.1",
+                                           "0.3",
+                                           "-0.000001",
+                                           "000123.4500",
+                                           "123456789012345",
+                                           "1234567.89012345",
+                                           "0.000000000000001",
+                                           "9.99999999999999",
+                                           "9007199254740993",
+                                           "0.30000000000000004",
+                                           "1e-3",
+                                           "-2.5E+2"};
+  std::string text = "t,ax,ay,az\n";
+  for (std::size_t i = 0; i < values.size(); ++i)
+    text += std::to_string(i) + "," + values[i] + "," + values[i] + ",+" + values[i] + "\n";
+  auto r = parse_csv(text);
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  ASSERT_EQ(r->rec.accel.size(), values.size());
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    double expected = 0.0;
+    const std::string& v = values[i];
+    ASSERT_EQ(std::from_chars(v.data(), v.data() + v.size(), expected).ec, std::errc()) << v;
+    for (int axis = 0; axis < 3; ++axis) {
+      const double got = r->rec.accel[i](axis);
+      EXPECT_EQ(std::memcmp(&got, &expected, sizeof got), 0) << v << " read as " << got;
+    }
+  }
 }
 
 TEST(CsvRecording, ReadsAFile) {

@@ -90,11 +90,11 @@ int accel_axis(const std::string& c, int& priority) {
 
 }  // namespace
 
-void split_fields(std::string_view line, char sep, std::vector<std::string_view>& out) {
+void split_fields(std::string_view line, char sep, std::vector<std::string_view>& out, std::size_t max_fields) {
   out.clear();
   if (sep == ' ') {
     std::size_t i = 0;
-    while (i < line.size()) {
+    while (i < line.size() && out.size() < max_fields) {
       while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
       const std::size_t b = i;
       while (i < line.size() && line[i] != ' ' && line[i] != '\t' && line[i] != '\r') ++i;
@@ -103,13 +103,15 @@ void split_fields(std::string_view line, char sep, std::vector<std::string_view>
     return;
   }
   std::size_t start = 0;
-  while (true) {
+  while (out.size() < max_fields) {
     const std::size_t p = line.find(sep, start);
     out.push_back(trim(line.substr(start, p == std::string_view::npos ? std::string_view::npos : p - start)));
-    if (p == std::string_view::npos) break;
+    if (p == std::string_view::npos) {
+      while (!out.empty() && out.back().empty()) out.pop_back();  // trailing separator
+      break;
+    }
     start = p + 1;
   }
-  while (!out.empty() && out.back().empty()) out.pop_back();  // trailing separator
 }
 
 char detect_separator(std::string_view line) {

@@ -19,8 +19,10 @@ struct HeaderMap {
   bool has_accel() const { return col[kAx] >= 0 && col[kAy] >= 0 && col[kAz] >= 0; }
 };
 
-// Fields of one line split at `sep` (' ' = runs of spaces/tabs), trimmed and unquoted.
-void split_fields(std::string_view line, char sep, std::vector<std::string_view>& out);
+// Fields of one line split at `sep` (' ' = runs of spaces/tabs), trimmed and unquoted; at most
+// `max_fields` of them (the data rows need only the columns they use: the rest is not split).
+void split_fields(std::string_view line, char sep, std::vector<std::string_view>& out,
+                  std::size_t max_fields = static_cast<std::size_t>(-1));
 // The separator that splits `line` into the most fields (',', ';', '\t', else ' ').
 char detect_separator(std::string_view line);
 HeaderMap map_header(const std::vector<std::string_view>& names);

@@ -1,16 +1,20 @@
 // SPDX-License-Identifier: MIT
 // CSV recording reader (see csv_recording.hpp for the formats and the failures it survives).
-// One pass over the text read in one go: lines found with memchr, fields split in place,
-// numbers parsed with std::from_chars (no locale, no allocation per field).
+// One pass over the text, mapped (or read in one go): lines found with memchr, fields split in
+// place up to the last column used, numbers parsed with std::from_chars (no locale, no
+// allocation per field).
 #include "calib/solver_io/csv_recording.hpp"
 
 #include <fmt/format.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
 
 #include <algorithm>
 #include <array>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <limits>
@@ -23,9 +27,41 @@ namespace {
 
 using namespace detail;
 
+// Plain decimals ("-812", "0.029840": what nearly every logger writes) without from_chars: with
+// at most 15 digits the mantissa m is an exact double below 2^53 and 10^k (k ≤ 15) is exact, so
+// m / 10^k is one correctly rounded division, the very double from_chars returns (Clinger's fast
+// path). Anything else (exponents, more digits, nan) is left to from_chars.
+bool parse_plain_decimal(std::string_view s, double& v) {
+  static constexpr double kPow10[] = {1e0, 1e1, 1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                      1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15};
+  std::size_t i = 0;
+  const bool negative = !s.empty() && s[0] == '-';
+  if (negative) ++i;
+  std::uint64_t m = 0;
+  int digits = 0, fraction = 0;
+  bool dot = false;
+  for (; i < s.size(); ++i) {
+    const char c = s[i];
+    if (c >= '0' && c <= '9') {
+      if (++digits > 15) return false;
+      m = 10 * m + static_cast<std::uint64_t>(c - '0');
+      fraction += dot ? 1 : 0;
+    } else if (c == '.' && !dot && digits > 0) {
+      dot = true;
+    } else {
+      return false;
+    }
+  }
+  if (digits == 0 || (dot && fraction == 0)) return false;
+  const double x = static_cast<double>(m) / kPow10[fraction];
+  v = negative ? -x : x;
+  return true;
+}
+
 bool parse_double(std::string_view s, double& v) {
   if (s.empty()) return false;
   if (s.front() == '+') s.remove_prefix(1);
+  if (parse_plain_decimal(s, v)) return true;
   const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
   if (ec == std::errc() && ptr == s.data() + s.size()) return true;
   if (s == "nan" || s == "NaN" || s == "NAN") {
@@ -61,8 +97,13 @@ class Lines {
   }
   int number() const { return number_; }
   std::size_t remaining_newlines() const {
-    return static_cast<std::size_t>(
-        std::count(text_.begin() + static_cast<long>(std::min(pos_, text_.size())), text_.end(), '\n'));
+    std::size_t n = 0;
+    for (std::size_t p = std::min(pos_, text_.size()); p < text_.size(); ++n) {
+      const void* nl = std::memchr(text_.data() + p, '\n', text_.size() - p);
+      if (nl == nullptr) break;
+      p = static_cast<std::size_t>(static_cast<const char*>(nl) - text_.data()) + 1;
+    }
+    return n;
   }
 
  private:
@@ -184,7 +225,7 @@ Result<CsvRead> parse_csv(std::string_view text, const CsvOptions& opt) {
   const double accel_scale = info.accel_from_mg ? 1e-3 : 1.0;
   std::array<double, kColumns> v{};
   while (first_data_pending || lines.next(line)) {
-    if (!first_data_pending) split_fields(line, info.separator, f);
+    if (!first_data_pending) split_fields(line, info.separator, f, needed);
     first_data_pending = false;
     if (f.size() < needed)
       return fail(ErrorCode::kInvalidArgument, fmt::format("line {}: {} fields, the columns used need {} ('{}')",
@@ -227,6 +268,19 @@ Result<CsvRead> parse_csv(std::string_view text, const CsvOptions& opt) {
 Result<CsvRead> read_csv(const std::string& path, const CsvOptions& opt) {
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), std::fclose);
   if (!f) return fail(ErrorCode::kNotFound, fmt::format("cannot open '{}': {}", path, std::strerror(errno)));
+  // A regular file is mapped, its pages populated in one call: reading it into a fresh buffer
+  // faults that buffer in page by page, which on a virtual machine costs several times the
+  // parse itself (docs/solver.md, "Speed"). Pipes and the like are read.
+  struct stat st {};
+  if (::fstat(::fileno(f.get()), &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
+    const auto size = static_cast<std::size_t>(st.st_size);
+    void* map = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, ::fileno(f.get()), 0);
+    if (map != MAP_FAILED) {
+      auto read = parse_csv(std::string_view(static_cast<const char*>(map), size), opt);
+      ::munmap(map, size);
+      return read;
+    }
+  }
   std::string text;
   if (std::fseek(f.get(), 0, SEEK_END) == 0) {
     const long size = std::ftell(f.get());
