@@ -37,7 +37,8 @@ Result<void> check_recording(const Recording& rec) {
   return {};
 }
 
-double quantile(std::vector<double> v, double q) {
+// The q-quantile of v; reorders v.
+double quantile_in_place(std::vector<double>& v, double q) {
   if (v.empty()) return 0.0;
   const auto k = static_cast<std::size_t>(std::clamp(q, 0.0, 1.0) * static_cast<double>(v.size() - 1));
   std::nth_element(v.begin(), v.begin() + static_cast<long>(k), v.end());
@@ -149,20 +150,26 @@ Result<DetectionReport> detect_static(const Recording& input, const StaticDetect
   rep.distinct = n;
   rep.repeat_factor = static_cast<double>(rep.rows) / static_cast<double>(std::max<std::size_t>(n, 1));
   if (n < 3) return fail(ErrorCode::kInsufficientData, "the recording is too short");
-  std::vector<double> dts;
-  dts.reserve(n - 1);
-  for (std::size_t i = 1; i < n; ++i) dts.push_back(rec.t_s[i] - rec.t_s[i - 1]);
-  rep.median_dt_s = quantile(dts, 0.5);
+  // The spacing before sample i, recomputed where needed: one scratch buffer serves the median
+  // spacing and then the noise estimates. Every array of the recording's length is a fresh
+  // page-faulting allocation, which on a virtual machine costs more than the arithmetic of the
+  // whole detector (docs/solver.md, "Speed").
+  auto spacing = [&rec](std::size_t i) { return rec.t_s[i] - rec.t_s[i - 1]; };
+  const auto spacings = static_cast<double>(n - 1);
+  std::vector<double> scratch;
+  scratch.reserve(n - 1);
+  for (std::size_t i = 1; i < n; ++i) scratch.push_back(spacing(i));
+  rep.median_dt_s = quantile_in_place(scratch, 0.5);
   {
     // Typical spacing: mean with every spacing clipped at 10 × max(median, mean), so that gaps do
     // not count and bursty stamps (a tiny median, the mean carrying the true rate) do.
     double mean = 0.0;
-    for (double d : dts) mean += d;
-    mean /= static_cast<double>(dts.size());
+    for (std::size_t i = 1; i < n; ++i) mean += spacing(i);
+    mean /= spacings;
     const double clip = 10.0 * std::max(rep.median_dt_s, mean);
     double s = 0.0;
-    for (double d : dts) s += std::min(d, clip);
-    rep.mean_dt_s = s / static_cast<double>(dts.size());
+    for (std::size_t i = 1; i < n; ++i) s += std::min(spacing(i), clip);
+    rep.mean_dt_s = s / spacings;
   }
   if (!(rep.mean_dt_s > 0.0)) return fail(ErrorCode::kInvalidArgument, "every sample has the same time stamp");
   rep.update_rate_hz = 1.0 / rep.mean_dt_s;
@@ -170,7 +177,7 @@ Result<DetectionReport> detect_static(const Recording& input, const StaticDetect
   std::vector<Segment> segments;
   std::size_t seg_begin = 0;
   for (std::size_t i = 1; i < n; ++i) {
-    if (dts[i - 1] > gap_s) {
+    if (spacing(i) > gap_s) {
       segments.push_back({seg_begin, i});
       seg_begin = i;
       ++rep.gaps;
@@ -179,30 +186,39 @@ Result<DetectionReport> detect_static(const Recording& input, const StaticDetect
   segments.push_back({seg_begin, n});
   const auto h = static_cast<std::size_t>(std::max(2.0, std::round(0.5 * opt.window_s / rep.mean_dt_s)));
 
-  // Prefix sums of centred values, squares and squared differences.
+  // Prefix sums of centred values, squares and squared differences, kept for the last 2h + 2
+  // samples only (a window needs the sums at its two ends): the same sums in the same order as
+  // whole prefix arrays, without three arrays of the recording's length.
   const Eigen::Vector3d ref = rec.accel[0];
-  std::vector<Eigen::Vector3d> s1(n + 1, Eigen::Vector3d::Zero()), s2(n + 1, Eigen::Vector3d::Zero());
-  std::vector<double> sd(n + 1, 0.0);
-  for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3d x = rec.accel[i] - ref;
-    s1[i + 1] = s1[i] + x;
-    s2[i + 1] = s2[i] + x.cwiseProduct(x);
-    sd[i + 1] = sd[i] + (i + 1 < n ? (rec.accel[i + 1] - rec.accel[i]).squaredNorm() : 0.0);
-  }
+  const std::size_t ring = 2 * h + 2;
+  std::vector<Eigen::Vector3d> s1(ring), s2(ring);
+  std::vector<double> sd(ring);
+  s1[0].setZero();
+  s2[0].setZero();
+  sd[0] = 0.0;
   std::vector<double> var(n, std::numeric_limits<double>::infinity());
-  std::vector<double> noise;
-  noise.reserve(n);
-  for (const Segment& s : segments) {
-    if (s.end - s.begin < 2 * h + 1) continue;
-    for (std::size_t k = s.begin + h; k + h < s.end; ++k) {
-      const std::size_t a = k - h, b = k + h + 1;
-      const double m = static_cast<double>(b - a);
-      const Eigen::Vector3d mean = (s1[b] - s1[a]) / m;
-      var[k] = std::max(0.0, ((s2[b] - s2[a]) / m - mean.cwiseProduct(mean)).sum());
-      noise.push_back((sd[b - 1] - sd[a]) / (m - 1.0) / 2.0);
-    }
+  std::vector<double>& noise = scratch;
+  noise.clear();
+  std::size_t seg = 0;  // segment of the window's first sample a
+  for (std::size_t i = 0; i < n; ++i) {
+    // Prefix sums up to i + 1 from those up to i.
+    const Eigen::Vector3d x = rec.accel[i] - ref;
+    const std::size_t cur = i % ring, next = (i + 1) % ring;
+    s1[next] = s1[cur] + x;
+    s2[next] = s2[cur] + x.cwiseProduct(x);
+    sd[next] = sd[cur] + (i + 1 < n ? (rec.accel[i + 1] - rec.accel[i]).squaredNorm() : 0.0);
+    // The window [a, b) = [k − h, k + h + 1] ending here, when it lies inside one segment.
+    const std::size_t b = i + 1;
+    if (b < 2 * h + 1) continue;
+    const std::size_t a = b - (2 * h + 1), k = a + h;
+    while (segments[seg].end <= a) ++seg;
+    if (b > segments[seg].end) continue;
+    const double m = static_cast<double>(b - a);
+    const Eigen::Vector3d mean = (s1[b % ring] - s1[a % ring]) / m;
+    var[k] = std::max(0.0, ((s2[b % ring] - s2[a % ring]) / m - mean.cwiseProduct(mean)).sum());
+    noise.push_back((sd[(b - 1) % ring] - sd[a % ring]) / (m - 1.0) / 2.0);
   }
-  rep.noise_variance = quantile(noise, opt.noise_quantile);
+  rep.noise_variance = quantile_in_place(noise, opt.noise_quantile);
   const double floor = 1e-12 * (ref.squaredNorm() + 1e-300);
   rep.threshold = std::max(opt.threshold_multiplier * rep.noise_variance, floor);
 
@@ -222,7 +238,7 @@ Result<DetectionReport> detect_static(const Recording& input, const StaticDetect
       continue;
     }
     std::size_t e = k;
-    while (e + 1 < n && var[e + 1] <= rep.threshold && dts[e] <= gap_s) ++e;
+    while (e + 1 < n && var[e + 1] <= rep.threshold && spacing(e + 1) <= gap_s) ++e;
     // Centres [k, e] have quiet windows, so the quiet span is [k − h, e + h]; trim it by trim_s.
     const std::size_t first = k - h, last = e + h;
     std::size_t a = first, b = last;
