@@ -18,6 +18,15 @@ int poses_needed(Method method, const ModelLayout& layout);
 Eigen::Matrix3d regularised_cov(const PoseWindow& w, double quantum_units);
 // Spread of the pose directions: smallest eigenvalue of (1/N) Σ d dᵀ (≥ 1/3 ideal, 0 = coplanar).
 double direction_spread(const std::vector<Eigen::Vector3d>& dirs, const std::vector<bool>& use);
+// Flatness of the raw pose means, before any fit: smallest over largest eigenvalue of their
+// scatter about the centroid (unitless; 0.5–0.9 for poses around all axes, 0.01–0.03 when every
+// pose is within 20–30° of one direction: the means then lie nearly in a plane and no fit can
+// tell an axis' scale from its offset). 1 when all means are equal (the fits report that).
+double pose_mean_flatness(std::span<const PoseWindow> poses);
+// Below this flatness validate_inputs refuses the self-calibration methods (kInsufficientData):
+// in simulations every such design (caps up to 50°) was rejected or failed anyway, while the
+// real recordings (Xsens 0.53, MPU-6050 0.79) and the standard plans (0.9) are far above it.
+inline constexpr double kMinPoseMeanFlatness = 0.04;
 
 // One fit of opt.method; `start` (optional) replaces the ellipsoid start of iterative methods.
 // `dirs`: known orientations (known, six-position), ignored by the other methods.

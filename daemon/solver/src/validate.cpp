@@ -4,6 +4,7 @@
 // poses for the parameters, and a temperature span for +t. Also the covariance floor.
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "calib/solver/minimum_poses.hpp"
@@ -15,7 +16,25 @@ namespace {
 bool is_norm_method(Method m) {
   return m == Method::kAutocal || m == Method::kMle || m == Method::kEllipsoid;
 }
+
+std::string format_3g(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
+}
 }  // namespace
+
+double pose_mean_flatness(std::span<const PoseWindow> poses) {
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const auto& p : poses) c += p.mean;
+  c /= static_cast<double>(poses.size());
+  Eigen::Matrix3d s = Eigen::Matrix3d::Zero();
+  for (const auto& p : poses) s += (p.mean - c) * (p.mean - c).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(s, Eigen::EigenvaluesOnly);
+  const double largest = es.eigenvalues()(2);
+  // Identical poses (no spread at all) are left to the fits, which say so.
+  return largest > 0.0 ? es.eigenvalues()(0) / largest : 1.0;
+}
 
 Result<void> validate_inputs(std::span<const PoseWindow> poses, const SolveOptions& opt) {
   if (!pair_is_valid(opt.model, opt.method, opt.temperature_terms))
@@ -46,6 +65,15 @@ Result<void> validate_inputs(std::span<const PoseWindow> poses, const SolveOptio
     return fail(ErrorCode::kInsufficientData, std::string(model_name(opt.model)) + (opt.temperature_terms ? "+t" : "") +
                                                   " with " + std::string(method_name(opt.method)) + " needs at least " +
                                                   std::to_string(needed) + " poses, got " + std::to_string(n));
+  if (is_norm_method(opt.method)) {
+    const double flatness = pose_mean_flatness(poses);
+    if (flatness < kMinPoseMeanFlatness)
+      return fail(ErrorCode::kInsufficientData,
+                  "pose orientations are badly spread: the pose means lie nearly in a plane (flatness " +
+                      format_3g(flatness) + " < " + format_3g(kMinPoseMeanFlatness) +
+                      "; poses around all axes give 0.5 to 0.9), as when every pose points within about 30 degrees "
+                      "of one direction: add poses around all axes (all six faces and some edges)");
+  }
   if (opt.temperature_terms) {
     double lo = 1e300, hi = -1e300;
     for (const auto& p : poses) {

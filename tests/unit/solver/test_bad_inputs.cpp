@@ -131,8 +131,9 @@ TEST(BadInputs, RecordingThatNeverStandsStillIsAnError) {
   EXPECT_NE(r.error().message.find("never stands still"), std::string::npos) << r.error().message;
 }
 
-TEST(BadInputs, BadlySpreadPosesAreRefusedOrRejected) {
-  // All 12 poses within 20° of +z.
+TEST(BadInputs, BadlySpreadPosesAreRefusedBeforeAnyFit) {
+  // All 12 poses within 20° of +z: the flatness check refuses them before any fit (the closed-form
+  // start would fail or give a meaningless start), naming the problem and the fix.
   std::vector<Eigen::Vector3d> dirs;
   for (int i = 0; i < 12; ++i) {
     const double a = 2.0 * M_PI * i / 12.0, tilt = (i % 2 ? 20.0 : 10.0) * M_PI / 180.0;
@@ -144,15 +145,25 @@ TEST(BadInputs, BadlySpreadPosesAreRefusedOrRejected) {
     SolveOptions opt;
     opt.method = m;
     auto r = solve(poses, opt);
-    if (r.has_value()) {
-      EXPECT_FALSE(r->accepted) << method_name(m);
-    } else {
-      // Refused: by the spread check, or (the rounding of the build decides, seen with clang-16
-      // -O1) by the closed-form start, whose ellipsoid is not positive definite on these poses.
-      EXPECT_TRUE(r.error().code == ErrorCode::kInsufficientData || r.error().code == ErrorCode::kNumerical)
-          << r.error().message;
-    }
+    ASSERT_FALSE(r.has_value()) << method_name(m);
+    EXPECT_EQ(r.error().code, ErrorCode::kInsufficientData) << r.error().message;
+    EXPECT_NE(r.error().message.find("badly spread"), std::string::npos) << r.error().message;
+    EXPECT_NE(r.error().message.find("add poses around all axes"), std::string::npos) << r.error().message;
   }
+}
+
+TEST(BadInputs, WellSpreadPosesPassTheFlatnessCheck) {
+  // The same sensor over the 12-pose plan, and over a half sphere (no pose below the horizon, as
+  // for a part that cannot be placed upside down): both solve.
+  std::mt19937_64 rng(7);
+  auto poses = solver_sim::simulate(truth(), solver_sim::pose_plan(12), kG, 0.003, 200, rng, false);
+  EXPECT_TRUE(solve(poses, {}).has_value());
+  std::vector<Eigen::Vector3d> upper;
+  for (const auto& d : solver_sim::pose_plan(26))
+    if (d.z() > -0.1) upper.push_back(d);
+  poses = solver_sim::simulate(truth(), upper, kG, 0.003, 200, rng, false);
+  auto r = solve(poses, {});
+  EXPECT_TRUE(r.has_value()) << r.error().message;
 }
 
 TEST(BadInputs, NonPositiveCountAndBadGravityAreErrors) {
