@@ -34,25 +34,24 @@ using namespace detail;
 bool parse_plain_decimal(std::string_view s, double& v) {
   static constexpr double kPow10[] = {1e0, 1e1, 1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
                                       1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15};
-  std::size_t i = 0;
-  const bool negative = !s.empty() && s[0] == '-';
-  if (negative) ++i;
-  std::uint64_t m = 0;
-  int digits = 0, fraction = 0;
-  bool dot = false;
-  for (; i < s.size(); ++i) {
-    const char c = s[i];
-    if (c >= '0' && c <= '9') {
-      if (++digits > 15) return false;
-      m = 10 * m + static_cast<std::uint64_t>(c - '0');
-      fraction += dot ? 1 : 0;
-    } else if (c == '.' && !dot && digits > 0) {
-      dot = true;
-    } else {
-      return false;
-    }
+  const char* p = s.data();
+  const char* const end = p + s.size();
+  const bool negative = p < end && *p == '-';
+  p += negative ? 1 : 0;
+  std::uint64_t m = 0;  // wraps harmlessly past 19 digits: more than 15 are refused below
+  auto digits = [&] {
+    const char* const first = p;
+    for (; p < end && static_cast<unsigned>(*p - '0') <= 9; ++p) m = 10 * m + static_cast<std::uint64_t>(*p - '0');
+    return p - first;
+  };
+  const auto whole = digits();
+  std::ptrdiff_t fraction = 0;
+  if (p < end && *p == '.') {
+    ++p;
+    fraction = digits();
+    if (fraction == 0) return false;
   }
-  if (digits == 0 || (dot && fraction == 0)) return false;
+  if (p != end || whole == 0 || whole + fraction > 15) return false;
   const double x = static_cast<double>(m) / kPow10[fraction];
   v = negative ? -x : x;
   return true;
@@ -111,6 +110,24 @@ class Lines {
   std::size_t pos_ = 0;
   int number_ = 0;
 };
+
+// A data row split and converted in one walk, without a field list: the columns up to the last
+// one used (column_of[c] = the kColumns slot of column c, −1 unused), at a one-character
+// separator. false sends the row down the general path (split_fields: fields to trim or unquote,
+// short rows, non-numbers), which reads the same values and words any error.
+bool read_row(std::string_view line, char sep, const std::vector<int>& column_of, std::array<double, kColumns>& v) {
+  auto untrimmed = [](char c) { return c != ' ' && c != '\t' && c != '\r' && c != '"' && c != '\''; };
+  std::size_t start = 0;
+  for (std::size_t c = 0; c < column_of.size(); ++c) {
+    const std::size_t end = std::min(line.find(sep, start), line.size());
+    if (end == line.size() && c + 1 < column_of.size()) return false;  // short row
+    const std::string_view field = line.substr(start, end - start);
+    if (!field.empty() && !(untrimmed(field.front()) && untrimmed(field.back()))) return false;
+    if (column_of[c] >= 0 && !parse_double(field, v[static_cast<std::size_t>(column_of[c])])) return false;
+    start = end + 1;
+  }
+  return true;
+}
 
 bool all_numeric(const std::vector<std::string_view>& f) {
   double v = 0.0;
@@ -224,13 +241,17 @@ Result<CsvRead> parse_csv(std::string_view text, const CsvOptions& opt) {
   if (h.col[kTemp] >= 0) rec.temp_c.reserve(rows);
   const double accel_scale = info.accel_from_mg ? 1e-3 : 1.0;
   std::array<double, kColumns> v{};
+  std::vector<int> column_of(needed, -1);  // which of kTime … kTemp a column is
+  for (std::size_t k = 0; k < kColumns; ++k)
+    if (h.col[k] >= 0) column_of[static_cast<std::size_t>(h.col[k])] = static_cast<int>(k);
   while (first_data_pending || lines.next(line)) {
-    if (!first_data_pending) split_fields(line, info.separator, f, needed);
+    const bool fast = !first_data_pending && info.separator != ' ' && read_row(line, info.separator, column_of, v);
+    if (!first_data_pending && !fast) split_fields(line, info.separator, f, needed);
     first_data_pending = false;
-    if (f.size() < needed)
+    if (!fast && f.size() < needed)
       return fail(ErrorCode::kInvalidArgument, fmt::format("line {}: {} fields, the columns used need {} ('{}')",
                                                            lines.number(), f.size(), needed, info.columns[needed - 1]));
-    for (std::size_t k = 0; k < kColumns; ++k) {
+    for (std::size_t k = 0; k < kColumns && !fast; ++k) {
       const int c = h.col[k];
       if (c < 0) continue;
       if (!parse_double(f[static_cast<std::size_t>(c)], v[k]))
