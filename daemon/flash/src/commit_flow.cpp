@@ -6,20 +6,10 @@
 #include <cstdio>
 #include <vector>
 
+#include "record_text.hpp"
+
 namespace calib::flash {
 namespace {
-
-std::string error_text(const Error& e) {
-  return std::string(error_code_name(e.code)) + ": " + e.message;
-}
-
-std::string generation_text(std::optional<std::uint32_t> g) {
-  return g ? "generation " + std::to_string(*g) : std::string("the empty state (no calibration)");
-}
-
-std::optional<std::uint32_t> active_of(const drivers::CalibrationState& st) {
-  return st.has_calibration ? std::optional<std::uint32_t>(st.generation) : std::nullopt;
-}
 
 CommitStep step_from_message(const std::string& message) {
   constexpr std::pair<std::string_view, CommitStep> kSteps[] = {

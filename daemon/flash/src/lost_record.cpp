@@ -2,22 +2,9 @@
 // The restore of a record left unverified by a lost device (see lost_record.hpp).
 #include "calib/flash/lost_record.hpp"
 
+#include "record_text.hpp"
+
 namespace calib::flash {
-namespace {
-
-std::string generation_text(std::optional<std::uint32_t> g) {
-  return g ? "generation " + std::to_string(*g) : std::string("the empty state (no calibration)");
-}
-
-std::optional<std::uint32_t> active_of(const drivers::CalibrationState& st) {
-  return st.has_calibration ? std::optional<std::uint32_t>(st.generation) : std::nullopt;
-}
-
-std::string error_text(const Error& e) {
-  return std::string(error_code_name(e.code)) + ": " + e.message;
-}
-
-}  // namespace
 
 std::string pending_text(const LostRecord& lost) {
   return "unverified generation " + std::to_string(lost.unverified_generation) + " active, restore pending (to " +
