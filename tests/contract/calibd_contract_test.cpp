@@ -8,8 +8,8 @@
 #include "daemon_rig.hpp"
 #include "idl_checker.hpp"
 #include "process.hpp"
-#include "test_server.hpp"
 #include "test_paths.hpp"
+#include "test_server.hpp"
 
 namespace calib::contract {
 namespace {
@@ -34,12 +34,8 @@ class RealCalibd : public ::testing::Test {
                  std::chrono::seconds(10)))
         << file_text(d + "/mock.log");
     socket_ = d + "/run/calibd.sock";
-    daemon_ = std::make_unique<Process>(
-        std::vector<std::string>{kBin + "/daemon/calibd", "--socket", socket_, "--db", d + "/calibd.db", "--device",
-                                 d + "/imu0", "--no-discover", "--log-level", "warn"},
-        d + "/calibd.log");
-    ASSERT_TRUE(wait_for([&] { return std::filesystem::exists(socket_); }, std::chrono::seconds(10)))
-        << file_text(d + "/calibd.log");
+    daemon_ = start_calibd_on_device(kBin, d, socket_, d + "/imu0", "warn");
+    ASSERT_TRUE(std::filesystem::exists(socket_)) << file_text(d + "/calibd.log");
     auto c = calibctl::VarlinkClient::connect(socket_);
     ASSERT_TRUE(c) << c.error().message;
     client_ = std::make_unique<calibctl::VarlinkClient>(std::move(*c));

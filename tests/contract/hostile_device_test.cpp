@@ -9,8 +9,8 @@
 #include "calib/client/varlink_client.hpp"
 #include "idl_checker.hpp"
 #include "process.hpp"
-#include "test_server.hpp"
 #include "test_paths.hpp"
+#include "test_server.hpp"
 
 namespace calib::contract {
 namespace {
@@ -55,12 +55,8 @@ class MockAndCalibd : public ::testing::Test {
     ASSERT_TRUE(wait_for([&] { return std::filesystem::exists(d + "/imu0"); }, std::chrono::seconds(10)))
         << file_text(d + "/mock.log");
     socket_ = d + "/run/calibd.sock";
-    daemon_ = std::make_unique<Process>(
-        std::vector<std::string>{kBin + "/daemon/calibd", "--socket", socket_, "--db", d + "/calibd.db", "--device",
-                                 d + "/imu0", "--no-discover", "--log-level", "info"},
-        d + "/calibd.log");
-    ASSERT_TRUE(wait_for([&] { return std::filesystem::exists(socket_); }, std::chrono::seconds(10)))
-        << file_text(d + "/calibd.log");
+    daemon_ = start_calibd_on_device(kBin, d, socket_, d + "/imu0", "info");
+    ASSERT_TRUE(std::filesystem::exists(socket_)) << file_text(d + "/calibd.log");
     auto c = calibctl::VarlinkClient::connect(socket_);
     ASSERT_TRUE(c) << c.error().message;
     client_ = std::make_unique<calibctl::VarlinkClient>(std::move(*c));

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // Helpers of the tests that run the real binaries: a child process with its output in a log
-// file (SIGTERM, then SIGKILL, on stop), polling with a deadline, reading a file whole.
+// file (SIGTERM, then SIGKILL, on stop), polling with a deadline, reading a file whole, and
+// calibd on one device.
 #pragma once
 
 #include <fcntl.h>
@@ -9,7 +10,9 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <filesystem>
 #include <fstream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -72,6 +75,20 @@ bool wait_for(Pred pred, std::chrono::milliseconds limit) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   return pred();
+}
+
+// Starts `bin_dir`/daemon/calibd on `socket` with `dir`/calibd.db and the one device
+// `device` (no discovery, `log_level`, its log in `dir`/calibd.log) and waits up to 10 s
+// for the socket to appear.
+inline std::unique_ptr<Process> start_calibd_on_device(const std::string& bin_dir, const std::string& dir,
+                                                       const std::string& socket, const std::string& device,
+                                                       const std::string& log_level) {
+  auto daemon = std::make_unique<Process>(
+      std::vector<std::string>{bin_dir + "/daemon/calibd", "--socket", socket, "--db", dir + "/calibd.db", "--device",
+                               device, "--no-discover", "--log-level", log_level},
+      dir + "/calibd.log");
+  wait_for([&] { return std::filesystem::exists(socket); }, std::chrono::seconds(10));
+  return daemon;
 }
 
 }  // namespace calib::contract

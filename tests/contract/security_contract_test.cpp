@@ -7,6 +7,8 @@
 #include <sys/stat.h>
 #include <sys/wait.h>
 
+#include <functional>
+
 #include "test_server.hpp"
 
 namespace calib::contract {
@@ -17,6 +19,29 @@ control::ServerOptions non_admin_options() {
   o.root_is_admin = false;
   o.admin_uids = {::getuid() + 1};  // somebody else
   return o;
+}
+
+// One call of `method` (no parameters) on a fresh TestServer started with `o`.
+Result<calibctl::VarlinkMessage> call_on_fresh_server(const control::ServerOptions& o, const std::string& method) {
+  TestServer server(o);
+  if (auto ok = server.start(); !ok) return std::unexpected(ok.error());
+  auto client = server.connect();
+  return client.call(method, json::object(), 2000);
+}
+
+// Runs `peer` in a forked child as uid `uid`, gid `gid` and no supplementary groups: its exit
+// status (10 when the credentials cannot be set), or -1 when the child could not be run or
+// did not exit normally.
+int exit_status_as_peer(uid_t uid, gid_t gid, const std::function<int()>& peer) {
+  const pid_t pid = ::fork();
+  if (pid < 0) return -1;
+  if (pid == 0) {
+    if (::setgroups(0, nullptr) != 0 || ::setgid(gid) != 0 || ::setuid(uid) != 0) _exit(10);
+    _exit(peer());
+  }
+  int status = 0;
+  if (::waitpid(pid, &status, 0) != pid || !WIFEXITED(status)) return -1;
+  return WEXITSTATUS(status);
 }
 
 TEST(Security, AdminMethodFromNonAdminPeerIsPermissionDenied) {
@@ -39,10 +64,7 @@ TEST(Security, ConfiguredAdminUidMayCallAdminMethods) {
   control::ServerOptions o;
   o.root_is_admin = false;
   o.admin_uids = {::getuid()};
-  TestServer server(o);
-  ASSERT_TRUE(server.start());
-  auto client = server.connect();
-  auto r = client.call("test.echo.Admin", json::object(), 2000);
+  auto r = call_on_fresh_server(o, "test.echo.Admin");
   ASSERT_TRUE(r);
   EXPECT_TRUE(r->error.empty()) << r->error;
   EXPECT_EQ(r->parameters.at("done"), true);
@@ -54,10 +76,7 @@ TEST(Security, AdminGroupMembershipGrantsAdmin) {
   control::ServerOptions o;
   o.root_is_admin = false;
   o.admin_group = gr->gr_name;
-  TestServer server(o);
-  ASSERT_TRUE(server.start());
-  auto client = server.connect();
-  auto r = client.call("test.echo.Admin", json::object(), 2000);
+  auto r = call_on_fresh_server(o, "test.echo.Admin");
   ASSERT_TRUE(r);
   EXPECT_TRUE(r->error.empty()) << r->error;
 }
@@ -107,10 +126,7 @@ TEST(Security, OperatorGroupMemberOperatesButIsRefusedAdmin) {
 }
 
 TEST(Security, WithoutAnOperatorGroupEveryPeerOperates) {
-  TestServer server(non_admin_options());  // operator_group empty
-  ASSERT_TRUE(server.start());
-  auto client = server.connect();
-  auto r = client.call("test.echo.Operate", json::object(), 2000);
+  auto r = call_on_fresh_server(non_admin_options(), "test.echo.Operate");  // operator_group empty
   ASSERT_TRUE(r);
   EXPECT_TRUE(r->error.empty()) << r->error;
 }
@@ -190,22 +206,16 @@ TEST(Security, RealUnprivilegedPeerIsRefusedAdmin) {
   // The temp dir itself must be traversable by the child.
   ::chmod(server.dir().c_str(), 0755);
   const std::string path = server.socket_path();
-  const pid_t pid = ::fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    if (::setgroups(0, nullptr) != 0 || ::setgid(nog->gr_gid) != 0 || ::setuid(65534) != 0) _exit(10);
+  const int status = exit_status_as_peer(65534, nog->gr_gid, [&] {
     auto client = calibctl::VarlinkClient::connect(path);
-    if (!client) _exit(11);
+    if (!client) return 11;
     auto denied = client->call("test.echo.Admin", json::object(), 2000);
-    if (!denied || denied->error != "io.calibd.PermissionDenied") _exit(12);
+    if (!denied || denied->error != "io.calibd.PermissionDenied") return 12;
     auto echo = client->call("test.echo.Echo", json::object(), 2000);
-    if (!echo || echo->parameters.value("uid", -1) != 65534) _exit(13);
-    _exit(0);
-  }
-  int status = 0;
-  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
-  ASSERT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 0) << "10 setuid, 11 connect, 12 not denied, 13 wrong uid";
+    if (!echo || echo->parameters.value("uid", -1) != 65534) return 13;
+    return 0;
+  });
+  EXPECT_EQ(status, 0) << "-1 no child or no exit, 10 setuid, 11 connect, 12 not denied, 13 wrong uid";
 }
 
 // Without the socket group, an unprivileged peer cannot even connect (0660 root:root).
@@ -215,17 +225,8 @@ TEST(Security, PeerOutsideTheSocketGroupCannotConnect) {
   ASSERT_TRUE(server.start());
   ::chmod(server.dir().c_str(), 0755);
   const std::string path = server.socket_path();
-  const pid_t pid = ::fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    if (::setgroups(0, nullptr) != 0 || ::setgid(65534) != 0 || ::setuid(65534) != 0) _exit(10);
-    auto client = calibctl::VarlinkClient::connect(path);
-    _exit(client ? 1 : 0);
-  }
-  int status = 0;
-  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
-  ASSERT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 0);
+  const int status = exit_status_as_peer(65534, 65534, [&] { return calibctl::VarlinkClient::connect(path) ? 1 : 0; });
+  EXPECT_EQ(status, 0) << "-1 no child or no exit, 1 connected, 10 setuid";
 }
 
 }  // namespace
