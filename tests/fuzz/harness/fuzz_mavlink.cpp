@@ -7,6 +7,7 @@
 
 #include "mavlink/frame.hpp"
 #include "mavlink/messages.hpp"
+#include "split_feed.hpp"
 
 namespace mav = calib::drivers::mavlink;
 
@@ -31,17 +32,12 @@ void decode_all(const mav::Frame& f) {
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  if (size < 1) return 0;
-  const std::span<const std::uint8_t> rest(data + 1, size - 1);
-  const std::size_t split = std::min<std::size_t>(data[0], rest.size());
   mav::FrameParser parser;
   std::uint64_t delivered = 0;
-  auto sink = [&](const mav::Frame& f) {
+  calib::fuzz::feed_split_at_first_byte(data, size, parser, [&](const mav::Frame& f) {
     ++delivered;
     decode_all(f);
-  };
-  parser.feed(rest.first(split), sink);
-  parser.feed(rest.subspan(split), sink);
+  });
   if (parser.stats().frames != delivered) std::abort();
   return 0;
 }

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <span>
 
+#include "split_feed.hpp"
 #include "witmotion/packets.hpp"
 
 namespace wm = calib::drivers::witmotion;
@@ -29,11 +30,7 @@ void on_packet(const wm::Packet& p) {
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  if (size < 1) return 0;
-  const std::span<const std::uint8_t> rest(data + 1, size - 1);
-  const std::size_t split = std::min<std::size_t>(data[0], rest.size());
   wm::PacketParser parser;
-  parser.feed(rest.first(split), on_packet);
-  parser.feed(rest.subspan(split), on_packet);
+  calib::fuzz::feed_split_at_first_byte(data, size, parser, on_packet);
   return 0;
 }

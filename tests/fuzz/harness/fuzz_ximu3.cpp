@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <span>
 
+#include "split_feed.hpp"
 #include "x_imu3/commands.hpp"
 #include "x_imu3/data_messages.hpp"
 #include "x_imu3/framing.hpp"
@@ -39,11 +40,7 @@ void on_message(std::span<const std::uint8_t> m) {
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  if (size < 1) return 0;
-  const std::span<const std::uint8_t> rest(data + 1, size - 1);
-  const std::size_t split = std::min<std::size_t>(data[0], rest.size());
   x3::MessageSplitter splitter;
-  splitter.feed(rest.first(split), on_message);
-  splitter.feed(rest.subspan(split), on_message);
+  calib::fuzz::feed_split_at_first_byte(data, size, splitter, on_message);
   return 0;
 }
