@@ -112,7 +112,7 @@ struct Station {
       std::ofstream cfg(dir / "calibd.json");
       cfg << json{{"operator_group", operators}, {"admin_group", admins}, {"socket_mode", "0666"}}.dump();
     }
-    mock = start_rigged_mock(dir);
+    mock = start_mock_device(dir, {}, "mock.log");
     ::chmod((dir / "rig.sock").c_str(), 0666);  // calibctl --rig drives it as the test's users
     calibd = start_calibd_with(dir, {"--config", dir / "calibd.json"});
     serials = wait_devices(dir, 1);

@@ -16,16 +16,6 @@ using namespace calib::simtest;
 
 namespace {
 
-std::unique_ptr<Process> start_mock(const TempDir& dir, std::vector<std::string> extra, const std::string& log) {
-  std::vector<std::string> args = {Binaries{}.mock,   "--pty", dir / "imu", "--rig",           dir / "rig.sock",
-                                   "--seed",          "7",     "--flash",   dir / "flash.bin", "--truth-out",
-                                   dir / "truth.json"};
-  args.insert(args.end(), extra.begin(), extra.end());
-  auto p = std::make_unique<Process>(args, dir / log);
-  wait_for([&] { return p->output().find("ready") != std::string::npos; }, 10.0);
-  return p;
-}
-
 // Every fitted m9 parameter within 4σ of the truth; every 1σ within a factor 2 of its CRLB.
 void expect_matches_truth(const json& result, const json& truth, const std::string& serial) {
   ASSERT_TRUE(result.is_object()) << serial;
@@ -66,9 +56,7 @@ json device_info(const TempDir& dir, const std::string& serial) {
 
 TEST(DaemonSim, OneDeviceTwelvePosesRigWriteVerify) {
   TempDir dir;
-  auto mock = start_mock(dir, {}, "mock.log");
-  auto calibd = start_calibd(dir, {dir / "imu"});
-  auto serials = wait_devices(dir, 1);
+  auto [mock, calibd, serials] = start_one_device_station(dir);
   ASSERT_EQ(serials.size(), 1U) << calibd->output();
   const json truth = json::parse(read_file(dir.path / "truth.json"));
   const std::string serial = truth["serial"];
@@ -110,7 +98,7 @@ TEST(DaemonSim, OneDeviceTwelvePosesRigWriteVerify) {
 
 TEST(DaemonSim, FourDevicesOneRefusesTheWrite) {
   TempDir dir;
-  auto mock = start_mock(dir, {"--fixture", "4", "--fault-device", "3", "--nak-writes"}, "mock.log");
+  auto mock = start_mock_device(dir, {"--fixture", "4", "--fault-device", "3", "--nak-writes"}, "mock.log");
   auto calibd = start_calibd(dir, {dir / "imu0", dir / "imu1", dir / "imu2", dir / "imu3"});
   auto serials = wait_devices(dir, 4);
   ASSERT_EQ(serials.size(), 4U) << calibd->output();
@@ -155,9 +143,7 @@ TEST(DaemonSim, FourDevicesOneRefusesTheWrite) {
 
 TEST(DaemonSim, KillNineMidSessionResumesWithCompletedPoses) {
   TempDir dir;
-  auto mock = start_mock(dir, {}, "mock.log");
-  auto calibd = start_calibd(dir, {dir / "imu"});
-  auto serials = wait_devices(dir, 1);
+  auto [mock, calibd, serials] = start_one_device_station(dir);
   ASSERT_EQ(serials.size(), 1U);
   Varlink ctl(dir / "calibd.sock");
   // Detached: only a detached session outlives its owner's connection, which dies with calibd.
@@ -196,9 +182,7 @@ TEST(DaemonSim, KillNineMidSessionResumesWithCompletedPoses) {
 
 TEST(DaemonSim, UnplugPausesAndReplugResumes) {
   TempDir dir;
-  auto mock = start_mock(dir, {}, "mock.log");
-  auto calibd = start_calibd(dir, {dir / "imu"});
-  auto serials = wait_devices(dir, 1);
+  auto [mock, calibd, serials] = start_one_device_station(dir);
   ASSERT_EQ(serials.size(), 1U);
   Varlink ctl(dir / "calibd.sock");
   auto started =
@@ -221,7 +205,7 @@ TEST(DaemonSim, UnplugPausesAndReplugResumes) {
     EXPECT_EQ(describe.value("error", ""), "io.calibd.DeviceGone") << describe.dump();
   }
   std::filesystem::remove(dir.path / "imu");
-  mock = start_mock(dir, {}, "mock2.log");  // same seed: same serial
+  mock = start_mock_device(dir, {}, "mock2.log");  // same seed: same serial
   ASSERT_TRUE(drv.connect_rig());
   ASSERT_TRUE(drv.run([](const json& ev) { return ev["type"] == "device_resumed"; }, 20));
   ASSERT_TRUE(drv.run([](const json&) { return false; }, 90)) << calibd->output();
@@ -231,9 +215,7 @@ TEST(DaemonSim, UnplugPausesAndReplugResumes) {
 
 TEST(DaemonSim, WriteFromSolveJsonVerifiesAndExportWorks) {
   TempDir dir;
-  auto mock = start_mock(dir, {}, "mock.log");
-  auto calibd = start_calibd(dir, {dir / "imu"});
-  auto serials = wait_devices(dir, 1);
+  auto [mock, calibd, serials] = start_one_device_station(dir);
   ASSERT_EQ(serials.size(), 1U);
   const std::string serial = serials[0];
   // A session without write: the device keeps its factory state.

@@ -14,7 +14,6 @@
 // CALIB_SIM_CALIBD=PATH runs the same tests against another calibd build (e.g. main's, for
 // the before figures).
 #include <gtest/gtest.h>
-#include <sqlite3.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -23,6 +22,7 @@
 
 #include "session_driver.hpp"
 #include "sim_harness.hpp"
+#include "sim_store.hpp"
 
 using namespace calib::simtest;
 
@@ -37,70 +37,20 @@ std::string calibd_binary() {
   return other != nullptr && *other != '\0' ? std::string(other) : Binaries{}.calibd;
 }
 
-std::unique_ptr<Process> start_mock(const TempDir& dir, std::vector<std::string> extra, const std::string& log) {
-  std::vector<std::string> args = {Binaries{}.mock,   "--pty", dir / "imu", "--rig",           dir / "rig.sock",
-                                   "--seed",          "7",     "--flash",   dir / "flash.bin", "--truth-out",
-                                   dir / "truth.json"};
-  args.insert(args.end(), extra.begin(), extra.end());
-  auto p = std::make_unique<Process>(args, dir / log);
-  wait_for([&] { return p->output().find("ready") != std::string::npos; }, 10.0);
-  return p;
-}
-
 std::unique_ptr<Process> start_daemon(const TempDir& dir, const std::vector<std::string>& specs, const json& config,
                                       const std::string& log) {
   std::ofstream(dir / "calibd.json") << config.dump();
-  std::vector<std::string> args = {calibd_binary(),   "--socket",      dir / "calibd.sock", "--db",
-                                   dir / "calibd.db", "--no-discover", "--config",          dir / "calibd.json"};
+  std::vector<std::string> args = {"--socket", dir / "calibd.sock", "--db", dir / "calibd.db", "--no-discover",
+                                   "--config", dir / "calibd.json"};
   for (const auto& s : specs) {
     args.push_back("--device");
     args.push_back(s);
   }
-  auto p = std::make_unique<Process>(args, dir / log);
-  wait_for([&] { return Varlink(dir / "calibd.sock").ok(); }, 10.0);
-  return p;
-}
-
-// Rows of `sql` on the daemon's database, columns joined by '|' (NULL as "NULL").
-std::vector<std::string> query(const TempDir& dir, const std::string& sql) {
-  std::vector<std::string> rows;
-  sqlite3* db = nullptr;
-  if (sqlite3_open_v2((dir / "calibd.db").c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
-    sqlite3_close(db);
-    return rows;
-  }
-  sqlite3_busy_timeout(db, 2000);
-  sqlite3_stmt* st = nullptr;
-  sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr);
-  while (st != nullptr && sqlite3_step(st) == SQLITE_ROW) {
-    std::string row;
-    for (int c = 0; c < sqlite3_column_count(st); ++c) {
-      const auto* t = sqlite3_column_text(st, c);
-      row += (c > 0 ? "|" : "") + std::string(t != nullptr ? reinterpret_cast<const char*>(t) : "NULL");
-    }
-    rows.push_back(row);
-  }
-  sqlite3_finalize(st);
-  sqlite3_close(db);
-  return rows;
-}
-
-std::string joined(const std::vector<std::string>& rows) {
-  std::string s;
-  for (const auto& r : rows) s += r + "\n";
-  return s;
+  return start_calibd_args(dir, std::move(args), log, calibd_binary());
 }
 
 std::vector<std::string> audit_rows(const TempDir& dir) {
-  return query(dir, "SELECT old_generation, new_generation, error FROM flash_writes ORDER BY id");
-}
-
-json device_calibration(const TempDir& dir, const std::string& serial, const std::string& tag) {
-  auto [rc, out] = run_calibctl(dir, {"device-info", "--socket", dir / "calibd.sock", serial, "--json"}, 20,
-                                "device-info-" + tag + ".out");
-  EXPECT_EQ(rc, 0) << out;
-  const json j = json::parse(out, nullptr, false);
-  return j.is_object() ? j["calibration"] : json("unreadable");
+  return query_rows(dir / "calibd.db", "SELECT old_generation, new_generation, error FROM flash_writes ORDER BY id");
 }
 
 // The mock's true calibration (device `index` of its truth file) in the calibctl solve shape.
@@ -120,14 +70,21 @@ json lost_device_config(double return_wait_s) {
           {"session", {{"verify_s", 30.0}, {"verify_timeout_s", 60.0}}}};
 }
 
+// The mock (log mock-1.log) and a calibd with lost_device_config(`return_wait_s`) on it, once
+// its device streams.
+SimStation start_lost_device_station(const TempDir& dir, double return_wait_s, const std::string& calibd_log) {
+  SimStation st;
+  st.mock = start_mock_device(dir, {}, "mock-1.log");
+  st.calibd = start_daemon(dir, {dir / "imu"}, lost_device_config(return_wait_s), calibd_log);
+  st.serials = wait_devices(dir, 1);
+  return st;
+}
+
 // Starts a detached writing session and drives it until its verification pose; the driver
 // stays subscribed.
 std::unique_ptr<InTestDriver> session_until_verifying(const TempDir& dir, const std::string& serial,
                                                       std::string& session) {
-  Varlink ctl(dir / "calibd.sock");
-  const json r = ctl.call(
-      "io.calibd.StartSession",
-      {{"devices", {serial}}, {"plan", "12"}, {"model", "m9"}, {"collect_s", 0.5}, {"write", true}, {"detach", true}});
+  const json r = start_detached_session(dir, {serial}, {{"write", true}});
   EXPECT_FALSE(r.contains("error")) << r.dump();
   session = r["parameters"].value("session", "");
   auto driver = std::make_unique<InTestDriver>(dir, session);
@@ -159,9 +116,7 @@ json final_outcome(const InTestDriver& d) {
 
 TEST(FaultsSim, DeviceLostDuringVerificationGetsItsPreviousRecordBackOnReturn) {
   TempDir dir;
-  auto mock = start_mock(dir, {}, "mock-1.log");
-  auto calibd = start_daemon(dir, {dir / "imu"}, lost_device_config(60.0), "calibd.log");
-  auto serials = wait_devices(dir, 1);
+  auto [mock, calibd, serials] = start_lost_device_station(dir, 60.0, "calibd.log");
   ASSERT_EQ(serials.size(), 1U) << calibd->output();
   const std::string serial = serials[0];
   std::ofstream(dir / "good.json") << truth_solve(dir).dump();
@@ -178,13 +133,13 @@ TEST(FaultsSim, DeviceLostDuringVerificationGetsItsPreviousRecordBackOnReturn) {
   ASSERT_TRUE(driver->run([](const json& ev) { return message_of(ev).find("lost before") != std::string::npos; }, 20.0))
       << driver->tail() << calibd->output();
   EXPECT_TRUE(saw_message(*driver, "unverified generation 2 is active")) << driver->tail();
-  const auto pending =
-      query(dir, "SELECT serial, unverified_generation, previous_generation, session FROM pending_restores");
-  ASSERT_EQ(pending.size(), 1U) << joined(pending);
+  const auto pending = query_rows(
+      dir / "calibd.db", "SELECT serial, unverified_generation, previous_generation, session FROM pending_restores");
+  ASSERT_EQ(pending.size(), 1U) << joined_rows(pending);
   EXPECT_EQ(pending[0], serial + "|2|1|" + session);
 
   // Back on the same pty, same flash (generation 2 active on it) and serial.
-  mock = start_mock(dir, {}, "mock-2.log");
+  mock = start_mock_device(dir, {}, "mock-2.log");
   ASSERT_TRUE(driver->run([](const json&) { return false; }, 30.0)) << driver->tail() << calibd->output();
   EXPECT_EQ(driver->seen.back().value("state", ""), "failed") << driver->tail();
   const json outcome = final_outcome(*driver);
@@ -198,14 +153,14 @@ TEST(FaultsSim, DeviceLostDuringVerificationGetsItsPreviousRecordBackOnReturn) {
   EXPECT_EQ(device_calibration(dir, serial, "after")["generation"], 1);
 
   const auto rows = audit_rows(dir);
-  ASSERT_EQ(rows.size(), 4U) << joined(rows);
+  ASSERT_EQ(rows.size(), 4U) << joined_rows(rows);
   EXPECT_EQ(rows[1], "1|2|");  // the session's write, confirmed
   EXPECT_EQ(rows[2],
             "2|2|verify: device lost during the verification pose: unverified generation 2 active, restore pending "
             "(to generation 1)");
   EXPECT_EQ(rows[3], "2|1|restore at re-attach (revert): generation 1 active");
-  EXPECT_TRUE(query(dir, "SELECT serial FROM pending_restores").empty());
-  const auto stored = query(dir, "SELECT outcome FROM results WHERE session='" + session + "'");
+  EXPECT_TRUE(query_rows(dir / "calibd.db", "SELECT serial FROM pending_restores").empty());
+  const auto stored = query_rows(dir / "calibd.db", "SELECT outcome FROM results WHERE session='" + session + "'");
   ASSERT_EQ(stored.size(), 1U);
   const json stored_outcome = json::parse(stored[0], nullptr, false);
   EXPECT_EQ(stored_outcome["generation"], 1) << stored[0];
@@ -214,9 +169,7 @@ TEST(FaultsSim, DeviceLostDuringVerificationGetsItsPreviousRecordBackOnReturn) {
 
 TEST(FaultsSim, DeviceThatNeverReturnsIsRestoredAtItsNextAttachAfterARestart) {
   TempDir dir;
-  auto mock = start_mock(dir, {}, "mock-1.log");
-  auto calibd = start_daemon(dir, {dir / "imu"}, lost_device_config(2.0), "calibd-1.log");
-  auto serials = wait_devices(dir, 1);
+  auto [mock, calibd, serials] = start_lost_device_station(dir, 2.0, "calibd-1.log");
   ASSERT_EQ(serials.size(), 1U) << calibd->output();
   const std::string serial = serials[0];
   std::string session;
@@ -232,19 +185,21 @@ TEST(FaultsSim, DeviceThatNeverReturnsIsRestoredAtItsNextAttachAfterARestart) {
   EXPECT_NE(outcome["error"].get<std::string>().find(believed + ": the device did not return within 2 s"),
             std::string::npos)
       << outcome.dump();
-  const auto pending = query(dir, "SELECT unverified_generation, previous_generation, text FROM pending_restores");
+  const auto pending =
+      query_rows(dir / "calibd.db", "SELECT unverified_generation, previous_generation, text FROM pending_restores");
   ASSERT_EQ(pending.size(), 1U);
   EXPECT_EQ(pending[0], "1|NULL|" + believed);
   calibd->kill(SIGTERM);
 
   // The next daemon run: the device is back and gets the empty state before anything else.
-  mock = start_mock(dir, {}, "mock-2.log");
+  mock = start_mock_device(dir, {}, "mock-2.log");
   calibd = start_daemon(dir, {dir / "imu"}, lost_device_config(2.0), "calibd-2.log");
-  ASSERT_TRUE(wait_for([&] { return query(dir, "SELECT serial FROM pending_restores").empty(); }, 15.0))
+  ASSERT_TRUE(
+      wait_for([&] { return query_rows(dir / "calibd.db", "SELECT serial FROM pending_restores").empty(); }, 15.0))
       << calibd->output();
   EXPECT_TRUE(device_calibration(dir, serial, "after").is_null());
   const auto rows = audit_rows(dir);
-  ASSERT_EQ(rows.size(), 3U) << joined(rows);
+  ASSERT_EQ(rows.size(), 3U) << joined_rows(rows);
   EXPECT_EQ(rows[0], "NULL|1|");
   EXPECT_EQ(rows[1], "1|1|verify: device lost during the verification pose: " + believed);
   EXPECT_EQ(rows[2], "1|NULL|restore at re-attach (revert): the empty state (no calibration) active");
@@ -253,20 +208,19 @@ TEST(FaultsSim, DeviceThatNeverReturnsIsRestoredAtItsNextAttachAfterARestart) {
 // A direct WriteCalibration: its reply waits for the device's return and reports the restore.
 TEST(FaultsSim, ADirectWriteWhoseDeviceIsLostRepliesAfterTheRestore) {
   TempDir dir;
-  auto mock = start_mock(dir, {}, "mock-1.log");
-  auto calibd = start_daemon(dir, {dir / "imu"}, lost_device_config(60.0), "calibd.log");
-  auto serials = wait_devices(dir, 1);
+  auto [mock, calibd, serials] = start_lost_device_station(dir, 60.0, "calibd.log");
   ASSERT_EQ(serials.size(), 1U) << calibd->output();
   Varlink writer(dir / "calibd.sock");
   ASSERT_TRUE(writer.send("io.calibd.WriteCalibration", {{"device", serials[0]}, {"calibration", truth_solve(dir)}}));
   // Generation 1 confirmed: the 30 s verification pose runs.
   ASSERT_TRUE(wait_for([&] { return audit_rows(dir) == std::vector<std::string>{"NULL|1|"}; }, 15.0))
-      << joined(audit_rows(dir));
+      << joined_rows(audit_rows(dir));
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   mock->kill(SIGKILL);
-  ASSERT_TRUE(wait_for([&] { return !query(dir, "SELECT serial FROM pending_restores").empty(); }, 10.0));
+  ASSERT_TRUE(
+      wait_for([&] { return !query_rows(dir / "calibd.db", "SELECT serial FROM pending_restores").empty(); }, 10.0));
   EXPECT_FALSE(writer.receive(0.5)) << "the reply waits for the device";
-  mock = start_mock(dir, {}, "mock-2.log");
+  mock = start_mock_device(dir, {}, "mock-2.log");
   const auto reply = writer.receive(30.0);
   ASSERT_TRUE(reply) << calibd->output();
   EXPECT_EQ((*reply)["error"], "io.calibd.Timeout") << reply->dump();
@@ -276,9 +230,9 @@ TEST(FaultsSim, ADirectWriteWhoseDeviceIsLostRepliesAfterTheRestore) {
       << reply->dump();
   EXPECT_TRUE(device_calibration(dir, serials[0], "after").is_null());
   const auto rows = audit_rows(dir);
-  ASSERT_EQ(rows.size(), 3U) << joined(rows);
+  ASSERT_EQ(rows.size(), 3U) << joined_rows(rows);
   EXPECT_EQ(rows[2], "1|NULL|restore at re-attach (revert): the empty state (no calibration) active");
-  EXPECT_TRUE(query(dir, "SELECT serial FROM pending_restores").empty());
+  EXPECT_TRUE(query_rows(dir / "calibd.db", "SELECT serial FROM pending_restores").empty());
 }
 
 // ---------------------------------------------------------------- finding 7
@@ -299,7 +253,7 @@ Timed timed_call(const TempDir& dir, const std::string& method, const json& para
 
 TEST(FaultsSim, ASilentDeviceDelaysOnlyItself) {
   TempDir dir;
-  auto mock = start_mock(dir, {"--fixture", "2", "--fault-device", "1", "--silent-cal-read"}, "mock.log");
+  auto mock = start_mock_device(dir, {"--fixture", "2", "--fault-device", "1", "--silent-cal-read"}, "mock.log");
   auto calibd = start_daemon(dir, {dir / "imu0", dir / "imu1"}, {{"max_queued_requests_per_uid", 64}}, "calibd.log");
   auto serials = wait_devices(dir, 2);
   ASSERT_EQ(serials.size(), 2U) << calibd->output();
@@ -369,7 +323,7 @@ TEST(FaultsSim, ASilentDeviceDelaysOnlyItself) {
 
 TEST(FaultsSim, QueuedDeviceRequestsOfOneUidAreCapped) {
   TempDir dir;
-  auto mock = start_mock(dir, {"--silent-cal-read"}, "mock.log");
+  auto mock = start_mock_device(dir, {"--silent-cal-read"}, "mock.log");
   auto calibd = start_daemon(dir, {dir / "imu"},
                              {{"max_queued_requests_per_uid", 4}, {"device_request_deadline_s", 3.0}}, "calibd.log");
   auto serials = wait_devices(dir, 1);

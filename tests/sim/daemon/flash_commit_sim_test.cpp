@@ -16,25 +16,6 @@ using namespace calib::simtest;
 
 namespace {
 
-std::unique_ptr<Process> start_mock(const TempDir& dir, const std::string& flash, std::vector<std::string> extra,
-                                    const std::string& log) {
-  std::vector<std::string> args = {Binaries{}.mock,   "--pty", dir / "imu", "--rig",     dir / "rig.sock",
-                                   "--seed",          "7",     "--flash",   dir / flash, "--truth-out",
-                                   dir / "truth.json"};
-  args.insert(args.end(), extra.begin(), extra.end());
-  auto p = std::make_unique<Process>(args, dir / log);
-  wait_for([&] { return p->output().find("ready") != std::string::npos; }, 10.0);
-  return p;
-}
-
-json device_calibration(const TempDir& dir, const std::string& serial, const std::string& tag) {
-  auto [rc, out] = run_calibctl(dir, {"device-info", "--socket", dir / "calibd.sock", serial, "--json"}, 20,
-                                "device-info-" + tag + ".out");
-  EXPECT_EQ(rc, 0) << out;
-  const json j = json::parse(out, nullptr, false);
-  return j.is_object() ? j["calibration"] : json("unreadable");
-}
-
 // A calibctl-solve-shaped calibration from the mock's truth, its matrix scaled by `scale`.
 std::string write_solve_file(const TempDir& dir, double scale, const std::string& name) {
   const json truth = json::parse(read_file(dir.path / "truth.json"));
@@ -144,7 +125,7 @@ TEST(FlashCommitSim, EveryFailingStepLeavesTheEmptyStateOnAFreshDevice) {
   TempDir dir;
   auto calibd = start_calibd(dir, {dir / "imu"});
   for (const auto& step : kSteps) {
-    auto mock = start_mock(dir, "flash-" + step.name + ".bin", step.mock, "mock-" + step.name + ".log");
+    auto mock = start_mock_device_on_flash(dir, "flash-" + step.name + ".bin", step.mock, "mock-" + step.name + ".log");
     auto serials = wait_devices(dir, 1);
     ASSERT_EQ(serials.size(), 1U) << calibd->output();
     expect_failed_write_keeps(dir, serials[0], step, json(nullptr), "fresh-" + step.name);
@@ -158,7 +139,7 @@ TEST(FlashCommitSim, EveryFailingStepLeavesThePreviousGeneration) {
   auto calibd = start_calibd(dir, {dir / "imu"});
   std::string serial;
   {
-    auto mock = start_mock(dir, "flash.bin", {}, "mock-good.log");
+    auto mock = start_mock_device_on_flash(dir, "flash.bin", {}, "mock-good.log");
     auto serials = wait_devices(dir, 1);
     ASSERT_EQ(serials.size(), 1U) << calibd->output();
     serial = serials[0];
@@ -168,7 +149,7 @@ TEST(FlashCommitSim, EveryFailingStepLeavesThePreviousGeneration) {
     wait_for([&] { return wait_devices(dir, 1, 0.1).empty(); }, 10.0);
   }
   for (const auto& step : kSteps) {
-    auto mock = start_mock(dir, "flash.bin", step.mock, "mock-" + step.name + ".log");
+    auto mock = start_mock_device_on_flash(dir, "flash.bin", step.mock, "mock-" + step.name + ".log");
     ASSERT_EQ(wait_devices(dir, 1).size(), 1U) << calibd->output();
     const json before = device_calibration(dir, serial, "before-" + step.name);
     ASSERT_TRUE(before.is_object());
@@ -181,7 +162,7 @@ TEST(FlashCommitSim, EveryFailingStepLeavesThePreviousGeneration) {
 
 TEST(FlashCommitSim, CalibrateWriteWithAFailedVerificationKeepsThePreviousState) {
   TempDir dir;
-  auto mock = start_mock(dir, "flash.bin", {"--fail-cal-step", "apply"}, "mock.log");
+  auto mock = start_mock_device_on_flash(dir, "flash.bin", {"--fail-cal-step", "apply"}, "mock.log");
   auto calibd = start_calibd(dir, {dir / "imu"});
   auto serials = wait_devices(dir, 1);
   ASSERT_EQ(serials.size(), 1U) << calibd->output();

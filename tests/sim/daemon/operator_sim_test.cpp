@@ -32,9 +32,7 @@ TEST(SessionRights, OnlyTheOwnerOrAnAdminMayAbortSkipRedoOrConfirm) {
     // of ownership needs; access_sim_test.cpp covers the roles.
     cfg << R"({"operator_group": "", "admin_uids": [)" << kConfiguredAdminUid << "]}";
   }
-  auto mock = start_rigged_mock(dir);
-  auto calibd = start_calibd_with(dir, {"--config", dir / "calibd.json"});
-  auto serials = wait_devices(dir, 1);
+  auto [mock, calibd, serials] = start_one_device_station_with(dir, {"--config", dir / "calibd.json"});
   ASSERT_EQ(serials.size(), 1U) << calibd->output();
   open_socket_to_everyone(dir);
   const std::string sock = dir / "calibd.sock";
@@ -120,9 +118,7 @@ TEST(CalibctlUsage, UsageErrorsExitTwoAsDocumented) {
 
 TEST(CalibctlOperatorText, LatitudeGivesWgs84GravityAndWatchEndsWithTheResultTable) {
   TempDir dir;
-  auto mock = start_rigged_mock(dir);
-  auto calibd = start_calibd_with(dir, {});
-  auto serials = wait_devices(dir, 1);
+  auto [mock, calibd, serials] = start_one_device_station_with(dir, {});
   ASSERT_EQ(serials.size(), 1U);
   const std::string sock = dir / "calibd.sock";
   auto [rc, out] = run_calibctl(
@@ -149,9 +145,7 @@ TEST(CalibctlOperatorText, LatitudeGivesWgs84GravityAndWatchEndsWithTheResultTab
 
 TEST(CalibctlOperatorText, RetryLineSaysWhatHappenedOnce) {
   TempDir dir;
-  auto mock = start_rigged_mock(dir);
-  auto calibd = start_calibd_with(dir, {});
-  auto serials = wait_devices(dir, 1);
+  auto [mock, calibd, serials] = start_one_device_station_with(dir, {});
   ASSERT_EQ(serials.size(), 1U);
   {
     // Half way between +X up and +Z up: on no pose of the six-face plan.

@@ -81,9 +81,7 @@ std::size_t session_count(const TempDir& dir) {
 
 TEST(EarlyChecks, APlanTooSmallForTheModelIsRefusedAtOnce) {
   TempDir dir;
-  auto mock = start_rigged_mock(dir);
-  auto calibd = start_calibd_with(dir, {});
-  auto serials = wait_devices(dir, 1);
+  auto [mock, calibd, serials] = start_one_device_station_with(dir, {});
   ASSERT_EQ(serials.size(), 1U) << calibd->output();
   const std::string sock = dir / "calibd.sock";
 
@@ -220,9 +218,7 @@ TEST(NoisySensor, ADeviceTooNoisyToBeStillIsReportedWithNumbers) {
 
 TEST(PromptPicture, AFixtureRestingInAnotherPendingPoseIsShownAsThatPose) {
   TempDir dir;
-  auto mock = start_rigged_mock(dir);
-  auto calibd = start_calibd_with(dir, {});
-  auto serials = wait_devices(dir, 1);
+  auto [mock, calibd, serials] = start_one_device_station_with(dir, {});
   ASSERT_EQ(serials.size(), 1U) << calibd->output();
   {
     Rig rig(dir / "rig.sock");

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
-// Helpers of the session-control sim tests (on top of sim_harness.hpp): the mock device with
-// its rig, calibd with extra arguments, child processes run as another uid (fork, setgid,
+// Helpers of the session-control sim tests (on top of sim_harness.hpp): calibd with extra
+// arguments on the mock device and its rig, child processes run as another uid (fork, setgid,
 // setuid, exec: the tests run as root and need a second and third user on the socket), and
 // small queries of the daemon's session list.
 #pragma once
@@ -15,24 +15,22 @@
 
 namespace calib::simtest {
 
-inline std::unique_ptr<Process> start_rigged_mock(const TempDir& dir, const std::string& log = "mock.log") {
-  std::vector<std::string> args = {Binaries{}.mock,   "--pty", dir / "imu", "--rig",           dir / "rig.sock",
-                                   "--seed",          "7",     "--flash",   dir / "flash.bin", "--truth-out",
-                                   dir / "truth.json"};
-  auto p = std::make_unique<Process>(args, dir / log);
-  wait_for([&] { return p->output().find("ready") != std::string::npos; }, 10.0);
-  return p;
-}
-
 // calibd on dir/calibd.sock and dir/calibd.db with one mock device and `extra` arguments.
 inline std::unique_ptr<Process> start_calibd_with(const TempDir& dir, std::vector<std::string> extra,
                                                   const std::string& log = "calibd.log") {
-  std::vector<std::string> args = {Binaries{}.calibd, "--socket",      dir / "calibd.sock", "--db",
-                                   dir / "calibd.db", "--no-discover", "--device",          dir / "imu"};
+  std::vector<std::string> args = {"--socket",      dir / "calibd.sock", "--db",     dir / "calibd.db",
+                                   "--no-discover", "--device",          dir / "imu"};
   args.insert(args.end(), extra.begin(), extra.end());
-  auto p = std::make_unique<Process>(args, dir / log);
-  wait_for([&] { return Varlink(dir / "calibd.sock").ok(); }, 10.0);
-  return p;
+  return start_calibd_args(dir, std::move(args), log);
+}
+
+// The same as start_one_device_station, calibd started by start_calibd_with(`calibd_extra`).
+inline SimStation start_one_device_station_with(const TempDir& dir, std::vector<std::string> calibd_extra) {
+  SimStation st;
+  st.mock = start_mock_device(dir, {}, "mock.log");
+  st.calibd = start_calibd_with(dir, std::move(calibd_extra));
+  st.serials = wait_devices(dir, 1);
+  return st;
 }
 
 // Who a child process runs as: a bare uid (gid = uid, no supplementary groups), or a real
@@ -45,14 +43,14 @@ struct Credentials {
 
 // A child process run with `who`'s credentials (fork, setgroups, setgid, setuid, exec) and a
 // minimal environment; stdout and stderr go to `out_file`.
-class UidProcess {
+class UidProcess : public Process {
  public:
   UidProcess(uid_t uid, std::vector<std::string> args, const std::string& out_file,
              std::vector<std::string> env = {"PATH=/usr/bin:/bin"})
       : UidProcess(Credentials{uid, uid, {}}, std::move(args), out_file, std::move(env)) {}
   UidProcess(const Credentials& who, std::vector<std::string> args, const std::string& out_file,
              std::vector<std::string> env = {"PATH=/usr/bin:/bin"})
-      : out_file_(out_file) {
+      : Process(out_file) {
     pid_ = ::fork();
     if (pid_ == 0) {
       const int fd = ::open(out_file.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0666);
@@ -73,37 +71,6 @@ class UidProcess {
       _exit(127);
     }
   }
-  ~UidProcess() { kill(SIGKILL); }
-  UidProcess(const UidProcess&) = delete;
-  UidProcess& operator=(const UidProcess&) = delete;
-  void signal(int sig) const {
-    if (pid_ > 0) ::kill(pid_, sig);
-  }
-  void kill(int sig) {
-    if (pid_ <= 0) return;
-    ::kill(pid_, sig);
-    ::waitpid(pid_, &status_, 0);
-    pid_ = -1;
-  }
-  // Exit status (128 + n after signal n), or -1 on timeout (then killed).
-  int wait(double timeout_s) {
-    const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
-    while (Clock::now() < deadline) {
-      if (::waitpid(pid_, &status_, WNOHANG) == pid_) {
-        pid_ = -1;
-        return WIFEXITED(status_) ? WEXITSTATUS(status_) : 128 + WTERMSIG(status_);
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    kill(SIGKILL);
-    return -1;
-  }
-  std::string output() const { return read_file(out_file_); }
-
- private:
-  std::string out_file_;
-  pid_t pid_ = -1;
-  int status_ = 0;
 };
 
 // Runs calibctl as `who` to completion: {exit status, output}.

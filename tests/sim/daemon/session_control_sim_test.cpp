@@ -38,9 +38,7 @@ json start_session(Varlink& ctl, const std::string& serial, json extra = json::o
 
 TEST(SessionOwnership, ClientDisconnectAbortsItsSessionAndTheStoreKeepsTheReason) {
   TempDir dir;
-  auto mock = start_rigged_mock(dir);
-  auto calibd = start_calibd_with(dir, {});
-  auto serials = wait_devices(dir, 1);
+  auto [mock, calibd, serials] = start_one_device_station_with(dir, {});
   ASSERT_EQ(serials.size(), 1U) << calibd->output();
   std::string id;
   {
@@ -73,9 +71,7 @@ TEST(SessionOwnership, ClientDisconnectAbortsItsSessionAndTheStoreKeepsTheReason
 
 TEST(SessionOwnership, SessionNotDetachedIsAbortedNotPausedAfterADaemonRestart) {
   TempDir dir;
-  auto mock = start_rigged_mock(dir);
-  auto calibd = start_calibd_with(dir, {});
-  auto serials = wait_devices(dir, 1);
+  auto [mock, calibd, serials] = start_one_device_station_with(dir, {});
   ASSERT_EQ(serials.size(), 1U);
   Varlink owner(dir / "calibd.sock");
   auto started = start_session(owner, serials[0]);
@@ -95,9 +91,7 @@ TEST(SessionOwnership, SessionNotDetachedIsAbortedNotPausedAfterADaemonRestart) 
 
 TEST(SessionOwnership, DetachedSessionSurvivesItsClientAndADaemonRestart) {
   TempDir dir;
-  auto mock = start_rigged_mock(dir);
-  auto calibd = start_calibd_with(dir, {});
-  auto serials = wait_devices(dir, 1);
+  auto [mock, calibd, serials] = start_one_device_station_with(dir, {});
   ASSERT_EQ(serials.size(), 1U);
   std::string id;
   {
@@ -127,9 +121,7 @@ TEST(SessionOwnership, IdleTimeoutFromTheConfigAbortsAStalledSession) {
     std::ofstream cfg(dir / "calibd.json");
     cfg << R"({"session": {"idle_timeout_s": 2}})";
   }
-  auto mock = start_rigged_mock(dir);
-  auto calibd = start_calibd_with(dir, {"--config", dir / "calibd.json"});
-  auto serials = wait_devices(dir, 1);
+  auto [mock, calibd, serials] = start_one_device_station_with(dir, {"--config", dir / "calibd.json"});
   ASSERT_EQ(serials.size(), 1U) << calibd->output();
   Varlink owner(dir / "calibd.sock");  // stays connected: only the idle timeout can end it
   auto started = start_session(owner, serials[0]);
@@ -162,9 +154,7 @@ class CalibctlSignals : public ::testing::TestWithParam<SignalCase> {};
 TEST_P(CalibctlSignals, SignalEndsCalibrateAsDocumented) {
   const auto [sig, status, detach] = GetParam();
   TempDir dir;
-  auto mock = start_rigged_mock(dir);
-  auto calibd = start_calibd_with(dir, {});
-  auto serials = wait_devices(dir, 1);
+  auto [mock, calibd, serials] = start_one_device_station_with(dir, {});
   ASSERT_EQ(serials.size(), 1U);
   std::vector<std::string> args = {
       Binaries{}.calibctl, "calibrate", "--socket", dir / "calibd.sock", serials[0], "--plan", "12",
@@ -198,9 +188,7 @@ INSTANTIATE_TEST_SUITE_P(Signals, CalibctlSignals,
 
 TEST(CalibctlSessionCommands, SessionsSkipRedoConfirmThenAttachFinishesTheSession) {
   TempDir dir;
-  auto mock = start_rigged_mock(dir);
-  auto calibd = start_calibd_with(dir, {});
-  auto serials = wait_devices(dir, 1);
+  auto [mock, calibd, serials] = start_one_device_station_with(dir, {});
   ASSERT_EQ(serials.size(), 1U);
   const std::string sock = dir / "calibd.sock";
   std::string id;

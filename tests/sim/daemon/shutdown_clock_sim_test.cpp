@@ -15,60 +15,16 @@
 
 #include "session_driver.hpp"
 #include "sim_harness.hpp"
+#include "sim_store.hpp"
 
 using namespace calib::simtest;
 
 namespace {
 
-std::vector<std::string> query(const std::string& db_path, const std::string& sql) {
-  std::vector<std::string> rows;
-  sqlite3* db = nullptr;
-  if (sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
-    sqlite3_close(db);
-    return rows;
-  }
-  sqlite3_busy_timeout(db, 2000);
-  sqlite3_stmt* st = nullptr;
-  sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr);
-  while (st != nullptr && sqlite3_step(st) == SQLITE_ROW) {
-    std::string row;
-    for (int c = 0; c < sqlite3_column_count(st); ++c) {
-      const auto* t = sqlite3_column_text(st, c);
-      row += (c ? "|" : "") + std::string(t != nullptr ? reinterpret_cast<const char*>(t) : "NULL");
-    }
-    rows.push_back(row);
-  }
-  sqlite3_finalize(st);
-  sqlite3_close(db);
-  return rows;
-}
-
-std::string join(const std::vector<std::string>& rows) {
-  std::string s;
-  for (const auto& r : rows) s += r + "\n";
-  return s;
-}
-
-json start_session(const TempDir& dir, const std::vector<std::string>& serials, json extra) {
-  Varlink ctl(dir / "calibd.sock");
-  // Detached: this connection closes on return, and the test drives the session from others.
-  json params = {{"devices", serials}, {"plan", "12"}, {"model", "m9"}, {"collect_s", 0.5}, {"detach", true}};
-  params.update(extra);
-  return ctl.call("io.calibd.StartSession", params);
-}
-
-json calibration_of(const TempDir& dir, const std::string& serial, const std::string& tag) {
-  auto [rc, out] =
-      run_calibctl(dir, {"device-info", "--socket", dir / "calibd.sock", serial, "--json"}, 20, "info-" + tag + ".out");
-  EXPECT_EQ(rc, 0) << out;
-  const json j = json::parse(out, nullptr, false);
-  return j.is_object() ? j["calibration"] : json("unreadable");
-}
-
 // Runs a write session to its verification pose, then keeps the fixture moving (so the
 // verification cannot pass on its own) and returns the driver.
 std::unique_ptr<InTestDriver> run_to_verification(const TempDir& dir, const std::vector<std::string>& serials) {
-  auto started = start_session(dir, serials, {{"write", true}});
+  auto started = start_detached_session(dir, serials, {{"write", true}});
   EXPECT_TRUE(started.contains("parameters")) << started.dump();
   auto drv = std::make_unique<InTestDriver>(dir, started["parameters"]["session"].get<std::string>());
   EXPECT_TRUE(drv->connect_rig());
@@ -104,26 +60,55 @@ void set_shift(const std::string& file, double seconds) {
 
 }  // namespace
 
-TEST(ShutdownSim, SigtermDuringVerificationRestoresRecordsItAndExitsCleanly) {
-  TempDir dir;
-  auto mock = start_mock_device(dir, {}, "mock.log");
-  auto calibd = start_calibd(dir, {dir / "imu"});
-  auto serials = wait_devices(dir, 1);
-  ASSERT_EQ(serials.size(), 1U) << calibd->output();
-  auto drv = run_to_verification(dir, serials);
-  ASSERT_FALSE(testing::Test::HasFailure());
+// One device whose write session is held in its verification pose (the fixture keeps moving).
+class ShutdownSim : public testing::Test {
+ protected:
+  void SetUp() override {
+    mock = start_mock_device(dir, {}, "mock.log");
+    calibd = start_calibd(dir, {dir / "imu"});
+    serials = wait_devices(dir, 1);
+    ASSERT_EQ(serials.size(), 1U) << calibd->output();
+    drv = run_to_verification(dir, serials);
+    ASSERT_FALSE(HasFailure());
+  }
 
+  TempDir dir;
+  std::unique_ptr<Process> mock;
+  std::unique_ptr<Process> calibd;
+  std::vector<std::string> serials;
+  std::unique_ptr<InTestDriver> drv;
+};
+
+// One device on a calibd whose wall clock is shifted by what dir/shift holds (0 at first).
+class ClockSim : public testing::Test {
+ protected:
+  void SetUp() override {
+    mock = start_mock_device(dir, {}, "mock.log");
+    set_shift(shift, 0.0);
+    calibd = start_shifted_calibd(dir, shift);
+    serials = wait_devices(dir, 1);
+    ASSERT_EQ(serials.size(), 1U) << calibd->output();
+  }
+
+  TempDir dir;
+  std::unique_ptr<Process> mock;
+  const std::string shift = dir / "shift";
+  std::unique_ptr<Process> calibd;
+  std::vector<std::string> serials;
+};
+
+TEST_F(ShutdownSim, SigtermDuringVerificationRestoresRecordsItAndExitsCleanly) {
   calibd->kill(SIGTERM);  // kill() reaps: returns once calibd has exited
   const std::string log = calibd->output();
   EXPECT_NE(log.find("calibd stopped"), std::string::npos) << log;
   EXPECT_EQ(log.find("still running after"), std::string::npos) << log;
   // The store has the write and its removal, and the session's end.
-  const auto writes = query(dir / "calibd.db", "SELECT old_generation, new_generation, error FROM flash_writes");
-  ASSERT_EQ(writes.size(), 2U) << join(writes);
-  EXPECT_EQ(writes[0], "NULL|1|") << join(writes);
-  EXPECT_NE(writes[1].find("restore after verify failure"), std::string::npos) << join(writes);
-  EXPECT_EQ(query(dir / "calibd.db", "SELECT state FROM sessions"), std::vector<std::string>{"failed"});
-  const auto outcome = query(dir / "calibd.db", "SELECT outcome FROM results");
+  const auto writes = query_rows(dir / "calibd.db", "SELECT old_generation, new_generation, error FROM flash_writes");
+  ASSERT_EQ(writes.size(), 2U) << joined_rows(writes);
+  EXPECT_EQ(writes[0], "NULL|1|") << joined_rows(writes);
+  EXPECT_NE(writes[1].find("restore after verify failure"), std::string::npos) << joined_rows(writes);
+  EXPECT_EQ(query_rows(dir / "calibd.db", "SELECT state FROM sessions"), std::vector<std::string>{"failed"});
+  const auto outcome = query_rows(dir / "calibd.db", "SELECT outcome FROM results");
   ASSERT_EQ(outcome.size(), 1U);
   const json o = json::parse(outcome[0]);
   EXPECT_EQ(o.value("verified", true), false) << o.dump();
@@ -133,17 +118,10 @@ TEST(ShutdownSim, SigtermDuringVerificationRestoresRecordsItAndExitsCleanly) {
   // The device holds no calibration again.
   calibd = start_calibd(dir, {dir / "imu"}, "calibd2.log");
   ASSERT_EQ(wait_devices(dir, 1).size(), 1U);
-  EXPECT_TRUE(calibration_of(dir, serials[0], "after").is_null());
+  EXPECT_TRUE(device_calibration(dir, serials[0], "after").is_null());
 }
 
-TEST(ShutdownSim, ADeviceLeftOnCalibratedOutputIsSetRawWhenAttached) {
-  TempDir dir;
-  auto mock = start_mock_device(dir, {}, "mock.log");
-  auto calibd = start_calibd(dir, {dir / "imu"});
-  auto serials = wait_devices(dir, 1);
-  ASSERT_EQ(serials.size(), 1U) << calibd->output();
-  auto drv = run_to_verification(dir, serials);
-  ASSERT_FALSE(testing::Test::HasFailure());
+TEST_F(ShutdownSim, ADeviceLeftOnCalibratedOutputIsSetRawWhenAttached) {
   calibd->kill(SIGKILL);  // dies during the verification pose: the device stays on calibrated output
   // Only the device's state matters here: the dead daemon's session is closed in its store.
   sqlite3* db = nullptr;
@@ -153,7 +131,7 @@ TEST(ShutdownSim, ADeviceLeftOnCalibratedOutputIsSetRawWhenAttached) {
 
   calibd = start_calibd(dir, {dir / "imu"}, "calibd2.log");
   ASSERT_EQ(wait_devices(dir, 1).size(), 1U) << calibd->output();
-  auto started = start_session(dir, serials, json::object());
+  auto started = start_detached_session(dir, serials, json::object());
   ASSERT_TRUE(started.contains("parameters")) << started.dump();
   InTestDriver next(dir, started["parameters"]["session"].get<std::string>());
   ASSERT_TRUE(next.connect_rig());
@@ -163,18 +141,11 @@ TEST(ShutdownSim, ADeviceLeftOnCalibratedOutputIsSetRawWhenAttached) {
       << next.tail();
 }
 
-TEST(ClockSim, WallClockStepBackDoesNotStopThePoseTimeout) {
-  TempDir dir;
-  auto mock = start_mock_device(dir, {}, "mock.log");
-  const std::string shift = dir / "shift";
-  set_shift(shift, 0.0);
-  auto calibd = start_shifted_calibd(dir, shift);
-  auto serials = wait_devices(dir, 1);
-  ASSERT_EQ(serials.size(), 1U) << calibd->output();
+TEST_F(ClockSim, WallClockStepBackDoesNotStopThePoseTimeout) {
   Rig rig(dir / "rig.sock");
   ASSERT_TRUE(rig.ok());
   rig.move({0.577, 0.577, 0.577}, 0.2);  // off the plan: the prompt times out
-  auto started = start_session(dir, serials, {{"thresholds", {{"pose_timeout_s", 2.0}}}});
+  auto started = start_detached_session(dir, serials, {{"thresholds", {{"pose_timeout_s", 2.0}}}});
   ASSERT_TRUE(started.contains("parameters")) << started.dump();
   InTestDriver drv(dir, started["parameters"]["session"].get<std::string>());
   ASSERT_TRUE(drv.subscribe());
@@ -187,15 +158,8 @@ TEST(ClockSim, WallClockStepBackDoesNotStopThePoseTimeout) {
   EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 4.0);
 }
 
-TEST(ClockSim, WallClockStepForwardDoesNotFailVerificationOrStretchWallTime) {
-  TempDir dir;
-  auto mock = start_mock_device(dir, {}, "mock.log");
-  const std::string shift = dir / "shift";
-  set_shift(shift, 0.0);
-  auto calibd = start_shifted_calibd(dir, shift);
-  auto serials = wait_devices(dir, 1);
-  ASSERT_EQ(serials.size(), 1U) << calibd->output();
-  auto started = start_session(dir, serials, {{"write", true}});
+TEST_F(ClockSim, WallClockStepForwardDoesNotFailVerificationOrStretchWallTime) {
+  auto started = start_detached_session(dir, serials, {{"write", true}});
   ASSERT_TRUE(started.contains("parameters")) << started.dump();
   InTestDriver drv(dir, started["parameters"]["session"].get<std::string>());
   ASSERT_TRUE(drv.connect_rig());

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <poll.h>
 #include <signal.h>
 #include <spawn.h>
@@ -14,11 +15,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
@@ -82,13 +85,17 @@ class Process {
 
   bool running() const { return pid_ > 0 && ::waitpid(pid_, nullptr, WNOHANG) == 0; }
   pid_t pid() const { return pid_; }
+  // Sends `sig` without waiting for the exit.
+  void signal(int sig) const {
+    if (pid_ > 0) ::kill(pid_, sig);
+  }
   void kill(int sig) {
     if (pid_ <= 0) return;
     ::kill(pid_, sig);
     ::waitpid(pid_, &status_, 0);
     pid_ = -1;
   }
-  // Waits for exit; the exit status, or -1 on timeout (then killed).
+  // Waits for exit; the exit status (128 + n after signal n), or -1 on timeout (then killed).
   int wait(double timeout_s) {
     const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
     while (Clock::now() < deadline) {
@@ -103,9 +110,13 @@ class Process {
   }
   std::string output() const { return read_file(out_file_); }
 
+ protected:
+  // For a subclass that starts the child itself and sets pid_.
+  explicit Process(std::string out_file) : out_file_(std::move(out_file)) {}
+  pid_t pid_ = -1;
+
  private:
   std::string out_file_;
-  pid_t pid_ = -1;
   int status_ = 0;
 };
 
@@ -218,12 +229,12 @@ inline std::pair<int, std::string> run_calibctl(const TempDir& dir, std::vector<
   return {rc, p.output()};
 }
 
-// Starts mock_device on dir/imu (rig dir/rig.sock, flash dir/flash.bin, seed 7) and waits
+// Starts mock_device on dir/imu (rig dir/rig.sock, flash dir/`flash`, seed 7) and waits
 // until it is ready.
-inline std::unique_ptr<Process> start_mock_device(const TempDir& dir, std::vector<std::string> extra,
-                                                  const std::string& log) {
-  std::vector<std::string> args = {Binaries{}.mock,   "--pty", dir / "imu", "--rig",           dir / "rig.sock",
-                                   "--seed",          "7",     "--flash",   dir / "flash.bin", "--truth-out",
+inline std::unique_ptr<Process> start_mock_device_on_flash(const TempDir& dir, const std::string& flash,
+                                                           std::vector<std::string> extra, const std::string& log) {
+  std::vector<std::string> args = {Binaries{}.mock,   "--pty", dir / "imu", "--rig",     dir / "rig.sock",
+                                   "--seed",          "7",     "--flash",   dir / flash, "--truth-out",
                                    dir / "truth.json"};
   args.insert(args.end(), extra.begin(), extra.end());
   auto p = std::make_unique<Process>(args, dir / log);
@@ -231,18 +242,32 @@ inline std::unique_ptr<Process> start_mock_device(const TempDir& dir, std::vecto
   return p;
 }
 
+// The same on dir/flash.bin.
+inline std::unique_ptr<Process> start_mock_device(const TempDir& dir, std::vector<std::string> extra,
+                                                  const std::string& log) {
+  return start_mock_device_on_flash(dir, "flash.bin", std::move(extra), log);
+}
+
+// Starts `binary` with `args` (its arguments) and waits until dir/calibd.sock answers.
+inline std::unique_ptr<Process> start_calibd_args(const TempDir& dir, std::vector<std::string> args,
+                                                  const std::string& log_name,
+                                                  const std::string& binary = Binaries{}.calibd) {
+  args.insert(args.begin(), binary);
+  auto p = std::make_unique<Process>(args, dir / log_name);
+  wait_for([&] { return Varlink(dir / "calibd.sock").ok(); }, 10.0);
+  return p;
+}
+
 // Starts calibd on dir/calibd.sock with dir/calibd.db and waits until its socket answers.
 inline std::unique_ptr<Process> start_calibd(const TempDir& dir, const std::vector<std::string>& device_specs,
                                              const std::string& log_name = "calibd.log") {
-  std::vector<std::string> args = {Binaries{}.calibd, "--socket",      dir / "calibd.sock", "--db",
-                                   dir / "calibd.db", "--no-discover", "--log-level",       "info"};
+  std::vector<std::string> args = {"--socket",      dir / "calibd.sock", "--db", dir / "calibd.db",
+                                   "--no-discover", "--log-level",       "info"};
   for (const auto& s : device_specs) {
     args.push_back("--device");
     args.push_back(s);
   }
-  auto p = std::make_unique<Process>(args, dir / log_name);
-  wait_for([&] { return Varlink(dir / "calibd.sock").ok(); }, 10.0);
-  return p;
+  return start_calibd_args(dir, std::move(args), log_name);
 }
 
 // Waits until ListDevices shows `count` devices streaming; returns their serials.
@@ -262,6 +287,43 @@ inline std::vector<std::string> wait_devices(const TempDir& dir, std::size_t cou
       timeout_s);
   std::sort(serials.begin(), serials.end());
   return serials;
+}
+
+// A mock_device and the calibd on it, and the serials of the devices that stream.
+struct SimStation {
+  std::unique_ptr<Process> mock;
+  std::unique_ptr<Process> calibd;
+  std::vector<std::string> serials;
+};
+
+// start_mock_device (log mock.log) and start_calibd on dir/imu, once its device streams
+// (serials empty if it does not).
+inline SimStation start_one_device_station(const TempDir& dir) {
+  SimStation st;
+  st.mock = start_mock_device(dir, {}, "mock.log");
+  st.calibd = start_calibd(dir, {dir / "imu"});
+  st.serials = wait_devices(dir, 1);
+  return st;
+}
+
+// Starts a detached 12-pose m9 session on `serials` (with `extra` parameters): the calling
+// connection closes on return, and the test drives the session from others.
+inline json start_detached_session(const TempDir& dir, const std::vector<std::string>& serials,
+                                   const json& extra = json::object()) {
+  Varlink ctl(dir / "calibd.sock");
+  json params = {{"devices", serials}, {"plan", "12"}, {"model", "m9"}, {"collect_s", 0.5}, {"detach", true}};
+  params.update(extra);
+  return ctl.call("io.calibd.StartSession", params);
+}
+
+// The device's active calibration as `calibctl device-info --json` shows it (null when it
+// has none, "unreadable" when the output is not JSON); `tag` names the output file.
+inline json device_calibration(const TempDir& dir, const std::string& serial, const std::string& tag) {
+  auto [rc, out] = run_calibctl(dir, {"device-info", "--socket", dir / "calibd.sock", serial, "--json"}, 20,
+                                "device-info-" + tag + ".out");
+  EXPECT_EQ(rc, 0) << out;
+  const json j = json::parse(out, nullptr, false);
+  return j.is_object() ? j["calibration"] : json("unreadable");
 }
 
 }  // namespace calib::simtest

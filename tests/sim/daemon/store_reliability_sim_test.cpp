@@ -21,6 +21,7 @@
 
 #include "session_driver.hpp"
 #include "sim_harness.hpp"
+#include "sim_store.hpp"
 
 using namespace calib::simtest;
 
@@ -34,34 +35,6 @@ std::unique_ptr<Process> start_daemon(const TempDir& dir, const std::string& soc
       dir / log);
 }
 
-// One SQL query on the daemon's database (read-only connection); the first column of every row.
-std::vector<std::string> query(const std::string& db_path, const std::string& sql) {
-  std::vector<std::string> rows;
-  sqlite3* db = nullptr;
-  if (sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
-    sqlite3_close(db);
-    return rows;
-  }
-  sqlite3_busy_timeout(db, 2000);
-  sqlite3_stmt* st = nullptr;
-  sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr);
-  while (st != nullptr && sqlite3_step(st) == SQLITE_ROW) {
-    const auto* t = sqlite3_column_text(st, 0);
-    rows.emplace_back(t != nullptr ? reinterpret_cast<const char*>(t) : "NULL");
-  }
-  sqlite3_finalize(st);
-  sqlite3_close(db);
-  return rows;
-}
-
-json start_session(const TempDir& dir, const std::vector<std::string>& serials, json extra) {
-  Varlink ctl(dir / "calibd.sock");
-  // Detached: this connection closes on return, and the test drives the session from others.
-  json params = {{"devices", serials}, {"plan", "12"}, {"model", "m9"}, {"collect_s", 0.5}, {"detach", true}};
-  params.update(extra);
-  return ctl.call("io.calibd.StartSession", params);
-}
-
 unsigned mode_of(const std::string& path) {
   struct stat st {};
   return ::stat(path.c_str(), &st) == 0 ? (st.st_mode & 07777) : 0U;
@@ -72,11 +45,9 @@ unsigned mode_of(const std::string& path) {
 TEST(StoreSim, DiskFullStopsTheSessionBeforeAnyFlashWrite) {
   std::signal(SIGXFSZ, SIG_IGN);  // inherited: calibd gets EFBIG instead of dying
   TempDir dir;
-  auto mock = start_mock_device(dir, {}, "mock.log");
-  auto calibd = start_calibd(dir, {dir / "imu"});
-  auto serials = wait_devices(dir, 1);
+  auto [mock, calibd, serials] = start_one_device_station(dir);
   ASSERT_EQ(serials.size(), 1U) << calibd->output();
-  auto started = start_session(dir, serials, {{"write", true}});
+  auto started = start_detached_session(dir, serials, {{"write", true}});
   ASSERT_TRUE(started.contains("parameters")) << started.dump();
   InTestDriver drv(dir, started["parameters"]["session"].get<std::string>());
   ASSERT_TRUE(drv.connect_rig());
@@ -102,8 +73,8 @@ TEST(StoreSim, DiskFullStopsTheSessionBeforeAnyFlashWrite) {
   ASSERT_EQ(rc, 0) << out;
   EXPECT_TRUE(json::parse(out)["calibration"].is_null()) << out;
   calibd->kill(SIGTERM);
-  EXPECT_TRUE(query(dir / "calibd.db", "SELECT id FROM flash_writes").empty());
-  EXPECT_NE(query(dir / "calibd.db", "SELECT state FROM sessions"), std::vector<std::string>{"done"});
+  EXPECT_TRUE(query_rows(dir / "calibd.db", "SELECT id FROM flash_writes").empty());
+  EXPECT_NE(query_rows(dir / "calibd.db", "SELECT state FROM sessions"), std::vector<std::string>{"done"});
 }
 
 TEST(StoreSim, DeletedDatabaseStopsTheDaemonWithAClearError) {
@@ -119,11 +90,9 @@ TEST(StoreSim, DeletedDatabaseStopsTheDaemonWithAClearError) {
 
 TEST(StoreSim, ALockHeldByAnotherProcessStallsNothingAndStopsTheSession) {
   TempDir dir;
-  auto mock = start_mock_device(dir, {}, "mock.log");
-  auto calibd = start_calibd(dir, {dir / "imu"});
-  auto serials = wait_devices(dir, 1);
+  auto [mock, calibd, serials] = start_one_device_station(dir);
   ASSERT_EQ(serials.size(), 1U) << calibd->output();
-  auto started = start_session(dir, serials, json::object());
+  auto started = start_detached_session(dir, serials, json::object());
   ASSERT_TRUE(started.contains("parameters")) << started.dump();
   InTestDriver drv(dir, started["parameters"]["session"].get<std::string>());
   ASSERT_TRUE(drv.subscribe());
@@ -161,12 +130,12 @@ TEST(StoreSim, DamagedDatabaseIsRefusedAtStart) {
   {
     auto calibd = start_calibd(dir, {dir / "imu"});
     ASSERT_EQ(wait_devices(dir, 1).size(), 1U) << calibd->output();
-    ASSERT_TRUE(start_session(dir, wait_devices(dir, 1), json::object()).contains("parameters"));
+    ASSERT_TRUE(start_detached_session(dir, wait_devices(dir, 1), json::object()).contains("parameters"));
     std::this_thread::sleep_for(std::chrono::seconds(1));
     calibd->kill(SIGTERM);  // a clean stop folds the WAL into the database file
   }
-  const auto root = query(dir / "calibd.db", "SELECT rootpage FROM sqlite_master WHERE name='events'");
-  const auto page_size = query(dir / "calibd.db", "PRAGMA page_size");
+  const auto root = query_rows(dir / "calibd.db", "SELECT rootpage FROM sqlite_master WHERE name='events'");
+  const auto page_size = query_rows(dir / "calibd.db", "PRAGMA page_size");
   ASSERT_EQ(root.size(), 1U);
   ASSERT_EQ(page_size.size(), 1U);
   {
@@ -202,11 +171,11 @@ TEST(StoreSim, SecondDaemonOnTheSameDatabaseIsRefusedBeforeTouchingAnything) {
   auto first = start_calibd(dir, {dir / "imu"});
   auto serials = wait_devices(dir, 1);
   ASSERT_EQ(serials.size(), 1U) << first->output();
-  auto started = start_session(dir, serials, json::object());
+  auto started = start_detached_session(dir, serials, json::object());
   ASSERT_TRUE(started.contains("parameters")) << started.dump();
   const std::string id = started["parameters"]["session"];
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  const auto events_before = query(dir / "calibd.db", "SELECT COUNT(*) FROM events WHERE event LIKE '%restored%'");
+  const auto events_before = query_rows(dir / "calibd.db", "SELECT COUNT(*) FROM events WHERE event LIKE '%restored%'");
 
   // Another socket, the same database and device.
   auto second = start_daemon(dir, dir / "other.sock", dir / "calibd.db", "second.log");
@@ -221,7 +190,7 @@ TEST(StoreSim, SecondDaemonOnTheSameDatabaseIsRefusedBeforeTouchingAnything) {
   EXPECT_NE(third->output().find("is in use by another calibd"), std::string::npos) << third->output();
 
   // The first daemon's session went on undisturbed: nobody restored it, no sequence gaps.
-  EXPECT_EQ(query(dir / "calibd.db", "SELECT COUNT(*) FROM events WHERE event LIKE '%restored%'"), events_before);
+  EXPECT_EQ(query_rows(dir / "calibd.db", "SELECT COUNT(*) FROM events WHERE event LIKE '%restored%'"), events_before);
   Varlink v(dir / "calibd.sock");
   auto list = v.call("io.calibd.ListDevices", json::object());
   ASSERT_EQ(list["parameters"]["devices"].size(), 1U) << list.dump();
@@ -258,7 +227,7 @@ WaitingFigures measure_waiting(const TempDir& dir, const std::string& config, co
   EXPECT_TRUE(rig.ok());
   rig.move({0.577, 0.577, 0.577}, 0.2);
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  auto started = start_session(dir, serials, json::object());
+  auto started = start_detached_session(dir, serials, json::object());
   EXPECT_TRUE(started.contains("parameters")) << started.dump();
   const std::string id = started["parameters"]["session"];
   InTestDriver drv(dir, id);
@@ -267,8 +236,8 @@ WaitingFigures measure_waiting(const TempDir& dir, const std::string& config, co
   const std::string bytes_sql = "SELECT COALESCE(SUM(LENGTH(event)),0) FROM events WHERE session='" + id + "'";
   const std::string rows_sql =
       "SELECT COUNT(*) FROM events WHERE session='" + id + "' AND json_extract(event,'$.type')='progress'";
-  const double b0 = std::stod(query(dir / "calibd.db", bytes_sql).at(0));
-  const int r0 = std::stoi(query(dir / "calibd.db", rows_sql).at(0));
+  const double b0 = std::stod(query_rows(dir / "calibd.db", bytes_sql).at(0));
+  const int r0 = std::stoi(query_rows(dir / "calibd.db", rows_sql).at(0));
   const auto t0 = Clock::now();
   int live = 0;
   drv.run(
@@ -277,8 +246,8 @@ WaitingFigures measure_waiting(const TempDir& dir, const std::string& config, co
         return false;
       },
       10);
-  const double b1 = std::stod(query(dir / "calibd.db", bytes_sql).at(0));
-  const int r1 = std::stoi(query(dir / "calibd.db", rows_sql).at(0));
+  const double b1 = std::stod(query_rows(dir / "calibd.db", bytes_sql).at(0));
+  const int r1 = std::stoi(query_rows(dir / "calibd.db", rows_sql).at(0));
   const double minutes = std::chrono::duration<double>(Clock::now() - t0).count() / 60.0;
   f.bytes_per_min = (b1 - b0) / minutes;
   f.progress_rows_per_min = (r1 - r0) / minutes;
