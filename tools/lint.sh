@@ -47,22 +47,31 @@ check_format() {
 }
 
 check_tidy() {
-  [ -f "$build/compile_commands.json" ] || { echo "lint: $build/compile_commands.json missing; build first" >&2; exit 1; }
-  local units log start errors warnings
-  mapfile -t units < <(printf '%s\n' "${sources[@]}" | grep -E '\.(c|cpp)$' | grep -v '^tests/')
+  [ -f "$build/compile_commands.json" ] || { echo "lint: $build/compile_commands.json missing; configure first" >&2; exit 1; }
+  local log start errors warnings units
   log=$build/clang-tidy.log  # kept: the full findings, for cleaning the checks not yet clean
   start=$(date +%s)
+  # The project's own translation units, not the tests or benchmarks: in a unity build (the
+  # presets) the batch files CMake writes under BUILD/<dir>/CMakeFiles/*/Unity/, otherwise the
+  # sources themselves. Diagnostics in the sources a batch includes are kept by -header-filter.
+  local own='(common|proto|drivers|daemon|mock_device|tools)/' absbuild files
+  absbuild=$(realpath "$build")
+  files="^($PWD/$own|$absbuild/$own)"
+  units=$(python3 -c 'import json, re, sys
+print(sum(1 for e in json.load(open(sys.argv[1])) if re.match(sys.argv[2], e["file"])))' \
+    "$build/compile_commands.json" "$files")
   # run-clang-tidy's exit status also reflects plain warnings; the errors decide.
   # The compile database is g++'s: clang-16 needs C++23 spelled c++2b and the __cpp_concepts value
   # libstdc++ 12's <expected> wants (cmake/CalibCommon.cmake); without them every unit fails to parse.
-  run-clang-tidy-16 -quiet -p "$build" -j "$(nproc)" -extra-arg=-std=c++2b -extra-arg=-D__cpp_concepts=202002L \
-    -extra-arg=-Wno-macro-redefined "${units[@]/#/$PWD/}" >"$log" 2>&1 || true
+  run-clang-tidy-16 -quiet -p "$build" -j "$(nproc)" -header-filter="$own" -extra-arg=-std=c++2b \
+    -extra-arg=-D__cpp_concepts=202002L -extra-arg=-Wno-macro-redefined \
+    "$files" >"$log" 2>&1 || true
   errors=$(grep -E '^[^ ]+:[0-9]+:[0-9]+: error:' "$log" | sort -u || true)
   warnings=$(grep -E '^[^ ]+:[0-9]+:[0-9]+: warning:' "$log" | sort -u | wc -l)
-  echo "lint: clang-tidy over ${#units[@]} translation units in $(($(date +%s) - start)) s:" \
-    "$(printf '%s' "$errors" | grep -c . || true) errors, $warnings warnings (checks not yet clean; all in $log)"
+  echo "lint: clang-tidy over $units translation units in $(($(date +%s) - start)) s:" \
+    "$(printf '%s' "$errors" | grep -c . || true) errors, $warnings warnings (all in $log)"
   # Distinct findings per check, most first.
-  grep -E '^[^ ]+:[0-9]+:[0-9]+: (warning|error):' "$log" | sort -u | sed -n 's/.*\[\([a-z0-9.,-]*\)\]$/\1/p' |
+  grep -E '^[^ ]+:[0-9]+:[0-9]+: (warning|error):' "$log" | sort -u | sed -n 's/.*\[\([a-zA-Z0-9.,-]*\)\]$/\1/p' |
     sort | uniq -c | sort -rn | sed 's/^/lint:   /' || true
   if [ -n "$errors" ]; then
     printf '%s\n' "$errors" | head -n 60 >&2

@@ -6,6 +6,7 @@
 // (refused, kBusy), EMFILE/ENFILE on accept (logged, retried on the next event), handlers
 // that throw (io.calibd.InternalError to that caller only), calls for unknown interfaces
 // or methods (typed errors), peers whose credentials cannot be read (no role).
+#include "calib/errno_text.hpp"
 #include "varlink_server.hpp"
 
 #include <fcntl.h>
@@ -63,7 +64,7 @@ constexpr int kListenBacklog = 64;
 constexpr std::chrono::milliseconds kAcceptPause{100};
 
 std::string errno_text(const std::string& what) {
-  return what + ": " + std::strerror(errno);
+  return what + ": " + calib::errno_message(errno);
 }
 
 Result<gid_t> lookup_group(const std::string& name) {
@@ -267,10 +268,10 @@ void VarlinkServer::on_accept() {
       if (errno == EMFILE || errno == ENFILE) {
         // Out of descriptors: the pending connection stays readable, so a level-triggered
         // listen fd would spin. Stop listening briefly instead.
-        std::fprintf(stderr, "calibd: accept: %s; pausing accepts\n", std::strerror(errno));
+        std::fprintf(stderr, "calibd: accept: %s; pausing accepts\n", calib::errno_message(errno));
         pause_accepting();
       } else if (errno != EAGAIN && errno != EWOULDBLOCK) {
-        std::fprintf(stderr, "calibd: accept: %s\n", std::strerror(errno));
+        std::fprintf(stderr, "calibd: accept: %s\n", calib::errno_message(errno));
       }
       return;
     }

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 // sd-daemon wrappers (see service_manager.hpp).
+#include "calib/errno_text.hpp"
 #include "service_manager.hpp"
 
 #include <sys/socket.h>
@@ -15,7 +16,7 @@ namespace calib::service_manager {
 Result<std::optional<int>> take_listen_socket() {
   // unset_environment=1: children (none today) must not think the sockets are theirs.
   const int n = sd_listen_fds(1);
-  if (n < 0) return std::unexpected(Error{ErrorCode::kIo, std::string("sd_listen_fds: ") + std::strerror(-n)});
+  if (n < 0) return std::unexpected(Error{ErrorCode::kIo, std::string("sd_listen_fds: ") + calib::errno_message(-n)});
   std::optional<int> chosen;
   for (int fd = SD_LISTEN_FDS_START; fd < SD_LISTEN_FDS_START + n; ++fd) {
     if (!chosen && sd_is_socket_unix(fd, SOCK_STREAM, 1, nullptr, 0) > 0) {

@@ -2,13 +2,14 @@
 // Implements the field-by-field record comparison (see cal_compare.hpp).
 #include "calibd_wire/cal_compare.hpp"
 
-#include <cstring>
+#include <bit>
+#include <cstdint>
 
 namespace calib::drivers::wire {
 namespace {
 
 bool same_bits(float a, float b) {
-  return std::memcmp(&a, &b, sizeof a) == 0;
+  return std::bit_cast<std::uint32_t>(a) == std::bit_cast<std::uint32_t>(b);
 }
 
 template <std::size_t N>

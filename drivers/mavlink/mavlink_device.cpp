@@ -197,7 +197,7 @@ class MavlinkDevice final : public StreamingDevice {
 
   // Sends msgid/payload (up to 3 times) until a frame satisfying `match` arrives.
   Result<Frame> request(std::uint32_t msgid, const std::vector<std::uint8_t>& payload,
-                        std::function<bool(const Frame&)> match) {
+                        const std::function<bool(const Frame&)>& match) {
     std::lock_guard serial(request_mutex_);
     for (int attempt = 0; attempt < 3; ++attempt) {
       auto frame = encode_frame({2, tx_seq_++, kOurSysId, kOurCompId}, msgid, payload);

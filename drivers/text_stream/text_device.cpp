@@ -127,6 +127,7 @@ class TextStreamDevice final : public StreamingDevice {
     std::array<double, 3> m{};
     for (std::size_t axis = 0; axis < 3; ++axis) {
       std::vector<double> v;
+      v.reserve(seen_.size());
       for (const auto& a : seen_) v.push_back(a[axis]);
       std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
       m[axis] = v[v.size() / 2];

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 // Implements the fd plumbing shared by the fd-backed transports (see fd_io.hpp).
+#include "calib/errno_text.hpp"
 #include "fd_io.hpp"
 
 #include <poll.h>
@@ -17,7 +18,7 @@ bool errno_means_gone(int err) noexcept {
 }
 
 std::string errno_text(const char* what, int err) {
-  return std::string(what) + ": " + std::strerror(err);
+  return std::string(what) + ": " + calib::errno_message(err);
 }
 
 Result<std::size_t> fd_read(int fd, std::span<std::uint8_t> out, bool eof_is_gone, const std::string& name) {

@@ -132,7 +132,7 @@ class UsbBulkLink final : public PacketLink {
   Result<std::size_t> receive(std::span<std::uint8_t> out, int timeout_ms) override {
     if (handle_ == nullptr) return fail(ErrorCode::kState, description() + ": not open");
     if (pending_.empty() && !gone_) {
-      timeval tv{timeout_ms / 1000, (timeout_ms % 1000) * 1000};
+      timeval tv{timeout_ms / 1000, static_cast<suseconds_t>(timeout_ms % 1000) * 1000};
       const int r = libusb_handle_events_timeout_completed(ctx_, &tv, nullptr);
       if (r != 0 && r != LIBUSB_ERROR_INTERRUPTED && r != LIBUSB_ERROR_TIMEOUT) {
         gone_ = usb_error(r, description() + ": handle events");

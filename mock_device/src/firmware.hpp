@@ -24,7 +24,7 @@ namespace calib::mock {
 
 inline constexpr std::uint32_t kSlot0Addr = 0;
 inline constexpr std::uint32_t kSlot1Addr = NorFlash::kSectorSize;
-inline constexpr std::size_t kFlashBytes = 2 * NorFlash::kSectorSize;
+inline constexpr std::size_t kFlashBytes = std::size_t{2} * NorFlash::kSectorSize;
 
 struct FirmwareConfig {
   proto::DeviceInfo info;   // rate_hz = the power-on rate

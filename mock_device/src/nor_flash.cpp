@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 // Simulated NOR flash with power-cut / torn-operation injection (see nor_flash.hpp).
+#include "calib/errno_text.hpp"
 #include "nor_flash.hpp"
 
 #include <fcntl.h>
@@ -42,10 +43,10 @@ Result<std::unique_ptr<NorFlash>> NorFlash::open_file(const std::filesystem::pat
                                                       std::uint32_t program_unit) {
   auto flash = std::make_unique<NorFlash>(size_bytes, program_unit);
   const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (fd < 0) return fail(ErrorCode::kIo, "open " + path.string() + ": " + std::strerror(errno));
+  if (fd < 0) return fail(ErrorCode::kIo, "open " + path.string() + ": " + calib::errno_message(errno));
   flash->fd_ = fd;
   struct stat st {};
-  if (::fstat(fd, &st) != 0) return fail(ErrorCode::kIo, "fstat: " + std::string(std::strerror(errno)));
+  if (::fstat(fd, &st) != 0) return fail(ErrorCode::kIo, "fstat: " + std::string(calib::errno_message(errno)));
   if (st.st_size == 0) {
     flash->write_through(0, static_cast<std::uint32_t>(size_bytes));  // new file: erased state
   } else if (static_cast<std::size_t>(st.st_size) != size_bytes) {

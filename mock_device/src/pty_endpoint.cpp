@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 // Pseudo-terminal endpoint (see pty_endpoint.hpp).
+#include "calib/errno_text.hpp"
 #include "pty_endpoint.hpp"
 
 #include <fcntl.h>
@@ -15,17 +16,17 @@ namespace calib::mock {
 Result<std::unique_ptr<PtyEndpoint>> PtyEndpoint::create(const std::filesystem::path& link) {
   std::unique_ptr<PtyEndpoint> p(new PtyEndpoint());
   p->master_ = ::posix_openpt(O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
-  if (p->master_ < 0) return fail(ErrorCode::kIo, std::string("posix_openpt: ") + std::strerror(errno));
+  if (p->master_ < 0) return fail(ErrorCode::kIo, std::string("posix_openpt: ") + calib::errno_message(errno));
   if (::grantpt(p->master_) != 0 || ::unlockpt(p->master_) != 0) {
-    return fail(ErrorCode::kIo, std::string("grantpt/unlockpt: ") + std::strerror(errno));
+    return fail(ErrorCode::kIo, std::string("grantpt/unlockpt: ") + calib::errno_message(errno));
   }
   char name[128];
   if (::ptsname_r(p->master_, name, sizeof name) != 0) {
-    return fail(ErrorCode::kIo, std::string("ptsname: ") + std::strerror(errno));
+    return fail(ErrorCode::kIo, std::string("ptsname: ") + calib::errno_message(errno));
   }
   p->slave_path_ = name;
   p->slave_keepalive_ = ::open(name, O_RDWR | O_NOCTTY | O_CLOEXEC);
-  if (p->slave_keepalive_ < 0) return fail(ErrorCode::kIo, "open " + p->slave_path_ + ": " + std::strerror(errno));
+  if (p->slave_keepalive_ < 0) return fail(ErrorCode::kIo, "open " + p->slave_path_ + ": " + calib::errno_message(errno));
   termios tio{};
   if (::tcgetattr(p->slave_keepalive_, &tio) != 0) return fail(ErrorCode::kIo, "tcgetattr");
   ::cfmakeraw(&tio);

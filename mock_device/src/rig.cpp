@@ -9,7 +9,7 @@ namespace calib::mock {
 namespace {
 
 constexpr int kTremorTerms = 6;  // sinusoids per axis
-const Eigen::Vector3d kLeverArm_m(0.06, 0.04, 0.10);
+constexpr double kLeverArm_m[3] = {0.06, 0.04, 0.10};
 constexpr double kLift_m = 0.02;
 
 double min_jerk(double tau) {
@@ -103,7 +103,7 @@ Eigen::Vector3d Rig::position_m(double t_s) const {
     const double tau = (t_s - s.t0_s) / s.duration_s;
     if (tau > 0.0 && tau < 1.0) lift = kLift_m * std::pow(std::sin(std::numbers::pi * tau), 2);
   }
-  return orientation(t_s) * kLeverArm_m + Eigen::Vector3d(0, 0, lift);
+  return orientation(t_s) * Eigen::Vector3d(kLeverArm_m[0], kLeverArm_m[1], kLeverArm_m[2]) + Eigen::Vector3d(0, 0, lift);
 }
 
 Eigen::Vector3d Rig::tremor(double t_s, double rms) const {
@@ -112,7 +112,7 @@ Eigen::Vector3d Rig::tremor(double t_s, double rms) const {
   const double amp = rms * std::sqrt(2.0 / kTremorTerms);
   for (int axis = 0; axis < 3; ++axis) {
     for (int k = 0; k < kTremorTerms; ++k) {
-      const auto& term = tremor_terms_[static_cast<std::size_t>(axis * kTremorTerms + k)];
+      const auto& term = tremor_terms_[static_cast<std::size_t>(axis) * kTremorTerms + static_cast<std::size_t>(k)];
       out[axis] += amp * std::sin(2.0 * std::numbers::pi * term[0] * t_s + term[1]);
     }
   }
@@ -132,16 +132,16 @@ RigStatus Rig::status(double t_s) const {
 }
 
 RigKinematics Rig::kinematics(double t_s) const {
-  constexpr double h = 1e-3;
+  constexpr double kStep_s = 1e-3;  // central differences
   const Eigen::Quaterniond q = orientation(t_s);
   const Segment& s = segment_at(t_s);
   const bool in_move = s.duration_s > 0.0 && t_s > s.t0_s && t_s < s.t0_s + s.duration_s;
   Eigen::Vector3d accel_world = Eigen::Vector3d::Zero();
   Eigen::Vector3d omega = Eigen::Vector3d::Zero();
   if (in_move) {
-    accel_world = (position_m(t_s + h) - 2.0 * position_m(t_s) + position_m(t_s - h)) / (h * h);
-    const Eigen::AngleAxisd rel(orientation(t_s - h).conjugate() * orientation(t_s + h));
-    omega = rel.axis() * rel.angle() / (2.0 * h) * 180.0 / std::numbers::pi;
+    accel_world = (position_m(t_s + kStep_s) - 2.0 * position_m(t_s) + position_m(t_s - kStep_s)) / (kStep_s * kStep_s);
+    const Eigen::AngleAxisd rel(orientation(t_s - kStep_s).conjugate() * orientation(t_s + kStep_s));
+    omega = rel.axis() * rel.angle() / (2.0 * kStep_s) * 180.0 / std::numbers::pi;
   }
   const double rms = tremor_mps2_ + (in_move ? s.tremor_mps2 : 0.0);
   const Eigen::Vector3d f_world = accel_world + Eigen::Vector3d(0, 0, g_mps2_) + tremor(t_s, rms);

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 // Rig control socket server and request handler (see rig_server.hpp).
+#include "calib/errno_text.hpp"
 #include "rig_server.hpp"
 
 #include <sys/socket.h>
@@ -111,14 +112,14 @@ Result<std::unique_ptr<RigServer>> RigServer::listen(const std::filesystem::path
     return fail(ErrorCode::kInvalidArgument, "rig socket path too long");
   std::strncpy(addr.sun_path, path.c_str(), sizeof addr.sun_path - 1);
   s->listen_fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
-  if (s->listen_fd_ < 0) return fail(ErrorCode::kIo, std::string("socket: ") + std::strerror(errno));
+  if (s->listen_fd_ < 0) return fail(ErrorCode::kIo, std::string("socket: ") + calib::errno_message(errno));
   std::error_code ec;
   if (std::filesystem::is_socket(path, ec)) std::filesystem::remove(path, ec);  // stale socket
   if (::bind(s->listen_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
-    return fail(ErrorCode::kIo, "bind " + path.string() + ": " + std::strerror(errno));
+    return fail(ErrorCode::kIo, "bind " + path.string() + ": " + calib::errno_message(errno));
   }
   s->path_ = path;
-  if (::listen(s->listen_fd_, 16) != 0) return fail(ErrorCode::kIo, std::string("listen: ") + std::strerror(errno));
+  if (::listen(s->listen_fd_, 16) != 0) return fail(ErrorCode::kIo, std::string("listen: ") + calib::errno_message(errno));
   return s;
 }
 

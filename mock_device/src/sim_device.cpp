@@ -9,7 +9,7 @@
 namespace calib::mock {
 namespace {
 
-constexpr std::size_t kMaxQueuedBytes = 256 * 1024;
+constexpr std::size_t kMaxQueuedBytes = std::size_t{256} * 1024;
 constexpr double kMaxFramesPerSecond = 250.0;
 
 std::int32_t to_micro_mps2(float a_mps2) {

@@ -40,7 +40,7 @@ extern "C" {
  * program() may only clear bits (the result is old & data); erase_sector() sets the
  * whole sector containing addr to 0xFF. program() is called with addr and len both
  * multiples of program_unit and len == program_unit. */
-typedef struct cal_flash {
+typedef struct cal_flash {  // NOLINT(readability-identifier-naming): C names of the firmware ABI
   void* ctx;
   int (*read)(void* ctx, uint32_t addr, uint8_t* out, uint32_t len);
   int (*program)(void* ctx, uint32_t addr, const uint8_t* data, uint32_t len);
@@ -49,13 +49,13 @@ typedef struct cal_flash {
   uint32_t program_unit; /* bytes, power of two, 1..CAL_STORE_MAX_PROGRAM_UNIT */
 } cal_flash;
 
-typedef struct cal_store {
+typedef struct cal_store {  // NOLINT(readability-identifier-naming): C names of the firmware ABI
   cal_flash flash;
   uint32_t slot_addr[CAL_STORE_SLOTS]; /* sector-aligned, in different sectors */
 } cal_store;
 
 /* What load() found. */
-typedef struct cal_store_state {
+typedef struct cal_store_state {  // NOLINT(readability-identifier-naming): C names of the firmware ABI
   uint8_t active_slot;                       /* CAL_STORE_NO_SLOT when none is valid */
   uint32_t generation;                       /* of the active record, 0 when none */
   uint8_t slot_valid[CAL_STORE_SLOTS];       /* 1 when marker exact and record parses */

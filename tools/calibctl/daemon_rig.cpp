@@ -2,6 +2,7 @@
 // Rig (positioner) client: newline-delimited JSON request/reply over a Unix socket with
 // deadlines. Survives partial reads and EINTR; a rig that hangs up, stalls or answers
 // {"ok": false} is reported as an error, never waited on forever.
+#include "calib/errno_text.hpp"
 #include "daemon_rig.hpp"
 
 #include <poll.h>
@@ -35,11 +36,11 @@ Result<RigClient> RigClient::connect(const std::string& socket_path) {
     return fail(ErrorCode::kInvalidArgument, "bad rig socket path: " + socket_path);
   }
   const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  if (fd < 0) return fail(ErrorCode::kIo, std::string("socket: ") + std::strerror(errno));
+  if (fd < 0) return fail(ErrorCode::kIo, std::string("socket: ") + calib::errno_message(errno));
   addr.sun_family = AF_UNIX;
   std::memcpy(addr.sun_path, socket_path.c_str(), socket_path.size() + 1);
   if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
-    auto err = fail(ErrorCode::kNotFound, "connect rig " + socket_path + ": " + std::strerror(errno));
+    auto err = fail(ErrorCode::kNotFound, "connect rig " + socket_path + ": " + calib::errno_message(errno));
     ::close(fd);
     return err;
   }
@@ -59,7 +60,7 @@ Result<nlohmann::json> RigClient::request(const nlohmann::json& command, int tim
     const ssize_t n = ::send(fd_, line.data() + off, line.size() - off, MSG_NOSIGNAL);
     if (n < 0) {
       if (errno == EINTR) continue;
-      return fail(ErrorCode::kIo, std::string("rig send: ") + std::strerror(errno));
+      return fail(ErrorCode::kIo, std::string("rig send: ") + calib::errno_message(errno));
     }
     off += static_cast<std::size_t>(n);
   }
@@ -83,13 +84,13 @@ Result<nlohmann::json> RigClient::request(const nlohmann::json& command, int tim
     if (left <= 0) return fail(ErrorCode::kTimeout, "rig did not answer in time");
     pollfd pfd{fd_, POLLIN, 0};
     const int rc = ::poll(&pfd, 1, static_cast<int>(left));
-    if (rc < 0 && errno != EINTR) return fail(ErrorCode::kIo, std::string("rig poll: ") + std::strerror(errno));
+    if (rc < 0 && errno != EINTR) return fail(ErrorCode::kIo, std::string("rig poll: ") + calib::errno_message(errno));
     if (rc <= 0) continue;
     const ssize_t n = ::recv(fd_, buf, sizeof buf, 0);
     if (n == 0) return fail(ErrorCode::kIo, "rig closed the connection");
     if (n < 0) {
       if (errno == EINTR || errno == EAGAIN) continue;
-      return fail(ErrorCode::kIo, std::string("rig recv: ") + std::strerror(errno));
+      return fail(ErrorCode::kIo, std::string("rig recv: ") + calib::errno_message(errno));
     }
     in_.append(buf, static_cast<std::size_t>(n));
   }

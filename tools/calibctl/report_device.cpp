@@ -17,24 +17,18 @@ using nlohmann::json;
 
 constexpr double kMgPerMps2 = 1000.0 / 9.80665;
 
-std::string text_of(const json& j, const char* key) {
-  const auto it = j.find(key);
-  if (it == j.end() || it->is_null()) return "";
-  return it->is_string() ? it->get<std::string>() : it->dump();
-}
-
 std::string reasons_list(const json& items, const char* css) {
   std::string s;
   for (const auto& r : items) {
-    s += fmt::format("<li class=\"{}\"><code>{}</code> {}</li>", css, xml_escape(text_of(r, "code")),
-                     xml_escape(text_of(r, "detail")));
+    s += fmt::format("<li class=\"{}\"><code>{}</code> {}</li>", css, xml_escape(field_text(r, "code")),
+                     xml_escape(field_text(r, "detail")));
   }
   return s;
 }
 
 std::string verdict_block(const json& outcome, const json& r) {
   std::string s;
-  const std::string error = text_of(outcome, "error");
+  const std::string error = field_text(outcome, "error");
   if (!r.is_object()) {
     return fmt::format("<p class=\"verdict rejected\">NO RESULT</p><p>{}</p>",
                        xml_escape(error.empty() ? "the session has no result for this device" : error));
@@ -162,11 +156,11 @@ std::string flash_block(const json& outcome, const json& history, const std::str
   int writes = 0;
   const auto gen = [](const json& g) { return g.is_null() ? std::string("none") : g.dump(); };
   for (const auto& w : history.is_object() ? history.value("flash_writes", json::array()) : json::array()) {
-    if (text_of(w, "session") != session) continue;
+    if (field_text(w, "session") != session) continue;
     ++writes;
     s += fmt::format("<tr><td>write</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-                     utc_time(w.value("time_s", 0.0)), text_of(w, "uid"), gen(w.value("old_generation", json())),
-                     gen(w.value("new_generation", json())), xml_escape(text_of(w, "error")));
+                     utc_time(w.value("time_s", 0.0)), field_text(w, "uid"), gen(w.value("old_generation", json())),
+                     gen(w.value("new_generation", json())), xml_escape(field_text(w, "error")));
   }
   if (writes == 0) {
     s += fmt::format(
@@ -208,6 +202,13 @@ std::string drift_block(const json& history, const std::string& model, const std
 
 }  // namespace
 
+std::string field_text(const json& j, const char* key) {
+  const auto it = j.find(key);
+  if (it == j.end() || it->is_null()) return "";
+  return it->is_string() ? it->get<std::string>() : it->dump();
+}
+
+
 std::string value_text(const json& v) {
   return v.is_number() && std::isfinite(v.get<double>()) ? fmt::format("{:.8g}", v.get<double>()) : "—";
 }
@@ -217,21 +218,21 @@ std::string sigma_text(const json& v) {
 }
 
 std::string device_section(const json& outcome, const json& history, const json& export_doc) {
-  const std::string serial = text_of(outcome, "serial");
+  const std::string serial = field_text(outcome, "serial");
   const std::string session = export_doc.value("session", "");
   const json r = outcome.value("result", json());
   std::string s =
-      fmt::format("<section><h2>Device {} (serial {})</h2>", xml_escape(text_of(outcome, "id")), xml_escape(serial));
+      fmt::format("<section><h2>Device {} (serial {})</h2>", xml_escape(field_text(outcome, "id")), xml_escape(serial));
   s += verdict_block(outcome, r);
   if (r.is_object()) {
-    s += fmt::format("<h3>Parameters: {} by {}, a = K·(u − b)</h3>", xml_escape(text_of(r, "model")),
-                     xml_escape(text_of(r, "method")));
+    s += fmt::format("<h3>Parameters: {} by {}, a = K·(u − b)</h3>", xml_escape(field_text(r, "model")),
+                     xml_escape(field_text(r, "method")));
     s += parameter_table(r);
     s += "<h3>Poses</h3>" + pose_plots(r, export_doc, serial);
   }
   s += "<h3>Flash</h3>" + flash_block(outcome, history, session);
   s += "<h3>Drift over the device's sessions</h3>" +
-       drift_block(history, r.is_object() ? text_of(r, "model") : std::string(), session);
+       drift_block(history, r.is_object() ? field_text(r, "model") : std::string(), session);
   return s + "</section>";
 }
 

@@ -17,5 +17,7 @@ std::string device_section(const nlohmann::json& outcome, const nlohmann::json& 
 // Value with 8 significant digits, 1σ/bounds with 3; "—" for null / non-finite.
 std::string value_text(const nlohmann::json& v);
 std::string sigma_text(const nlohmann::json& v);
+// A field of an object as text: strings as they are, other values as JSON, "" when absent or null.
+std::string field_text(const nlohmann::json& j, const char* key);
 
 }  // namespace calib::calibctl::report

@@ -29,12 +29,6 @@ li.reason { color: #b42318; } li.warning { color: #8a6100; }
 .plots svg { display: block; margin: 8px 0; border: 1px solid #eee; }
 )css";
 
-std::string text_of(const json& j, const char* key) {
-  const auto it = j.find(key);
-  if (it == j.end() || it->is_null()) return "";
-  return it->is_string() ? it->get<std::string>() : it->dump();
-}
-
 std::string row(const std::string& name, const std::string& value_html) {
   return fmt::format("<tr><th>{}</th><td>{}</td></tr>", name, value_html);
 }
@@ -73,11 +67,11 @@ std::string identity_table(const json& in) {
   const json op = in.value("operator", json::object());
   // g and its source as the solver used them (the first result), else as the session asked.
   json g = opts.value("g_mps2", json());
-  std::string g_source = text_of(opts, "g_source");
+  std::string g_source = field_text(opts, "g_source");
   for (const auto& o : doc.value("results", json::array())) {
     if (o.contains("result") && o["result"].is_object()) {
       g = o["result"].value("g_mps2", g);
-      g_source = text_of(o["result"], "g_source");
+      g_source = field_text(o["result"], "g_source");
       break;
     }
   }
@@ -89,27 +83,27 @@ std::string identity_table(const json& in) {
   std::string devices;
   for (const auto& d : doc.value("devices", json::array()))
     devices += (devices.empty() ? "" : ", ") + d.get<std::string>();
-  const std::string user = text_of(op, "user");
+  const std::string user = field_text(op, "user");
   const json wall = doc.value("wall_s", json());
   std::string s = "<table>";
   s += row("session", xml_escape(doc.value("session", "")));
   s += row("state", xml_escape(doc.value("state", "")));
   s += row("devices", xml_escape(devices));
-  s += row("operator", xml_escape(fmt::format("uid {}{}", text_of(op, "uid"), user.empty() ? "" : " (" + user + ")")));
+  s += row("operator", xml_escape(fmt::format("uid {}{}", field_text(op, "uid"), user.empty() ? "" : " (" + user + ")")));
   s += row("started", utc_time(doc.value("created_s", 0.0)));
   s += row("finished", xml_escape(finished_time(doc)) +
                            (wall.is_number() ? fmt::format(" ({:.1f} s)", wall.get<double>()) : std::string()));
   s += row("plan, model, method",
-           xml_escape(fmt::format("plan {} ({} poses), model {}, method {}", text_of(opts, "plan"),
-                                  opts.value("poses", json::array()).size(), text_of(opts, "model"),
-                                  text_of(opts, "method"))));
+           xml_escape(fmt::format("plan {} ({} poses), model {}, method {}", field_text(opts, "plan"),
+                                  opts.value("poses", json::array()).size(), field_text(opts, "model"),
+                                  field_text(opts, "method"))));
   s += row("g", xml_escape(fmt::format("{} m/s² — {}", value_text(g),
                                        gs != g_sources.end() ? gs->second : (g_source.empty() ? "?" : g_source))));
   s += row("tolerance", xml_escape(fmt::format("{} mg", sigma_text(opts.value("tolerance_mg", json())))));
   s += row("temperature", xml_escape(temperatures(doc)));
   s += row("write requested", opts.value("write", false) ? "yes" : "no");
   s += row("software",
-           xml_escape(fmt::format("calibctl {}, calibd {} (the daemon answering now)", text_of(software, "calibctl"),
+           xml_escape(fmt::format("calibctl {}, calibd {} (the daemon answering now)", field_text(software, "calibctl"),
                                   software.value("calibd", json()).is_string() ? software["calibd"].get<std::string>()
                                                                                : std::string("unknown"))));
   s += row("report generated", utc_time(in.value("generated_s", 0.0)));
@@ -148,7 +142,7 @@ std::string events_block(const json& doc) {
     if (type == "retry" && e.contains("retry") && e["retry"].is_object() && shown < 20) {
       ++shown;
       retries += fmt::format("<li>{} <code>{}</code> {}</li>", utc_time(e.value("time_s", 0.0)),
-                             xml_escape(text_of(e["retry"], "reason")), xml_escape(text_of(e["retry"], "detail")));
+                             xml_escape(field_text(e["retry"], "reason")), xml_escape(field_text(e["retry"], "detail")));
     }
   }
   std::string s = "<p>Stored events:";
@@ -181,7 +175,7 @@ std::string build_report_html(const json& input) {
   const json results = doc.value("results", json::array());
   if (results.empty()) s += "<p>The session has no device outcome (it did not reach the solve).</p>";
   for (const auto& outcome : results) {
-    s += device_section(outcome, histories.value(text_of(outcome, "serial"), json()), doc);
+    s += device_section(outcome, histories.value(field_text(outcome, "serial"), json()), doc);
   }
   s += "<section><h2>Stillness trace</h2>" + stillness_block(doc) + "</section>";
   s += "<section><h2>Events</h2>" + events_block(doc) + "</section>";

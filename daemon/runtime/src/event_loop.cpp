@@ -5,6 +5,7 @@
 // Failures it survives: EINTR from epoll_wait; callbacks that remove their own (or any
 // other) fd or timer while events for them are still in the current batch; callbacks
 // that throw (logged, the loop keeps running); post() from any thread at any time.
+#include "calib/errno_text.hpp"
 #include "calib/runtime/event_loop.hpp"
 
 #include <sys/eventfd.h>
@@ -31,7 +32,7 @@ std::uint64_t pack(int fd, std::uint32_t generation) {
 }
 
 std::string errno_text(const char* what) {
-  return std::string(what) + ": " + std::strerror(errno);
+  return std::string(what) + ": " + calib::errno_message(errno);
 }
 
 template <typename Fn>

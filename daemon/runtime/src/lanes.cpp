@@ -26,7 +26,7 @@ Executor& Lanes::lane(const std::string& key) {
 }
 
 void Lanes::submit_by(const std::string& key, std::chrono::milliseconds deadline, WorkerJob job,
-                      std::function<void()> expired) {
+                      const std::function<void()>& expired) {
   auto state = std::make_shared<std::atomic<int>>(kQueued);
   lane(key).submit([state, job = std::move(job)]() -> Continuation {
     int queued = kQueued;

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 // SQLite implementation of the daemon store (schema and guarantees in store.hpp).
+#include "calib/errno_text.hpp"
 #include "calib/store/store.hpp"
 
 #include <fcntl.h>
@@ -71,7 +72,7 @@ Result<std::unique_ptr<Store>> Store::open(const std::string& path, const StoreO
     // Created 0640 before SQLite sees it (its -wal and -shm files take the database's mode);
     // an existing file with wider rights is narrowed.
     const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0640);
-    if (fd < 0) return fail(ErrorCode::kIo, "open " + path + ": " + std::strerror(errno));
+    if (fd < 0) return fail(ErrorCode::kIo, "open " + path + ": " + calib::errno_message(errno));
     struct stat st {};
     if (::fstat(fd, &st) == 0 && (st.st_mode & 07777) != 0640) (void)::fchmod(fd, 0640);
     ::close(fd);
@@ -89,7 +90,7 @@ Result<std::unique_ptr<Store>> Store::open(const std::string& path, const StoreO
   sqlite3_busy_handler(db, &Store::on_busy, store.get());
   if (file) {
     struct stat st {};
-    if (::stat(path.c_str(), &st) != 0) return fail(ErrorCode::kIo, "stat " + path + ": " + std::strerror(errno));
+    if (::stat(path.c_str(), &st) != 0) return fail(ErrorCode::kIo, "stat " + path + ": " + calib::errno_message(errno));
     store->identity_ = {static_cast<std::uint64_t>(st.st_dev), static_cast<std::uint64_t>(st.st_ino)};
   }
   if (auto ok = store->check_integrity(); !ok) return std::unexpected(ok.error());
@@ -137,7 +138,7 @@ Result<void> Store::check_file() {
   struct stat st {};
   std::string what;
   if (::stat(path_.c_str(), &st) != 0) {
-    what = errno == ENOENT ? "was deleted" : std::string("cannot be checked: ") + std::strerror(errno);
+    what = errno == ENOENT ? "was deleted" : std::string("cannot be checked: ") + calib::errno_message(errno);
   } else if (static_cast<std::uint64_t>(st.st_dev) != identity_->first ||
              static_cast<std::uint64_t>(st.st_ino) != identity_->second) {
     what = "was replaced by another file";

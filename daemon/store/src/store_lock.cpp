@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 // The state directory and the one-daemon-per-database lock (see store_lock.hpp).
+#include "calib/errno_text.hpp"
 #include "calib/store/store_lock.hpp"
 
 #include <fcntl.h>
@@ -26,7 +27,7 @@ Result<void> prepare_directory(const std::string& db_path) {
   }
   for (auto it = missing.rbegin(); it != missing.rend(); ++it) {
     if (::mkdir(it->c_str(), 0750) != 0 && errno != EEXIST) {
-      return fail(ErrorCode::kIo, "create directory " + it->string() + ": " + std::strerror(errno));
+      return fail(ErrorCode::kIo, "create directory " + it->string() + ": " + calib::errno_message(errno));
     }
     (void)::chmod(it->c_str(), 0750);  // exactly 0750 whatever the umask
   }
@@ -36,7 +37,7 @@ Result<void> prepare_directory(const std::string& db_path) {
 Result<StoreLock> StoreLock::acquire(const std::string& db_path) {
   const std::string path = db_path + ".lock";
   const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0640);
-  if (fd < 0) return fail(ErrorCode::kIo, "lock " + path + ": " + std::strerror(errno));
+  if (fd < 0) return fail(ErrorCode::kIo, "lock " + path + ": " + calib::errno_message(errno));
   if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
     const int err = errno;
     char pid[32] = {};
@@ -49,7 +50,7 @@ Result<StoreLock> StoreLock::acquire(const std::string& db_path) {
                                         (holder.empty() ? std::string() : " (pid " + holder + ")") +
                                         "; one daemon per database (lock " + path + ")");
     }
-    return fail(ErrorCode::kIo, "lock " + path + ": " + std::strerror(err));
+    return fail(ErrorCode::kIo, "lock " + path + ": " + calib::errno_message(err));
   }
   const std::string text = std::to_string(::getpid()) + "\n";
   // The pid only names the holder in another daemon's refusal; the lock holds without it.

@@ -63,7 +63,7 @@ class ReportSim : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     bench = new Bench;
-    bench->mock = start_rigged_mock(bench->dir);
+    bench->mock = start_mock_device(bench->dir, {}, "mock.log");
     bench->calibd = start_calibd_with(bench->dir, {});
     auto serials = wait_devices(bench->dir, 1);
     if (serials.size() != 1) {

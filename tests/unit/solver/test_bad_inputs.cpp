@@ -160,12 +160,12 @@ TEST(BadInputs, WellSpreadPosesPassTheFlatnessCheck) {
   // The same sensor over the 12-pose plan, and over a half sphere (no pose below the horizon, as
   // for a part that cannot be placed upside down): both solve.
   std::mt19937_64 rng(7);
-  auto poses = solver_sim::simulate(truth(), solver_sim::pose_plan(12), kG, 0.003, 200, rng, false);
+  auto poses = solver_sim::simulate(random_device_truth(), solver_sim::pose_plan(12), kStandardGravityMps2, 0.003, 200, rng, false);
   EXPECT_TRUE(solve(poses, {}).has_value());
   std::vector<Eigen::Vector3d> upper;
   for (const auto& d : solver_sim::pose_plan(26))
     if (d.z() > -0.1) upper.push_back(d);
-  poses = solver_sim::simulate(truth(), upper, kG, 0.003, 200, rng, false);
+  poses = solver_sim::simulate(random_device_truth(), upper, kStandardGravityMps2, 0.003, 200, rng, false);
   auto r = solve(poses, {});
   EXPECT_TRUE(r.has_value()) << r.error().message;
 }

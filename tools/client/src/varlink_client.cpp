@@ -2,6 +2,7 @@
 // Blocking varlink client over a Unix stream socket: NUL framing with a size bound and
 // poll()-based deadlines. Survives partial reads/writes and EINTR; reports EOF, timeouts,
 // oversize and malformed replies as errors instead of hanging or throwing.
+#include "calib/errno_text.hpp"
 #include "calib/client/varlink_client.hpp"
 
 #include <poll.h>
@@ -21,7 +22,7 @@ namespace calib::calibctl {
 namespace {
 
 std::string errno_text(const std::string& what) {
-  return what + ": " + std::strerror(errno);
+  return what + ": " + calib::errno_message(errno);
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 // One pass over the text, mapped (or read in one go): lines found with memchr, fields split in
 // place up to the last column used, numbers parsed with std::from_chars (no locale, no
 // allocation per field).
+#include "calib/errno_text.hpp"
 #include "calib/solver_io/csv_recording.hpp"
 
 #include <fmt/format.h>
@@ -288,7 +289,7 @@ Result<CsvRead> parse_csv(std::string_view text, const CsvOptions& opt) {
 
 Result<CsvRead> read_csv(const std::string& path, const CsvOptions& opt) {
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), std::fclose);
-  if (!f) return fail(ErrorCode::kNotFound, fmt::format("cannot open '{}': {}", path, std::strerror(errno)));
+  if (!f) return fail(ErrorCode::kNotFound, fmt::format("cannot open '{}': {}", path, calib::errno_message(errno)));
   // A regular file is mapped, its pages populated in one call: reading it into a fresh buffer
   // faults that buffer in page by page, which on a virtual machine costs several times the
   // parse itself (docs/solver.md, "Speed"). Pipes and the like are read.

@@ -34,7 +34,7 @@ struct DeviceSpec {
   std::string usb_serial;        // usb (optional)
   std::map<std::string, std::string> options;
 
-  std::string option(const std::string& key, std::string fallback = {}) const {
+  std::string option(const std::string& key, const std::string& fallback = {}) const {
     auto it = options.find(key);
     return it == options.end() ? fallback : it->second;
   }

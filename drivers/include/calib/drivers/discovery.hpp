@@ -74,7 +74,7 @@ struct HotplugOptions {
 
 enum class LocationEventKind : std::uint8_t { kArrived, kDeparted };
 struct LocationEvent {
-  LocationEventKind kind;
+  LocationEventKind kind = LocationEventKind::kArrived;
   PortCandidate port;
 };
 

@@ -42,7 +42,7 @@ class Lanes {
   // Runs `job` on lane `key` unless it has not started `deadline` from now; then `expired`
   // runs on the loop thread instead (exactly one of the job and `expired` runs).
   void submit_by(const std::string& key, std::chrono::milliseconds deadline, WorkerJob job,
-                 std::function<void()> expired);
+                 const std::function<void()>& expired);
 
  private:
   EventLoop& loop_;
