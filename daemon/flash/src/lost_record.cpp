@@ -5,15 +5,15 @@
 namespace calib::flash {
 namespace {
 
-std::string generation_text(std::optional<std::uint32_t> g) {
+std::string lost_generation_text(std::optional<std::uint32_t> g) {
   return g ? "generation " + std::to_string(*g) : std::string("the empty state (no calibration)");
 }
 
-std::optional<std::uint32_t> active_of(const drivers::CalibrationState& st) {
+std::optional<std::uint32_t> lost_active_of(const drivers::CalibrationState& st) {
   return st.has_calibration ? std::optional<std::uint32_t>(st.generation) : std::nullopt;
 }
 
-std::string error_text(const Error& e) {
+std::string lost_error_text(const Error& e) {
   return std::string(error_code_name(e.code)) + ": " + e.message;
 }
 
@@ -21,7 +21,7 @@ std::string error_text(const Error& e) {
 
 std::string pending_text(const LostRecord& lost) {
   return "unverified generation " + std::to_string(lost.unverified_generation) + " active, restore pending (to " +
-         generation_text(lost.previous_generation) + ")";
+         lost_generation_text(lost.previous_generation) + ")";
 }
 
 RestoreReport restore_lost_record(CommitTarget& target, const LostRecord& lost) {
@@ -29,22 +29,22 @@ RestoreReport restore_lost_record(CommitTarget& target, const LostRecord& lost) 
   r.raw = target.can_apply() ? target.set_output(drivers::OutputMode::kRaw) : Result<void>{};
   auto now = target.read();
   if (!now) {
-    r.text = "restore at re-attach: reading the active record failed (" + error_text(now.error()) + "); " +
+    r.text = "restore at re-attach: reading the active record failed (" + lost_error_text(now.error()) + "); " +
              pending_text(lost);
     return r;
   }
   r.pending = false;
-  r.active_generation = active_of(*now);
+  r.active_generation = lost_active_of(*now);
   if (r.active_generation == lost.previous_generation) {
     r.restored = true;
-    r.text = "restore at re-attach: " + generation_text(r.active_generation) +
+    r.text = "restore at re-attach: " + lost_generation_text(r.active_generation) +
              " already active (the unverified record did not stay)";
     return r;
   }
   if (r.active_generation != lost.unverified_generation) {
-    r.text = "restore at re-attach: the device applies " + generation_text(r.active_generation) +
+    r.text = "restore at re-attach: the device applies " + lost_generation_text(r.active_generation) +
              ", neither the unverified generation " + std::to_string(lost.unverified_generation) + " nor " +
-             generation_text(lost.previous_generation) + "; left unchanged";
+             lost_generation_text(lost.previous_generation) + "; left unchanged";
     return r;
   }
   auto st = target.revert(lost.unverified_generation);
@@ -55,13 +55,13 @@ RestoreReport restore_lost_record(CommitTarget& target, const LostRecord& lost) 
   }
   if (!st) {
     r.pending = st.error().code == ErrorCode::kDeviceGone || st.error().code == ErrorCode::kTimeout;
-    r.text = "restore at re-attach (" + how + ") failed: " + error_text(st.error()) + "; " +
-             generation_text(r.active_generation) + " active";
+    r.text = "restore at re-attach (" + how + ") failed: " + lost_error_text(st.error()) + "; " +
+             lost_generation_text(r.active_generation) + " active";
     return r;
   }
-  r.active_generation = active_of(*st);
+  r.active_generation = lost_active_of(*st);
   r.restored = how == "revert" ? r.active_generation == lost.previous_generation : st->has_calibration;
-  r.text = "restore at re-attach (" + how + "): " + generation_text(r.active_generation) + " active";
+  r.text = "restore at re-attach (" + how + "): " + lost_generation_text(r.active_generation) + " active";
   return r;
 }
 
