@@ -151,11 +151,21 @@ void DeviceMethods::describe_device(const VarlinkCall& call, ReplyPtr reply) {
     return;
   }
   json dev = device_json(*d);
+  // What the device cannot hold of its latest calibration (the store's row, null if none).
+  json host = nullptr;
+  auto row = ctx_.store.host_calibration(d->serial);
+  if (!row) {
+    log_store_error(std::unexpected(row.error()), "host calibration");
+  } else if (*row) {
+    host = **row;
+  }
   auto target = std::make_shared<flash::DeviceCommitTarget>(d->device);
-  queue(call, reply, *d, id, [target, dev, reply]() -> runtime::Continuation {
+  queue(call, reply, *d, id, [target, dev, host, reply]() -> runtime::Continuation {
     auto info = target->read();
     json cal = info ? flash::calibration_json(*info) : json(nullptr);
-    return [reply, dev, cal]() { reply->reply({{"device", dev}, {"calibration", cal}}); };
+    return [reply, dev, cal, host]() {
+      reply->reply({{"device", dev}, {"calibration", cal}, {"host_calibration", host}});
+    };
   });
 }
 

@@ -89,7 +89,14 @@ void FlashMethods::write_calibration(const VarlinkCall& call, ReplyPtr reply) {
   }
   const auto& defaults = ctx_.defaults;
   flash::CommitRequest request;
-  request.value = std::move(*value);
+  // What the device cannot hold stays host-side (docs/daemon.md §Host-side calibration).
+  const drivers::StoragePlan plan = d->device->plan_storage(*value);
+  if (!plan.complete) {
+    request.host_part = flash::HostPartRequest{*value, plan.host_side, "", value->calibrated_unix_s};
+    request.value = plan.on_device;
+  } else {
+    request.value = std::move(*value);
+  }
   request.result = *result;
   request.verify.enabled = verify.value_or(true);
   request.verify.rate_hz = caps.rate_hz > 0 ? caps.rate_hz : 100.0;
@@ -132,6 +139,7 @@ void FlashMethods::finish(const std::string& serial, const std::string& id, cons
   const json kept = o.active_generation ? json(*o.active_generation) : json(nullptr);
   if (o.ok()) {
     if (!o.note.empty()) spdlog::warn("WriteCalibration {}: {}", serial, o.note);
+    if (o.host_calibration) (void)sessions_.on_host_calibration(serial, *o.host_calibration);
     reply->reply({{"generation", *o.written_generation}, {"previous_generation", prev}, {"verified", o.verified}});
     return;
   }

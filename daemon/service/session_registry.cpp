@@ -279,6 +279,10 @@ Result<void> SessionRegistry::on_restore_pending(const std::string& session_id, 
   return restores_.lost(session_id, serial, uid, lost);
 }
 
+Result<void> SessionRegistry::on_host_calibration(const std::string& serial, const flash::HostCalibration& host) {
+  return logged(ctx_.store.put_host_calibration(serial, flash::host_calibration_json(host)), "host calibration");
+}
+
 Result<void> SessionRegistry::on_state(const std::string& session_id, session::SessionState state, double wall_s) {
   std::optional<double> wall;
   if (session::is_terminal(state)) wall = wall_s;

@@ -74,6 +74,7 @@ class SessionRegistry final : public session::SessionObserver {
   Result<void> on_state(const std::string& session_id, session::SessionState state, double wall_s) override;
   Result<void> on_restore_pending(const std::string& session_id, const std::string& serial, std::uint32_t uid,
                                   const flash::LostRecord& lost) override;
+  Result<void> on_host_calibration(const std::string& serial, const flash::HostCalibration& host) override;
 
  private:
   struct Subscriber {

@@ -62,7 +62,11 @@ int cmd_device_info(const std::string& socket, const std::string& device, bool a
   if (!reply) return kExitFailed;
   const json dev = reply->value("device", json::object());
   json cal = reply->contains("calibration") ? (*reply)["calibration"] : json();
-  json out{{"id", dev.value("id", device)}, {"serial", dev.value("serial", "")}, {"calibration", cal}};
+  json host = reply->contains("host_calibration") ? (*reply)["host_calibration"] : json();
+  json out{{"id", dev.value("id", device)},
+           {"serial", dev.value("serial", "")},
+           {"calibration", cal},
+           {"host_calibration", host}};
   // Everything else the daemon reports about the device is passed through.
   for (const auto& [k, v] : dev.items()) {
     if (!out.contains(k)) out[k] = v;
@@ -89,6 +93,16 @@ int cmd_device_info(const std::string& socket, const std::string& device, bool a
     std::printf("    b %s\n", cal.value("bias", json::array()).dump().c_str());
   } else {
     std::printf("  calibration: none (factory state)\n");
+  }
+  if (host.is_object()) {
+    // What the device cannot hold: calibd applies it to the device's output.
+    const json session = host.value("session", json());
+    std::printf("  host-side since %s (unix s), session %s: %s\n", host.value("since_unix_s", json()).dump().c_str(),
+                session.is_string() ? terminal_safe(session.get<std::string>()).c_str() : "none",
+                text(host, "host_side", "?").c_str());
+    const json rem = host.value("remainder", json::object());
+    for (const auto& row : rem.value("matrix", json::array())) std::printf("    K_host %s\n", row.dump().c_str());
+    std::printf("    b_host %s\n", rem.value("bias", json::array()).dump().c_str());
   }
   return kExitOk;
 }

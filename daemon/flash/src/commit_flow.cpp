@@ -228,12 +228,27 @@ void CommitFlow::on_written(Written w) {
   outcome_.written_generation = w.generation;
   outcome_.active_generation = w.generation;
   callbacks_.audit({outcome_.previous_generation, w.generation, ""});
-  if (!request_.verify.enabled || !target_->can_apply()) {
+  if (request_.host_part) {
+    const auto& hp = *request_.host_part;
+    auto host = make_host_calibration(hp.fit, w.write->value, hp.host_side, hp.session, hp.unix_s);
+    if (!host) {
+      restore(CommitFailure{CommitStep::kConfirm, host.error(), std::nullopt}, w.generation);
+      return;
+    }
+    host_ = std::move(*host);
+  }
+  const bool verify_on_host = host_.has_value() && !target_->can_apply();
+  if (!request_.verify.enabled || (!target_->can_apply() && !verify_on_host)) {
+    outcome_.host_calibration = host_;
     finish({});
     return;
   }
   if (shutting_down()) {
     restore(stopping_failure(), w.generation);  // an unverified record does not stay
+    return;
+  }
+  if (verify_on_host) {
+    on_output({});  // the device's own output, corrected here: nothing to switch
     return;
   }
   auto self = shared_from_this();
@@ -265,7 +280,8 @@ void CommitFlow::on_output(Result<void> r) {
 void CommitFlow::feed(std::span<const drivers::Sample> samples) {
   for (const auto& s : samples) {
     if (phase_ != CommitPhase::kVerifying) return;
-    if (auto check = window_->push(s, request_.result)) {
+    const drivers::Sample sample = host_ && !target_->can_apply() ? host_calibrated_sample(*host_, s) : s;
+    if (auto check = window_->push(sample, request_.result)) {
       outcome_.check = *check;
       if (check->passed) {
         end_verification(std::nullopt);
@@ -339,6 +355,7 @@ void CommitFlow::end_verification(std::optional<CommitFailure> failure) {
     return;
   }
   outcome_.verified = true;
+  outcome_.host_calibration = host_;
   phase_ = CommitPhase::kRestoring;  // no callback: only the output goes back to raw
   auto self = shared_from_this();
   auto target = target_;

@@ -30,6 +30,7 @@ Result<drivers::CalibrationState> DeviceCommitTarget::write(const drivers::Calib
                                                             std::uint32_t generation) {
   auto state = device_->write_calibration(value, generation);
   if (!state) return std::unexpected(step_first(state.error()));
+  if (state->has_calibration && state->generation == 0) state->generation = generation;  // a device without generations
   return state;
 }
 

@@ -66,6 +66,9 @@ void Session::on_solved(std::size_t i, Result<solver::CalibrationResult> result)
     finalize(i);
     return;
   }
+  if (slot.device && !slot.device->capabilities().flash_calibration) {
+    keep_host_side(slot);  // nothing can go on the device: the whole fit stays host-side
+  }
   if (!options_.write) {
     finalize(i);
     return;
@@ -99,7 +102,13 @@ void Session::begin_write(std::size_t i) {
   slot.phase = Phase::kWriting;
   if (state_ == SessionState::kSolving) set_state(SessionState::kWriting);
   flash::CommitRequest request;
-  request.value = std::move(*value);
+  const drivers::StoragePlan plan = slot.device->plan_storage(*value);
+  if (!plan.complete) {
+    request.host_part = flash::HostPartRequest{*value, plan.host_side, id_, value->calibrated_unix_s};
+    request.value = plan.on_device;
+  } else {
+    request.value = std::move(*value);
+  }
   request.result = *slot.outcome.result;
   request.verify.enabled = options_.verify;
   request.verify.rate_hz = slot.rate_hz;
@@ -135,6 +144,16 @@ void Session::begin_write(std::size_t i) {
   slot.commit = std::make_shared<flash::CommitFlow>(std::make_shared<flash::DeviceCommitTarget>(slot.device), lane,
                                                     std::move(request), std::move(callbacks));
   slot.commit->start();
+}
+
+void Session::keep_host_side(const Slot& slot) {
+  auto value = flash::calibration_from_result(*slot.outcome.result, static_cast<std::uint64_t>(deps_.now_s()));
+  if (!value) return;  // not finite: nothing worth keeping
+  // Not plan_storage()'s words: a family may describe what its device could hold (x-IMU3)
+  // while calibd writes nothing to it.
+  auto host = flash::make_host_calibration(*value, std::nullopt, "everything (calibd stores nothing on this device)",
+                                           id_, value->calibrated_unix_s);
+  if (host) (void)deps_.observer->on_host_calibration(slot.spec.serial, *host);
 }
 
 void Session::apply_commit(DeviceOutcome& out, const flash::CommitOutcome& o) {
@@ -184,6 +203,7 @@ void Session::on_commit_phase(std::size_t i, flash::CommitPhase phase, const fla
 void Session::on_commit_done(std::size_t i, const flash::CommitOutcome& o) {
   auto& slot = slots_[i];
   apply_commit(slot.outcome, o);
+  if (o.ok() && o.host_calibration) (void)deps_.observer->on_host_calibration(slot.spec.serial, *o.host_calibration);
   if (!o.ok()) {
     const bool at_write =
         o.failure->step != flash::CommitStep::kOutput && o.failure->step != flash::CommitStep::kVerify;

@@ -52,6 +52,8 @@ CREATE TABLE IF NOT EXISTS flash_writes (
 CREATE TABLE IF NOT EXISTS pending_restores (
   serial TEXT PRIMARY KEY, session TEXT, uid INTEGER NOT NULL, since_s REAL NOT NULL,
   unverified_generation INTEGER NOT NULL, previous_generation INTEGER, text TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS host_calibrations (
+  serial TEXT PRIMARY KEY, record TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS events (
   session TEXT NOT NULL REFERENCES sessions(id) ON DELETE CASCADE, seq INTEGER NOT NULL,
   event TEXT NOT NULL, PRIMARY KEY (session, seq));

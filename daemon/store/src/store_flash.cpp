@@ -149,4 +149,23 @@ Result<void> Store::clear_pending_restore(const std::string& serial) {
   return s.run();
 }
 
+Result<void> Store::put_host_calibration(const std::string& serial, const nlohmann::json& record) {
+  if (auto ok = writable(); !ok) return ok;
+  Stmt s(db_, "INSERT OR REPLACE INTO host_calibrations(serial,record) VALUES(?1,?2)");
+  s.text(1, serial).text(2, record.dump());
+  return s.run();
+}
+
+Result<std::optional<nlohmann::json>> Store::host_calibration(const std::string& serial) {
+  Stmt s(db_, "SELECT record FROM host_calibrations WHERE serial=?1");
+  if (!s.ok()) return s.error("prepare");
+  s.text(1, serial);
+  const int rc = s.step();
+  if (rc == SQLITE_DONE) return std::optional<nlohmann::json>{};
+  if (rc != SQLITE_ROW) return s.error("select host calibration");
+  auto j = detail::parse_json(s.col_text(0));
+  if (!j) return std::unexpected(j.error());
+  return std::optional<nlohmann::json>(std::move(*j));
+}
+
 }  // namespace calib::store

@@ -11,6 +11,7 @@ calib_add_gtest(daemon_unit_tests LABEL unit
     test_idl_names.cpp
     test_export.cpp
     test_options_codec.cpp
+    test_host_calibration.cpp
   LIBS calib_core yaml-cpp)
 
 # runtime and control: event loop, device lanes, the socket's role rule, calibctl's varlink client and UI pieces.

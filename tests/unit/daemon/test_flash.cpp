@@ -35,6 +35,7 @@ class ScriptedTarget final : public flash::CommitTarget {
   enum class Fail { kNone, kRead, kStage, kReadback, kCommit, kConfirm, kOutput, kRevert };
   Fail fail_at = Fail::kNone;
   bool revert_supported = true;
+  bool applies = true;                              // false: no calibrated output of its own (MAVLink, WitMotion)
   bool gone = false;                                // unplugged: every request fails with kDeviceGone
   std::optional<drivers::CalibrationState> active;  // none: empty state
   std::optional<drivers::CalibrationState> other;   // the other slot
@@ -42,7 +43,7 @@ class ScriptedTarget final : public flash::CommitTarget {
   int writes = 0;
 
   bool can_store() const override { return true; }
-  bool can_apply() const override { return true; }
+  bool can_apply() const override { return applies; }
   Result<drivers::CalibrationState> read() override {
     if (gone) return fail(ErrorCode::kDeviceGone, "gone");
     if (fail_at == Fail::kRead) return fail(ErrorCode::kTimeout, "no reply");
@@ -117,11 +118,59 @@ struct FlowRun {
     flow->start();
     exec.run_all();
   }
+  // A write of only `on_device` (what a partial-storage device holds) of the fit `r`.
+  void start_partial(const solver::CalibrationResult& r, const drivers::Calibration& on_device, bool verify = true) {
+    flash::CommitRequest req;
+    req.verify.enabled = verify;
+    req.value = on_device;
+    req.host_part = flash::HostPartRequest{*flash::calibration_from_result(r, 1700000000), "misalignment", "S", 42};
+    req.result = r;
+    flash::CommitCallbacks cb;
+    cb.audit = [this](const flash::AuditEntry& a) { audit.push_back(a); };
+    cb.done = [this](const flash::CommitOutcome& o) { done = o; };
+    cb.mono_s = [this] { return clock_s; };
+    flow = std::make_shared<flash::CommitFlow>(target, exec, std::move(req), std::move(cb));
+    flow->start();
+    exec.run_all();
+  }
   void hold_still(double norm_mps2) {
     flow->feed(calibrated_samples(norm_mps2, 300));
     exec.run_all();
   }
 };
+
+// Raw counts (no calibrated flag) of a device at rest under the fit a = K·(u − b), with
+// `true_norm_mps2` of specific force along z.
+std::vector<drivers::Sample> raw_samples_at_rest(const solver::CalibrationResult& fit, double true_norm_mps2) {
+  std::vector<drivers::Sample> out;
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0.0, 3.0);  // counts
+  const Eigen::Vector3d u = fit.matrix.inverse() * Eigen::Vector3d(0, 0, true_norm_mps2) + fit.bias;
+  for (int i = 0; i < 300; ++i) {
+    drivers::Sample s{};
+    s.seq = static_cast<std::uint32_t>(i);
+    s.t_us = static_cast<std::uint64_t>(i) * 10000;
+    for (int k = 0; k < 3; ++k)
+      s.accel[static_cast<std::size_t>(k)] = static_cast<std::int32_t>(std::lround(u[k] + noise(rng)));
+    out.push_back(s);
+  }
+  return out;
+}
+
+// A fit with misalignment and the m6 part a board would hold of it.
+solver::CalibrationResult misaligned_result() {
+  Eigen::Matrix3d k;
+  k << 6.1e-4, 0, 0, 3e-6, 5.9e-4, 0, -2e-6, 4e-6, 6.0e-4;
+  return result_for(k, Eigen::Vector3d(40, -25, 60));
+}
+drivers::Calibration board_part_of(const solver::CalibrationResult& r) {
+  drivers::Calibration d;
+  d.model = "m6";
+  d.matrix = {r.matrix(0, 0), 0, 0, 0, r.matrix(1, 1), 0, 0, 0, r.matrix(2, 2)};
+  d.bias = {r.bias[0], r.bias[1], r.bias[2]};
+  d.g_mps2 = r.g_mps2;
+  return d;
+}
 
 bool same(const drivers::CalibrationState& a, const drivers::CalibrationState& b) {
   return a.has_calibration == b.has_calibration && a.generation == b.generation && a.value == b.value;
@@ -450,4 +499,66 @@ TEST(FlashVerify, ToleranceComesFromNoiseFitAndParameters) {
   auto handmade = flash::check_verification(Eigen::Vector3d(0, 0, 0.98), cov, 100, r);
   EXPECT_TRUE(std::isfinite(handmade.tolerance_mps2));
   EXPECT_FALSE(handmade.passed);
+}
+
+TEST(FlashCommit, PartialStorageVerifiesTheDevicePartThenTheHostPartOnTheHost) {
+  FlowRun run;
+  run.target->applies = false;
+  const auto fit = misaligned_result();
+  run.start_partial(fit, board_part_of(fit));
+  ASSERT_EQ(run.flow->phase(), flash::CommitPhase::kVerifying);
+  EXPECT_EQ(run.target->mode, drivers::OutputMode::kRaw);  // nothing switched on the device
+  run.flow->feed(raw_samples_at_rest(fit, 9.80665));
+  run.exec.run_all();
+  ASSERT_TRUE(run.done);
+  EXPECT_TRUE(run.done->ok()) << run.done->error_text();
+  EXPECT_TRUE(run.done->verified);
+  ASSERT_TRUE(run.done->host_calibration);
+  const auto& host = *run.done->host_calibration;
+  ASSERT_TRUE(host.on_device);
+  EXPECT_EQ(*host.on_device, run.target->state().value);  // against what the device holds
+  EXPECT_EQ(host.fit.matrix[3], fit.matrix(1, 0));
+  EXPECT_EQ(host.session, "S");
+  EXPECT_EQ(host.since_unix_s, 42U);
+}
+
+TEST(FlashCommit, PartialStorageWithAFailedHostVerificationRestoresAndKeepsNoRemainder) {
+  FlowRun run;
+  run.target->applies = false;
+  run.target->active = previous_record();
+  const auto fit = misaligned_result();
+  run.start_partial(fit, board_part_of(fit));
+  run.flow->feed(raw_samples_at_rest(fit, 9.0));  // the fit is wrong by 0.8 m/s² here
+  run.exec.run_all();
+  ASSERT_TRUE(run.done);
+  ASSERT_FALSE(run.done->ok());
+  EXPECT_EQ(run.done->failure->step, CommitStep::kVerify);
+  EXPECT_TRUE(run.done->restored);
+  EXPECT_FALSE(run.done->host_calibration);
+  EXPECT_TRUE(same(run.target->state(), previous_record()));
+}
+
+TEST(FlashCommit, PartialStorageWithoutVerificationStillHandsOverTheRemainder) {
+  FlowRun run;
+  run.target->applies = false;
+  const auto fit = misaligned_result();
+  run.start_partial(fit, board_part_of(fit), /*verify=*/false);
+  ASSERT_TRUE(run.done);
+  EXPECT_TRUE(run.done->ok()) << run.done->error_text();
+  EXPECT_FALSE(run.done->verified);
+  EXPECT_TRUE(run.done->host_calibration);
+}
+
+TEST(FlashCommit, PartialStorageCancelledDuringTheHostVerificationKeepsNoRemainder) {
+  FlowRun run;
+  run.target->applies = false;
+  const auto fit = misaligned_result();
+  run.start_partial(fit, board_part_of(fit));
+  ASSERT_EQ(run.flow->phase(), flash::CommitPhase::kVerifying);
+  run.flow->cancel("aborted");
+  run.exec.run_all();
+  ASSERT_TRUE(run.done);
+  EXPECT_FALSE(run.done->ok());
+  EXPECT_TRUE(run.done->restored);
+  EXPECT_FALSE(run.done->host_calibration);
 }

@@ -32,6 +32,12 @@
 // Deadlines use the monotonic clock (callbacks.mono_s), so a step of the system clock
 // neither fails nor stretches a verification.
 //
+// Partial storage (CommitRequest::host_part): the device holds only part of the fit, so
+// `value` is that part; after the confirmed write the flow builds the host-side remainder
+// against the part as the device reports it (HostCalibration), and — when the device has no
+// calibrated output of its own — runs the verification pose on the device's samples
+// corrected by the device part and then the host part. A passed (or not asked for)
+// verification hands the remainder to the caller in CommitOutcome::host_calibration.
 // Daemon shutdown (SIGTERM): begin_shutdown() refuses new flows (a flow started afterwards
 // fails at once, before touching the device, without an audit row) and cancels every
 // running verification, which restores the previous record; the daemon then waits
@@ -48,6 +54,7 @@
 
 #include "calib/drivers/calibration.hpp"
 #include "calib/flash/commit_target.hpp"
+#include "calib/flash/host_calibration.hpp"
 #include "calib/flash/lost_record.hpp"
 #include "calib/flash/verification.hpp"
 #include "calib/flash/verification_window.hpp"
@@ -88,6 +95,8 @@ struct CommitOutcome {
   std::optional<VerifyCheck> check;
   std::optional<CommitFailure> failure;
   std::string note;  // restore or raw-output trouble, for the operator
+  // Partial storage: the remainder to keep host-side (set when the write stands).
+  std::optional<HostCalibration> host_calibration;
   bool ok() const noexcept { return !failure; }
   // Operator text for a failed flow: the failure, then what is active now.
   std::string error_text() const;
@@ -106,8 +115,17 @@ struct VerifySettings {
   double timeout_s = 20.0;
 };
 
+// What a partial-storage write keeps host-side (see the note above).
+struct HostPartRequest {
+  drivers::Calibration fit;  // the whole fitted model
+  std::string host_side;     // StoragePlan::host_side
+  std::string session;       // for the record (empty: a direct write)
+  std::uint64_t unix_s = 0;  // since when
+};
+
 struct CommitRequest {
-  drivers::Calibration value;        // the generation is assigned by the flow
+  drivers::Calibration value;  // the generation is assigned by the flow (the device part with host_part)
+  std::optional<HostPartRequest> host_part;
   solver::CalibrationResult result;  // the fit, for the verification tolerance
   VerifySettings verify;
   double return_wait_s = 60.0;  // how long a lost device is waited for (awaiting)
@@ -165,8 +183,9 @@ class CommitFlow : public std::enable_shared_from_this<CommitFlow> {
   CommitOutcome outcome_;
   std::optional<drivers::Calibration> previous_value_;
   std::unique_ptr<VerificationWindow> window_;
-  double deadline_s_ = 0.0;         // verification (verifying) or the device's return (awaiting)
-  std::optional<LostRecord> lost_;  // awaiting
+  double deadline_s_ = 0.0;              // verification (verifying) or the device's return (awaiting)
+  std::optional<LostRecord> lost_;       // awaiting
+  std::optional<HostCalibration> host_;  // partial storage, from the confirmed write on
 };
 
 }  // namespace calib::flash

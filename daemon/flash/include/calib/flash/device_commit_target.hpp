@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: MIT
 // The one adapter between the flash commit flow and drivers::Device. The device speaks the
 // family-neutral Calibration/CalibrationState itself (each family maps it to what it stores);
-// the adapter only makes sure a write error names the failing step first, as the flow reports it.
+// the adapter only makes sure a write error names the failing step first, as the flow reports it,
+// and that a family whose device keeps no generation (MAVLink, WitMotion: they report 0)
+// confirms a write with the generation the flow assigned (the store keeps the history).
 #pragma once
 
 #include <memory>

@@ -74,6 +74,13 @@ class SessionObserver {
   // A device was lost with an unverified record active: what its next attach must restore.
   virtual Result<void> on_restore_pending(const std::string& session_id, const std::string& serial, std::uint32_t uid,
                                           const flash::LostRecord& lost) = 0;
+  // The host-side remainder of a device's new calibration (a device that stores part of the
+  // fit, or none of it), to keep per serial; a failure is logged, the session goes on.
+  virtual Result<void> on_host_calibration(const std::string& serial, const flash::HostCalibration& host) {
+    (void)serial;
+    (void)host;
+    return {};
+  }
 };
 
 using SolveFn =
@@ -184,6 +191,8 @@ class Session : public std::enable_shared_from_this<Session> {
   void on_commit_phase(std::size_t slot_index, flash::CommitPhase phase, const flash::CommitOutcome& outcome);
   void on_commit_done(std::size_t slot_index, const flash::CommitOutcome& outcome);
   static void apply_commit(DeviceOutcome& out, const flash::CommitOutcome& outcome);
+  // A device that stores nothing: the accepted fit becomes its host-side calibration.
+  void keep_host_side(const Slot& slot);
   void emit_outcome_event(EventType type, const Slot& slot);
   void finalize(std::size_t slot_index);
   void maybe_finish();

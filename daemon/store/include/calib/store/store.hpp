@@ -30,9 +30,12 @@
 // The database file is created 0640 (its -wal/-shm inherit that mode); store_lock.hpp
 // prepares its directory (0750) and the one-daemon-per-database lock.
 //
+//  - the host-side remainder of a device's latest calibration (what its family cannot store:
+//    flash::HostCalibration as JSON) has one host_calibrations row per serial, replaced by
+//    every newer one.
 // Schema (version 1): devices, sessions, session_devices, pose_status, pose_windows, results,
-// flash_writes (audit: uid, time, old/new generation, error), pending_restores, events. See
-// docs/daemon.md.
+// flash_writes (audit: uid, time, old/new generation, error), pending_restores,
+// host_calibrations, events. See docs/daemon.md.
 #pragma once
 
 #include <cstdint>
@@ -146,6 +149,10 @@ class Store {
   Result<void> put_pending_restore(const PendingRestoreRow& row);
   Result<std::optional<PendingRestoreRow>> pending_restore(const std::string& serial);
   Result<void> clear_pending_restore(const std::string& serial);
+
+  // The serial's host-side calibration (io.calibd HostCalibration JSON), replacing the last.
+  Result<void> put_host_calibration(const std::string& serial, const nlohmann::json& record);
+  Result<std::optional<nlohmann::json>> host_calibration(const std::string& serial);
 
   Result<void> add_event(const std::string& session, std::uint64_t seq, const nlohmann::json& event);
   Result<std::vector<nlohmann::json>> events(const std::string& session, std::uint64_t after_seq);
