@@ -1,0 +1,94 @@
+// SPDX-License-Identifier: MIT
+// The host-side remainder through the real binaries: a full 12-pose rig session with --write
+// against the ArduPilot simulator (mock_device --family mavlink-ardupilot). The board can
+// hold offsets and per-axis scales only, so afterwards its parameters are the fit's diagonal
+// and offsets (within REAL32), the rest of the fit is stored host-side and shown by
+// `calibctl device-info` (also after a daemon restart), and the verification pose passed on
+// the board's output corrected by calibd's host part.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+
+#include "sim_harness.hpp"
+
+using namespace calib::simtest;
+
+namespace {
+
+json host_side_device_info(const TempDir& dir, const std::string& serial, const std::string& tag) {
+  auto [rc, out] = run_calibctl(dir, {"device-info", "--socket", dir / "calibd.sock", serial, "--json"}, 20,
+                                "device-info-" + tag + ".out");
+  EXPECT_EQ(rc, 0) << out;
+  const json j = json::parse(out, nullptr, false);
+  return j.is_object() ? j : json::object();
+}
+
+}  // namespace
+
+TEST(HostSideSim, MavlinkSessionWriteKeepsTheRemainderHostSideAcrossARestart) {
+  if (::geteuid() != 0) GTEST_SKIP() << "write: true needs admin rights (root)";
+  TempDir dir;
+  Process mock({Binaries{}.mock, "--family", "mavlink-ardupilot", "--pty", dir / "imu", "--rig", dir / "rig.sock",
+                "--seed", "7", "--truth-out", dir / "truth.json"},
+               dir / "mock.log");
+  ASSERT_TRUE(wait_for([&] { return mock.output().find("ready") != std::string::npos; }, 10.0)) << mock.output();
+  auto calibd = start_calibd(dir, {dir / "imu" + "?family=mavlink"});
+  auto serials = wait_devices(dir, 1);
+  ASSERT_EQ(serials.size(), 1U) << calibd->output();
+  EXPECT_TRUE(host_side_device_info(dir, serials[0], "before")["host_calibration"].is_null());
+
+  auto [rc, out] =
+      run_calibctl(dir,
+                   {"calibrate", "--socket", dir / "calibd.sock", serials[0], "--plan", "12", "--collect-s", "0.5",
+                    "--rig", "unix:" + (dir / "rig.sock"), "--write", "--yes", "--json"},
+                   180, "calibrate.out");
+  ASSERT_EQ(rc, 0) << out << "\n" << calibd->output();
+  const json r = json::parse(out.substr(out.find('{')), nullptr, false);
+  ASSERT_TRUE(r.is_object()) << out;
+  const json& d = r["devices"][0];
+  EXPECT_TRUE(d["written"].get<bool>()) << d.dump();
+  EXPECT_TRUE(d["verified"].get<bool>()) << d.dump();
+  const std::string session = r.value("session", std::string());
+  ASSERT_FALSE(session.empty()) << out;
+
+  const json info = host_side_device_info(dir, serials[0], "after");
+  const json& host = info["host_calibration"];
+  ASSERT_TRUE(host.is_object()) << info.dump();
+  EXPECT_NE(host["host_side"].get<std::string>().find("misalignment"), std::string::npos);
+  EXPECT_EQ(host["session"], session);
+  EXPECT_GT(host["since_unix_s"].get<std::uint64_t>(), 1'600'000'000U);
+  ASSERT_TRUE(host["on_device"].is_object());
+  EXPECT_EQ(host["on_device"]["model"], "m6");
+  // On the board: the fit's diagonal and offsets, within REAL32.
+  const json& fit = host["fit"];
+  const json& board = info["calibration"];
+  ASSERT_TRUE(board.is_object()) << info.dump();
+  for (std::size_t i = 0; i < 3; ++i) {
+    const double k_fit = fit["matrix"][i][i].get<double>();
+    EXPECT_NEAR(board["matrix"][i][i].get<double>(), k_fit, 1e-6 * std::abs(k_fit)) << i;
+    const double b_fit = fit["bias"][i].get<double>();
+    EXPECT_NEAR(board["bias"][i].get<double>(), b_fit, 1e-6 * std::abs(b_fit) + 1e-3) << i;
+  }
+  // Host-side: the misalignment the board cannot hold (the simulator's truth has some).
+  const json& rem = host["remainder"]["matrix"];
+  const double off = std::abs(rem[1][0].get<double>()) + std::abs(rem[2][0].get<double>()) +
+                     std::abs(rem[2][1].get<double>()) + std::abs(rem[0][1].get<double>());
+  EXPECT_GT(off, 1e-5) << rem.dump();
+  EXPECT_NEAR(rem[0][0].get<double>(), 1.0, 1e-5) << rem.dump();
+  std::printf("[ figures  ] verification |‖a‖ − g| = %.5f m/s² (tolerance %.5f); host-side off-diagonal sum %.3g\n",
+              std::abs(d.value("verify_error_mps2", json(0.0)).get<double>()),
+              d.value("verify_tolerance_mps2", json(0.0)).get<double>(), off);
+
+  // A restart keeps it: the store holds the remainder per serial.
+  calibd.reset();
+  calibd = start_calibd(dir, {dir / "imu" + "?family=mavlink"}, "calibd2.log");
+  ASSERT_EQ(wait_devices(dir, 1).size(), 1U) << calibd->output();
+  const json again = host_side_device_info(dir, serials[0], "restart");
+  EXPECT_EQ(again["host_calibration"], host) << again.dump();
+
+  auto [trc, text] = run_calibctl(dir, {"device-info", "--socket", dir / "calibd.sock", serials[0]}, 20, "info.txt");
+  EXPECT_EQ(trc, 0) << text;
+  EXPECT_NE(text.find("host-side since"), std::string::npos) << text;
+  EXPECT_NE(text.find("K_host"), std::string::npos) << text;
+}
