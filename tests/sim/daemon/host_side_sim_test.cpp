@@ -1,10 +1,11 @@
 // SPDX-License-Identifier: MIT
 // The host-side remainder through the real binaries: a full 12-pose rig session with --write
-// against the ArduPilot simulator (mock_device --family mavlink-ardupilot). The board can
+// against the MAVLink simulators (mock_device --family mavlink-ardupilot / mavlink-px4). The board can
 // hold offsets and per-axis scales only, so afterwards its parameters are the fit's diagonal
 // and offsets (within REAL32), the rest of the fit is stored host-side and shown by
 // `calibctl device-info` (also after a daemon restart), and the verification pose passed on
-// the board's output corrected by calibd's host part.
+// the board's output corrected by calibd's host part. Both stacks: ArduPilot and PX4 (whose write ends with
+// MAV_CMD_PREFLIGHT_STORAGE).
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -26,11 +27,13 @@ json host_side_device_info(const TempDir& dir, const std::string& serial, const 
 
 }  // namespace
 
-TEST(HostSideSim, MavlinkSessionWriteKeepsTheRemainderHostSideAcrossARestart) {
+class HostSideSim : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(HostSideSim, MavlinkSessionWriteKeepsTheRemainderHostSideAcrossARestart) {
   if (::geteuid() != 0) GTEST_SKIP() << "write: true needs admin rights (root)";
   TempDir dir;
-  Process mock({Binaries{}.mock, "--family", "mavlink-ardupilot", "--pty", dir / "imu", "--rig", dir / "rig.sock",
-                "--seed", "7", "--truth-out", dir / "truth.json"},
+  Process mock({Binaries{}.mock, "--family", GetParam(), "--pty", dir / "imu", "--rig", dir / "rig.sock", "--seed", "7",
+                "--truth-out", dir / "truth.json"},
                dir / "mock.log");
   ASSERT_TRUE(wait_for([&] { return mock.output().find("ready") != std::string::npos; }, 10.0)) << mock.output();
   auto calibd = start_calibd(dir, {dir / "imu" + "?family=mavlink"});
@@ -92,3 +95,9 @@ TEST(HostSideSim, MavlinkSessionWriteKeepsTheRemainderHostSideAcrossARestart) {
   EXPECT_NE(text.find("host-side since"), std::string::npos) << text;
   EXPECT_NE(text.find("K_host"), std::string::npos) << text;
 }
+
+INSTANTIATE_TEST_SUITE_P(Boards, HostSideSim, ::testing::Values("mavlink-ardupilot", "mavlink-px4"),
+                         [](const ::testing::TestParamInfo<const char*>& info) {
+                           return std::string(info.param) == "mavlink-px4" ? std::string("Px4")
+                                                                           : std::string("ArduPilot");
+                         });
