@@ -96,6 +96,35 @@ TEST_P(HostSideSim, MavlinkSessionWriteKeepsTheRemainderHostSideAcrossARestart) 
   EXPECT_NE(text.find("K_host"), std::string::npos) << text;
 }
 
+// A device calibd writes nothing to (x-IMU3 today, text-stream always): the accepted fit of a
+// session without --write becomes its host-side calibration, shown by device-info.
+TEST(HostSideStoresNothingSim, XImu3SessionKeepsTheWholeFitHostSide) {
+  TempDir dir;
+  Process mock({Binaries{}.mock, "--family", "x-imu3", "--pty", dir / "imu", "--rig", dir / "rig.sock", "--seed", "7"},
+               dir / "mock.log");
+  ASSERT_TRUE(wait_for([&] { return mock.output().find("ready") != std::string::npos; }, 10.0)) << mock.output();
+  auto calibd = start_calibd(dir, {dir / "imu" + "?family=x-imu3"});
+  auto serials = wait_devices(dir, 1);
+  ASSERT_EQ(serials.size(), 1U) << calibd->output();
+  auto [rc, out] = run_calibctl(dir,
+                                {"calibrate", "--socket", dir / "calibd.sock", serials[0], "--plan", "12",
+                                 "--collect-s", "0.5", "--rig", "unix:" + (dir / "rig.sock"), "--json"},
+                                180, "calibrate.out");
+  ASSERT_EQ(rc, 0) << out << "\n" << calibd->output();
+  const json r = json::parse(out.substr(out.find('{')), nullptr, false);
+  ASSERT_TRUE(r.is_object()) << out;
+  const json& res = r["devices"][0]["result"];
+  const json host = host_side_device_info(dir, serials[0], "after")["host_calibration"];
+  ASSERT_TRUE(host.is_object()) << out;
+  EXPECT_TRUE(host["on_device"].is_null());
+  EXPECT_EQ(host["session"], r["session"]);
+  EXPECT_NE(host["host_side"].get<std::string>().find("everything"), std::string::npos);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_DOUBLE_EQ(host["fit"]["bias"][i].get<double>(), res["bias"][i].get<double>()) << i;
+    EXPECT_DOUBLE_EQ(host["remainder"]["bias"][i].get<double>(), res["bias"][i].get<double>()) << i;
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Boards, HostSideSim, ::testing::Values("mavlink-ardupilot", "mavlink-px4"),
                          [](const ::testing::TestParamInfo<const char*>& info) {
                            return std::string(info.param) == "mavlink-px4" ? std::string("Px4")
