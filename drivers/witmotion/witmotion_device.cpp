@@ -11,12 +11,15 @@
 // accel offset registers (0x05–0x07) are read. Samples are de-calibrated when the offset
 // register's unit is known (option offset_lsb_counts, or measured by a write-back):
 // raw = output + offset·unit, since the device outputs measured − offset.
-// write_calibration (not while streaming): the unit, unless given, is measured on the device
+// write_calibration: the unit, unless given, is measured on the device
 // (AXOFFSET at +N and −N for kUnitSamples packets each, then restored; the writes follow an
 // unlock, as the device ignores them otherwise and sends no ACK), the bias becomes the three
-// offset registers, written with unlock + save, and the registers are read back.
+// offset registers, written with unlock + save, and the registers are read back. A session
+// writes while it streams: no sample reaches the ring while the offsets move (from the first
+// register write until the read back), so no pose or verification sees a half-written state.
 #include "witmotion/witmotion_device.hpp"
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -80,8 +83,11 @@ class WitMotionDevice final : public StreamingDevice {
 
   Result<CalibrationState> write_calibration(const Calibration& value, std::uint32_t generation) override {
     (void)generation;  // the device keeps none
-    if (streaming())
-      return fail(ErrorCode::kBusy, "stage: stop the stream first (the unit measurement moves the output)");
+    holding_ = true;
+    struct Release {
+      std::atomic<bool>& flag;
+      ~Release() { flag = false; }
+    } release{holding_};
     double unit = lsb_counts();
     if (!(unit > 0.0)) {
       auto measured = measure_unit();
@@ -230,7 +236,7 @@ class WitMotionDevice final : public StreamingDevice {
       sum_x_ += (*counts)[0];
       if (++n_x_ == kUnitSamples) reply_cv_.notify_all();
     }
-    if (!streaming()) return;
+    if (!streaming() || holding_) return;  // held back while a write moves the offsets
     Sample s;
     s.seq = next_seq_++;
     s.t_us = static_cast<std::uint64_t>(
@@ -253,6 +259,7 @@ class WitMotionDevice final : public StreamingDevice {
   double lsb_counts_ = 0.0;  // counts per offset LSB: the option, or measured
   double sum_x_ = 0.0;       // X output since the last reset (unit measurement)
   std::uint64_t n_x_ = 0;
+  std::atomic<bool> holding_{false};  // a write runs: samples are not pushed
 
   // Reader thread only.
   PacketParser parser_;

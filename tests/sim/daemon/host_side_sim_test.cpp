@@ -96,6 +96,53 @@ TEST_P(HostSideSim, MavlinkSessionWriteKeepsTheRemainderHostSideAcrossARestart) 
   EXPECT_NE(text.find("K_host"), std::string::npos) << text;
 }
 
+// WitMotion: only the offsets go on the device (int16 registers; the write runs while the
+// session streams); K and the rest stay host-side. The register unit is given
+// (offset_lsb_counts, the simulator's 2.048): the simulator starts with offsets left by an
+// earlier calibration, and without the unit the session's samples would be the device's
+// offset output, a different domain than the raw counts after the write (docs/devices/witmotion.md).
+TEST(HostSideOffsetsOnlySim, WitMotionSessionWriteKeepsKHostSide) {
+  if (::geteuid() != 0) GTEST_SKIP() << "write: true needs admin rights (root)";
+  TempDir dir;
+  Process mock({Binaries{}.mock, "--family", "witmotion", "--pty", dir / "imu", "--rig", dir / "rig.sock", "--seed",
+                "7", "--flash", dir / "flash.json"},
+               dir / "mock.log");
+  ASSERT_TRUE(wait_for([&] { return mock.output().find("ready") != std::string::npos; }, 10.0)) << mock.output();
+  auto calibd = start_calibd(dir, {dir / "imu" + "?family=witmotion&serial=WT-HOST-1&offset_lsb_counts=2.048"});
+  auto serials = wait_devices(dir, 1);
+  ASSERT_EQ(serials.size(), 1U) << calibd->output();
+  auto [rc, out] =
+      run_calibctl(dir,
+                   {"calibrate", "--socket", dir / "calibd.sock", serials[0], "--plan", "12", "--collect-s", "0.5",
+                    "--rig", "unix:" + (dir / "rig.sock"), "--write", "--yes", "--json"},
+                   180, "calibrate.out");
+  ASSERT_EQ(rc, 0) << out << "\n" << calibd->output();
+  const json r = json::parse(out.substr(out.find('{')), nullptr, false);
+  ASSERT_TRUE(r.is_object()) << out;
+  const json& d = r["devices"][0];
+  EXPECT_TRUE(d["written"].get<bool>()) << d.dump();
+  EXPECT_TRUE(d["verified"].get<bool>()) << d.dump();
+  const json info = host_side_device_info(dir, serials[0], "after");
+  const json& host = info["host_calibration"];
+  ASSERT_TRUE(host.is_object()) << info.dump();
+  EXPECT_NE(host["host_side"].get<std::string>().find("offset registers only"), std::string::npos);
+  ASSERT_TRUE(host["on_device"].is_object());
+  const json& fit = host["fit"];
+  const json& regs = info["calibration"];
+  ASSERT_TRUE(regs.is_object()) << info.dump();
+  // On the device: the fit's offsets, rounded to whole registers (a few counts per LSB).
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_NEAR(regs["bias"][i].get<double>(), fit["bias"][i].get<double>(), 5.0) << i;
+    EXPECT_EQ(regs["bias"][i], host["on_device"]["bias"][i]) << i;
+  }
+  // Host-side: the scale the device cannot hold (nominal K on the device) and the rounding.
+  const json& rem = host["remainder"];
+  EXPECT_GT(std::abs(rem["matrix"][0][0].get<double>() - 1.0), 1e-4) << rem.dump();
+  std::printf("[ figures  ] witmotion: verification |‖a‖ − g| = %.5f m/s² (tolerance %.5f); host-side b %s m/s²\n",
+              std::abs(d.value("verify_error_mps2", json(0.0)).get<double>()),
+              d.value("verify_tolerance_mps2", json(0.0)).get<double>(), rem["bias"].dump().c_str());
+}
+
 // A device calibd writes nothing to (x-IMU3 today, text-stream always): the accepted fit of a
 // session without --write becomes its host-side calibration, shown by device-info.
 TEST(HostSideStoresNothingSim, XImu3SessionKeepsTheWholeFitHostSide) {
