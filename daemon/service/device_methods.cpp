@@ -6,6 +6,7 @@
 
 #include "calib/flash/calibration_value.hpp"
 #include "calib/flash/device_commit_target.hpp"
+#include "calib/flash/host_calibration.hpp"
 #include "method_binding.hpp"
 
 namespace calib::service {
@@ -52,6 +53,9 @@ void DeviceMethods::attached(const pool::PoolDevice& d) {
 
 json DeviceMethods::device_json(const pool::PoolDevice& d) const {
   const auto& ident = d.device->identity();
+  // What of any fit goes on the device and what stays with calibd (docs/daemon.md §Host-side calibration).
+  const drivers::StoragePlan plan = d.device->plan_storage(flash::probe_model());
+  const bool writes = d.device->capabilities().flash_calibration;
   std::string state = "streaming";
   json session_id = nullptr;
   if (auto s = sessions_.active_of(d.serial)) {
@@ -74,6 +78,8 @@ json DeviceMethods::device_json(const pool::PoolDevice& d) const {
           {"capabilities", caps_json(d.device->capabilities())},
           {"stats", stats_json(d.device->stats())},
           {"warnings", d.device->warnings()},
+          {"stores", writes ? flash::stored_terms(plan) : std::string("nothing")},
+          {"host_side", writes ? plan.host_side : std::string("everything (calibd stores nothing on this device)")},
           {"session", session_id}};
 }
 

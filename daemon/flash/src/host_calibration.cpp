@@ -156,6 +156,41 @@ drivers::Sample host_calibrated_sample(const HostCalibration& h, const drivers::
   return s;
 }
 
+drivers::Calibration probe_model() {
+  drivers::Calibration c;
+  c.model = "m12q+t";
+  c.matrix = {1e-3, 1e-5, 2e-5, 3e-5, 1e-3, 4e-5, 5e-5, 6e-5, 1e-3};
+  c.bias = {10, 20, 30};
+  c.quadratic = {1e-6, 2e-6, 3e-6};
+  c.bias_tc = {0.1, 0.2, 0.3};
+  c.scale_tc = {1e-4, 2e-4, 3e-4};
+  c.ref_temp_c = 25.0;
+  c.g_mps2 = 9.80665;
+  return c;
+}
+
+std::string stored_terms(const drivers::StoragePlan& plan) {
+  const auto& d = plan.on_device;
+  const auto nonzero = [](const auto& values) {
+    for (double v : values)
+      if (v != 0.0) return true;
+    return false;
+  };
+  const std::array<double, 6> off = {d.matrix[1], d.matrix[2], d.matrix[3], d.matrix[5], d.matrix[6], d.matrix[7]};
+  const std::array<double, 3> diag = {d.matrix[0], d.matrix[4], d.matrix[8]};
+  std::string out;
+  const auto add = [&out](const char* what) { out += (out.empty() ? "" : ", ") + std::string(what); };
+  if (nonzero(d.bias)) add("offsets");
+  if (nonzero(off)) {
+    add("full matrix");
+  } else if (nonzero(diag)) {
+    add("per-axis scales");
+  }
+  if (nonzero(d.quadratic)) add("quadratic terms");
+  if (nonzero(d.bias_tc) || nonzero(d.scale_tc)) add("temperature terms");
+  return out.empty() ? "nothing" : out;
+}
+
 json host_calibration_json(const HostCalibration& h) {
   const HostRemainder r = host_remainder(h);
   return {{"since_unix_s", h.since_unix_s},

@@ -40,6 +40,11 @@ TEST_P(HostSideSim, MavlinkSessionWriteKeepsTheRemainderHostSideAcrossARestart) 
   auto serials = wait_devices(dir, 1);
   ASSERT_EQ(serials.size(), 1U) << calibd->output();
   EXPECT_TRUE(host_side_device_info(dir, serials[0], "before")["host_calibration"].is_null());
+  // `calibctl devices` says what goes on the board and what stays host-side.
+  auto [drc, devices] = run_calibctl(dir, {"devices", "--socket", dir / "calibd.sock"}, 20, "devices.out");
+  EXPECT_EQ(drc, 0) << devices;
+  EXPECT_NE(devices.find("stores on the device: offsets, per-axis scales; host-side: misalignment"), std::string::npos)
+      << devices;
 
   auto [rc, out] =
       run_calibctl(dir,

@@ -193,3 +193,19 @@ TEST(HostCalibration, JsonAndStoreRoundTripSurvivesAReopen) {
   EXPECT_EQ(*stored, *h);
   EXPECT_FALSE(flash::host_calibration_from_json(nlohmann::json{{"since_unix_s", 1}}));
 }
+
+TEST(HostCalibration, StoredTermsNameWhatAPlanKeepsOnTheDevice) {
+  const Calibration all = flash::probe_model();
+  drivers::StoragePlan board;  // MAVLink: diagonal K and b
+  board.on_device.matrix = {all.matrix[0], 0, 0, 0, all.matrix[4], 0, 0, 0, all.matrix[8]};
+  board.on_device.bias = all.bias;
+  EXPECT_EQ(flash::stored_terms(board), "offsets, per-axis scales");
+  drivers::StoragePlan registers;  // WitMotion: b only
+  registers.on_device.bias = all.bias;
+  EXPECT_EQ(flash::stored_terms(registers), "offsets");
+  drivers::StoragePlan record;  // calibd-wire: everything
+  record.on_device = all;
+  record.complete = true;
+  EXPECT_EQ(flash::stored_terms(record), "offsets, full matrix, quadratic terms, temperature terms");
+  EXPECT_EQ(flash::stored_terms(drivers::StoragePlan{}), "nothing");
+}

@@ -62,6 +62,13 @@ HostRemainder host_remainder(const HostCalibration& h);
 // reference temperature is used.
 drivers::Sample host_calibrated_sample(const HostCalibration& h, const drivers::Sample& raw);
 
+// What a device can hold, in words for the operator ("offsets, per-axis scales"), from the
+// part StoragePlan::on_device keeps of a model with every term (probe_model()).
+std::string stored_terms(const drivers::StoragePlan& plan);
+// A model with every term non-zero (full K, b, q, temperature terms): plan_storage() of it
+// says what of any fit a device can hold.
+drivers::Calibration probe_model();
+
 // io.calibd HostCalibration: {since_unix_s, session, host_side, on_device, fit, remainder};
 // the store keeps the same JSON (host_calibration_from_json reads it back exactly).
 nlohmann::json host_calibration_json(const HostCalibration& h);
