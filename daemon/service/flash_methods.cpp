@@ -140,6 +140,7 @@ void FlashMethods::finish(const std::string& serial, const std::string& id, cons
   if (o.ok()) {
     if (!o.note.empty()) spdlog::warn("WriteCalibration {}: {}", serial, o.note);
     if (o.host_calibration) (void)sessions_.on_host_calibration(serial, *o.host_calibration);
+    if (o.host_calibration_error) spdlog::warn("WriteCalibration {}: {}", serial, *o.host_calibration_error);
     reply->reply({{"generation", *o.written_generation}, {"previous_generation", prev}, {"verified", o.verified}});
     return;
   }

@@ -230,12 +230,13 @@ void CommitFlow::on_written(Written w) {
   callbacks_.audit({outcome_.previous_generation, w.generation, ""});
   if (request_.host_part) {
     const auto& hp = *request_.host_part;
-    auto host = make_host_calibration(hp.fit, w.write->value, hp.host_side, hp.session, hp.unix_s);
-    if (!host) {
-      restore(CommitFailure{CommitStep::kConfirm, host.error(), std::nullopt}, w.generation);
-      return;
+    // A device part that is not affine (a record with quadratic but no temperature terms)
+    // cannot be inverted: the write stands as before, only the remainder is not kept.
+    if (auto host = make_host_calibration(hp.fit, w.write->value, hp.host_side, hp.session, hp.unix_s)) {
+      host_ = std::move(*host);
+    } else {
+      outcome_.host_calibration_error = host.error().message;
     }
-    host_ = std::move(*host);
   }
   const bool verify_on_host = host_.has_value() && !target_->can_apply();
   if (!request_.verify.enabled || (!target_->can_apply() && !verify_on_host)) {

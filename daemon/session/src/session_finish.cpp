@@ -204,6 +204,12 @@ void Session::on_commit_done(std::size_t i, const flash::CommitOutcome& o) {
   auto& slot = slots_[i];
   apply_commit(slot.outcome, o);
   if (o.ok() && o.host_calibration) (void)deps_.observer->on_host_calibration(slot.spec.serial, *o.host_calibration);
+  if (o.host_calibration_error && !is_terminal(state_)) {
+    SessionEvent ev = new_event(EventType::kLog);
+    ev.device = slot.spec.id;
+    ev.message = "device " + slot.spec.serial + ": " + *o.host_calibration_error;
+    emit(std::move(ev));
+  }
   if (!o.ok()) {
     const bool at_write =
         o.failure->step != flash::CommitStep::kOutput && o.failure->step != flash::CommitStep::kVerify;

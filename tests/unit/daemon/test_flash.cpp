@@ -562,3 +562,17 @@ TEST(FlashCommit, PartialStorageCancelledDuringTheHostVerificationKeepsNoRemaind
   EXPECT_TRUE(run.done->restored);
   EXPECT_FALSE(run.done->host_calibration);
 }
+
+TEST(FlashCommit, PartialStorageWithADevicePartItCannotInvertKeepsTheWriteWithoutARemainder) {
+  FlowRun run;
+  const auto fit = misaligned_result();
+  drivers::Calibration quadratic_part = board_part_of(fit);
+  quadratic_part.quadratic = {1e-6, 0, 0};  // e.g. a record with quadratic but no temperature terms
+  run.start_partial(fit, quadratic_part, /*verify=*/false);
+  ASSERT_TRUE(run.done);
+  EXPECT_TRUE(run.done->ok()) << run.done->error_text();
+  EXPECT_EQ(run.target->state().value, quadratic_part);
+  EXPECT_FALSE(run.done->host_calibration);
+  ASSERT_TRUE(run.done->host_calibration_error);
+  EXPECT_NE(run.done->host_calibration_error->find("affine"), std::string::npos);
+}

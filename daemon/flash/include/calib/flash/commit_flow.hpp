@@ -37,7 +37,8 @@
 // against the part as the device reports it (HostCalibration), and — when the device has no
 // calibrated output of its own — runs the verification pose on the device's samples
 // corrected by the device part and then the host part. A passed (or not asked for)
-// verification hands the remainder to the caller in CommitOutcome::host_calibration.
+// verification hands the remainder to the caller in CommitOutcome::host_calibration (a device
+// part that cannot be inverted, i.e. not affine, keeps none: host_calibration_error says why).
 // Daemon shutdown (SIGTERM): begin_shutdown() refuses new flows (a flow started afterwards
 // fails at once, before touching the device, without an audit row) and cancels every
 // running verification, which restores the previous record; the daemon then waits
@@ -97,6 +98,7 @@ struct CommitOutcome {
   std::string note;  // restore or raw-output trouble, for the operator
   // Partial storage: the remainder to keep host-side (set when the write stands).
   std::optional<HostCalibration> host_calibration;
+  std::optional<std::string> host_calibration_error;  // partial storage without a remainder kept
   bool ok() const noexcept { return !failure; }
   // Operator text for a failed flow: the failure, then what is active now.
   std::string error_text() const;
