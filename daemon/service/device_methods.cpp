@@ -6,6 +6,7 @@
 
 #include "calib/flash/calibration_value.hpp"
 #include "calib/flash/device_commit_target.hpp"
+#include "calib/flash/host_calibration.hpp"
 #include "method_binding.hpp"
 
 namespace calib::service {
@@ -52,6 +53,9 @@ void DeviceMethods::attached(const pool::PoolDevice& d) {
 
 json DeviceMethods::device_json(const pool::PoolDevice& d) const {
   const auto& ident = d.device->identity();
+  // What of any fit goes on the device and what stays with calibd (docs/daemon.md §Host-side calibration).
+  const drivers::StoragePlan plan = d.device->plan_storage(flash::probe_model());
+  const bool writes = d.device->capabilities().flash_calibration;
   std::string state = "streaming";
   json session_id = nullptr;
   if (auto s = sessions_.active_of(d.serial)) {
@@ -74,6 +78,8 @@ json DeviceMethods::device_json(const pool::PoolDevice& d) const {
           {"capabilities", caps_json(d.device->capabilities())},
           {"stats", stats_json(d.device->stats())},
           {"warnings", d.device->warnings()},
+          {"stores", writes ? flash::stored_terms(plan) : std::string("nothing")},
+          {"host_side", writes ? plan.host_side : std::string("everything (calibd stores nothing on this device)")},
           {"session", session_id}};
 }
 
@@ -151,11 +157,21 @@ void DeviceMethods::describe_device(const VarlinkCall& call, ReplyPtr reply) {
     return;
   }
   json dev = device_json(*d);
+  // What the device cannot hold of its latest calibration (the store's row, null if none).
+  json host = nullptr;
+  auto row = ctx_.store.host_calibration(d->serial);
+  if (!row) {
+    log_store_error(std::unexpected(row.error()), "host calibration");
+  } else if (*row) {
+    host = **row;
+  }
   auto target = std::make_shared<flash::DeviceCommitTarget>(d->device);
-  queue(call, reply, *d, id, [target, dev, reply]() -> runtime::Continuation {
+  queue(call, reply, *d, id, [target, dev, host, reply]() -> runtime::Continuation {
     auto info = target->read();
     json cal = info ? flash::calibration_json(*info) : json(nullptr);
-    return [reply, dev, cal]() { reply->reply({{"device", dev}, {"calibration", cal}}); };
+    return [reply, dev, cal, host]() {
+      reply->reply({{"device", dev}, {"calibration", cal}, {"host_calibration", host}});
+    };
   });
 }
 

@@ -46,6 +46,12 @@ int cmd_devices(const std::string& socket, bool as_json) {
                 terminal_safe(d.value("serial", "")).c_str(), terminal_safe(d.value("family", "")).c_str(),
                 terminal_safe(d.value("state", "")).c_str(), st.value("samples_received", 0ull),
                 st.value("sequence_gaps", 0ull), st.value("ring_overruns", 0ull), st.value("frames_rejected", 0ull));
+    // What of a fit goes on the device and what calibd keeps (absent for a paused device).
+    if (d.value("stores", json()).is_string()) {
+      const std::string host = d.value("host_side", std::string());
+      std::printf("  stores on the device: %s; host-side: %s\n", terminal_safe(d["stores"].get<std::string>()).c_str(),
+                  host.empty() ? "nothing" : terminal_safe(host).c_str());
+    }
   }
   // Configured specs the daemon refused (they can never open as written; not retried).
   for (const auto& r : reply->value("refused", json::array())) {
@@ -62,7 +68,11 @@ int cmd_device_info(const std::string& socket, const std::string& device, bool a
   if (!reply) return kExitFailed;
   const json dev = reply->value("device", json::object());
   json cal = reply->contains("calibration") ? (*reply)["calibration"] : json();
-  json out{{"id", dev.value("id", device)}, {"serial", dev.value("serial", "")}, {"calibration", cal}};
+  json host = reply->contains("host_calibration") ? (*reply)["host_calibration"] : json();
+  json out{{"id", dev.value("id", device)},
+           {"serial", dev.value("serial", "")},
+           {"calibration", cal},
+           {"host_calibration", host}};
   // Everything else the daemon reports about the device is passed through.
   for (const auto& [k, v] : dev.items()) {
     if (!out.contains(k)) out[k] = v;
@@ -89,6 +99,16 @@ int cmd_device_info(const std::string& socket, const std::string& device, bool a
     std::printf("    b %s\n", cal.value("bias", json::array()).dump().c_str());
   } else {
     std::printf("  calibration: none (factory state)\n");
+  }
+  if (host.is_object()) {
+    // What the device cannot hold: calibd applies it to the device's output.
+    const json session = host.value("session", json());
+    std::printf("  host-side since %s (unix s), session %s: %s\n", host.value("since_unix_s", json()).dump().c_str(),
+                session.is_string() ? terminal_safe(session.get<std::string>()).c_str() : "none",
+                text(host, "host_side", "?").c_str());
+    const json rem = host.value("remainder", json::object());
+    for (const auto& row : rem.value("matrix", json::array())) std::printf("    K_host %s\n", row.dump().c_str());
+    std::printf("    b_host %s\n", rem.value("bias", json::array()).dump().c_str());
   }
   return kExitOk;
 }

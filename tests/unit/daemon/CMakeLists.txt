@@ -12,6 +12,7 @@ calib_add_gtest(daemon_unit_tests LABEL unit
     test_export.cpp
     test_history.cpp
     test_options_codec.cpp
+    test_host_calibration.cpp
   LIBS calib_core yaml-cpp)
 
 # runtime and control: event loop, device lanes, the socket's role rule, calibctl's varlink client and UI pieces.
