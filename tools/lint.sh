@@ -63,9 +63,20 @@ print(sum(1 for e in json.load(open(sys.argv[1])) if re.match(sys.argv[2], e["fi
   # run-clang-tidy's exit status also reflects plain warnings; the errors decide.
   # The compile database is g++'s: clang-16 needs C++23 spelled c++2b and the __cpp_concepts value
   # libstdc++ 12's <expected> wants (cmake/CalibCommon.cmake); without them every unit fails to parse.
-  run-clang-tidy-16 -quiet -p "$build" -j "$(nproc)" -header-filter="$own" -extra-arg=-std=c++2b \
+  # The static analyzer looks only at functions of a unit's main file, which in a unity batch
+  # holds none: on a unity database it is left out (and said); configure a tree with
+  # -DCMAKE_UNITY_BUILD=OFF to run it.
+  local analyzer=()
+  if grep -q '/Unity/unity_' "$build/compile_commands.json"; then
+    analyzer=(-checks=-clang-analyzer-*)
+    echo "lint: unity build: clang-analyzer-* left out (it needs -DCMAKE_UNITY_BUILD=OFF)"
+  fi
+  # C units (the firmware's store and record) get no C++ flags.
+  run-clang-tidy-16 -quiet -p "$build" -j "$(nproc)" "${analyzer[@]}" -header-filter="$own" -extra-arg=-std=c++2b \
     -extra-arg=-D__cpp_concepts=202002L -extra-arg=-Wno-macro-redefined \
-    "$files" >"$log" 2>&1 || true
+    "$files.*\.(cpp|cxx)$" >"$log" 2>&1 || true
+  run-clang-tidy-16 -quiet -p "$build" -j "$(nproc)" "${analyzer[@]}" -header-filter="$own" "$files.*\.c$" \
+    >>"$log" 2>&1 || true
   errors=$(grep -E '^[^ ]+:[0-9]+:[0-9]+: error:' "$log" | sort -u || true)
   warnings=$(grep -E '^[^ ]+:[0-9]+:[0-9]+: warning:' "$log" | sort -u | wc -l)
   echo "lint: clang-tidy over $units translation units in $(($(date +%s) - start)) s:" \

@@ -6,7 +6,6 @@
 // (refused, kBusy), EMFILE/ENFILE on accept (logged, retried on the next event), handlers
 // that throw (io.calibd.InternalError to that caller only), calls for unknown interfaces
 // or methods (typed errors), peers whose credentials cannot be read (no role).
-#include "calib/errno_text.hpp"
 #include "varlink_server.hpp"
 
 #include <fcntl.h>
@@ -24,6 +23,7 @@
 #include <filesystem>
 #include <vector>
 
+#include "calib/errno_text.hpp"
 #include "varlink_connection.hpp"
 
 namespace calib::control {
@@ -268,10 +268,10 @@ void VarlinkServer::on_accept() {
       if (errno == EMFILE || errno == ENFILE) {
         // Out of descriptors: the pending connection stays readable, so a level-triggered
         // listen fd would spin. Stop listening briefly instead.
-        std::fprintf(stderr, "calibd: accept: %s; pausing accepts\n", calib::errno_message(errno));
+        std::fprintf(stderr, "calibd: accept: %s; pausing accepts\n", calib::errno_message(errno).c_str());
         pause_accepting();
       } else if (errno != EAGAIN && errno != EWOULDBLOCK) {
-        std::fprintf(stderr, "calibd: accept: %s\n", calib::errno_message(errno));
+        std::fprintf(stderr, "calibd: accept: %s\n", calib::errno_message(errno).c_str());
       }
       return;
     }

@@ -125,8 +125,6 @@ std::uint32_t be32(const std::string& s, std::size_t at) {
          static_cast<std::uint32_t>(static_cast<unsigned char>(s[at + 3]));
 }
 
-}  // namespace
-
 TEST_F(ReportSim, ReportIsOneSelfContainedPageWithTheResultAndTheWrite) {
   auto [rc, out] =
       run_calibctl(bench->dir, {"report", "--socket", sock(), bench->second, "--html", bench->html}, 30, "report.out");
@@ -267,3 +265,5 @@ TEST_F(ReportSim, ResolveRefitsTheStoredWindows) {
   EXPECT_EQ(urc, 2) << usage;
   EXPECT_NE(usage.find("autocal cannot solve m12"), std::string::npos) << usage;
 }
+
+}  // namespace
