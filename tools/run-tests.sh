@@ -8,4 +8,4 @@ bash tools/install-deps.sh
 jobs=$(nproc)
 cmake --preset default >/dev/null
 cmake --build --preset default -j "$jobs"
-ctest --preset default -j "$jobs" "$@"
+ctest --preset default -j "$((jobs + 1))" "$@"  # the sim tests mostly wait: one more than the cores

@@ -18,9 +18,10 @@ nlohmann::json device_busy(const std::string& device_id, const session::Session&
 }
 
 nlohmann::json device_being_written(const std::string& device_id) {
-  return {{"id", device_id},
-          {"session", nullptr},
-          {"reason", "device " + device_id + " is being written or its last write restored; try again when that is done"}};
+  return {
+      {"id", device_id},
+      {"session", nullptr},
+      {"reason", "device " + device_id + " is being written or its last write restored; try again when that is done"}};
 }
 
 }  // namespace calib::service

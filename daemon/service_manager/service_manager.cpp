@@ -1,6 +1,5 @@
 // SPDX-License-Identifier: MIT
 // sd-daemon wrappers (see service_manager.hpp).
-#include "calib/errno_text.hpp"
 #include "service_manager.hpp"
 
 #include <sys/socket.h>
@@ -10,6 +9,8 @@
 #include <cerrno>
 #include <cstring>
 #include <string>
+
+#include "calib/errno_text.hpp"
 
 namespace calib::service_manager {
 

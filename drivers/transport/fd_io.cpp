@@ -1,6 +1,5 @@
 // SPDX-License-Identifier: MIT
 // Implements the fd plumbing shared by the fd-backed transports (see fd_io.hpp).
-#include "calib/errno_text.hpp"
 #include "fd_io.hpp"
 
 #include <poll.h>
@@ -9,6 +8,8 @@
 #include <cerrno>
 #include <chrono>
 #include <cstring>
+
+#include "calib/errno_text.hpp"
 
 namespace calib::drivers::detail {
 

@@ -1,6 +1,5 @@
 // SPDX-License-Identifier: MIT
 // Simulated NOR flash with power-cut / torn-operation injection (see nor_flash.hpp).
-#include "calib/errno_text.hpp"
 #include "nor_flash.hpp"
 
 #include <fcntl.h>
@@ -10,6 +9,8 @@
 #include <cerrno>
 #include <cstring>
 #include <string>
+
+#include "calib/errno_text.hpp"
 
 namespace calib::mock {
 

@@ -1,6 +1,5 @@
 // SPDX-License-Identifier: MIT
 // Pseudo-terminal endpoint (see pty_endpoint.hpp).
-#include "calib/errno_text.hpp"
 #include "pty_endpoint.hpp"
 
 #include <fcntl.h>
@@ -10,6 +9,8 @@
 
 #include <cerrno>
 #include <cstring>
+
+#include "calib/errno_text.hpp"
 
 namespace calib::mock {
 
@@ -26,7 +27,8 @@ Result<std::unique_ptr<PtyEndpoint>> PtyEndpoint::create(const std::filesystem::
   }
   p->slave_path_ = name;
   p->slave_keepalive_ = ::open(name, O_RDWR | O_NOCTTY | O_CLOEXEC);
-  if (p->slave_keepalive_ < 0) return fail(ErrorCode::kIo, "open " + p->slave_path_ + ": " + calib::errno_message(errno));
+  if (p->slave_keepalive_ < 0)
+    return fail(ErrorCode::kIo, "open " + p->slave_path_ + ": " + calib::errno_message(errno));
   termios tio{};
   if (::tcgetattr(p->slave_keepalive_, &tio) != 0) return fail(ErrorCode::kIo, "tcgetattr");
   ::cfmakeraw(&tio);

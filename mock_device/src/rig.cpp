@@ -103,7 +103,8 @@ Eigen::Vector3d Rig::position_m(double t_s) const {
     const double tau = (t_s - s.t0_s) / s.duration_s;
     if (tau > 0.0 && tau < 1.0) lift = kLift_m * std::pow(std::sin(std::numbers::pi * tau), 2);
   }
-  return orientation(t_s) * Eigen::Vector3d(kLeverArm_m[0], kLeverArm_m[1], kLeverArm_m[2]) + Eigen::Vector3d(0, 0, lift);
+  return orientation(t_s) * Eigen::Vector3d(kLeverArm_m[0], kLeverArm_m[1], kLeverArm_m[2]) +
+         Eigen::Vector3d(0, 0, lift);
 }
 
 Eigen::Vector3d Rig::tremor(double t_s, double rms) const {

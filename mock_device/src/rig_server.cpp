@@ -1,6 +1,5 @@
 // SPDX-License-Identifier: MIT
 // Rig control socket server and request handler (see rig_server.hpp).
-#include "calib/errno_text.hpp"
 #include "rig_server.hpp"
 
 #include <sys/socket.h>
@@ -11,6 +10,8 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+
+#include "calib/errno_text.hpp"
 
 namespace calib::mock {
 namespace {
@@ -119,7 +120,8 @@ Result<std::unique_ptr<RigServer>> RigServer::listen(const std::filesystem::path
     return fail(ErrorCode::kIo, "bind " + path.string() + ": " + calib::errno_message(errno));
   }
   s->path_ = path;
-  if (::listen(s->listen_fd_, 16) != 0) return fail(ErrorCode::kIo, std::string("listen: ") + calib::errno_message(errno));
+  if (::listen(s->listen_fd_, 16) != 0)
+    return fail(ErrorCode::kIo, std::string("listen: ") + calib::errno_message(errno));
   return s;
 }
 

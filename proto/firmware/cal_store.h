@@ -55,7 +55,7 @@ typedef struct cal_store {  // NOLINT(readability-identifier-naming): C names of
 } cal_store;
 
 /* What load() found. */
-typedef struct cal_store_state {  // NOLINT(readability-identifier-naming): C names of the firmware ABI
+typedef struct cal_store_state {             // NOLINT(readability-identifier-naming): C names of the firmware ABI
   uint8_t active_slot;                       /* CAL_STORE_NO_SLOT when none is valid */
   uint32_t generation;                       /* of the active record, 0 when none */
   uint8_t slot_valid[CAL_STORE_SLOTS];       /* 1 when marker exact and record parses */

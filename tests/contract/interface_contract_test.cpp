@@ -6,8 +6,8 @@
 #include <sstream>
 
 #include "idl_checker.hpp"
-#include "test_server.hpp"
 #include "test_paths.hpp"
+#include "test_server.hpp"
 
 namespace calib::contract {
 namespace {

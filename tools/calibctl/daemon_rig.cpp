@@ -2,7 +2,6 @@
 // Rig (positioner) client: newline-delimited JSON request/reply over a Unix socket with
 // deadlines. Survives partial reads and EINTR; a rig that hangs up, stalls or answers
 // {"ok": false} is reported as an error, never waited on forever.
-#include "calib/errno_text.hpp"
 #include "daemon_rig.hpp"
 
 #include <poll.h>
@@ -16,6 +15,8 @@
 #include <cstring>
 #include <thread>
 #include <utility>
+
+#include "calib/errno_text.hpp"
 
 namespace calib::calibctl {
 namespace {

@@ -208,7 +208,6 @@ std::string field_text(const json& j, const char* key) {
   return it->is_string() ? it->get<std::string>() : it->dump();
 }
 
-
 std::string value_text(const json& v) {
   return v.is_number() && std::isfinite(v.get<double>()) ? fmt::format("{:.8g}", v.get<double>()) : "—";
 }

@@ -89,7 +89,8 @@ std::string identity_table(const json& in) {
   s += row("session", xml_escape(doc.value("session", "")));
   s += row("state", xml_escape(doc.value("state", "")));
   s += row("devices", xml_escape(devices));
-  s += row("operator", xml_escape(fmt::format("uid {}{}", field_text(op, "uid"), user.empty() ? "" : " (" + user + ")")));
+  s += row("operator",
+           xml_escape(fmt::format("uid {}{}", field_text(op, "uid"), user.empty() ? "" : " (" + user + ")")));
   s += row("started", utc_time(doc.value("created_s", 0.0)));
   s += row("finished", xml_escape(finished_time(doc)) +
                            (wall.is_number() ? fmt::format(" ({:.1f} s)", wall.get<double>()) : std::string()));
@@ -141,8 +142,9 @@ std::string events_block(const json& doc) {
     ++counts[type];
     if (type == "retry" && e.contains("retry") && e["retry"].is_object() && shown < 20) {
       ++shown;
-      retries += fmt::format("<li>{} <code>{}</code> {}</li>", utc_time(e.value("time_s", 0.0)),
-                             xml_escape(field_text(e["retry"], "reason")), xml_escape(field_text(e["retry"], "detail")));
+      retries +=
+          fmt::format("<li>{} <code>{}</code> {}</li>", utc_time(e.value("time_s", 0.0)),
+                      xml_escape(field_text(e["retry"], "reason")), xml_escape(field_text(e["retry"], "detail")));
     }
   }
   std::string s = "<p>Stored events:";

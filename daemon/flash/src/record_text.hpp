@@ -12,7 +12,9 @@
 
 namespace calib::flash::detail {
 
-inline std::string error_text(const Error& e) { return std::string(error_code_name(e.code)) + ": " + e.message; }
+inline std::string error_text(const Error& e) {
+  return std::string(error_code_name(e.code)) + ": " + e.message;
+}
 
 inline std::string generation_text(std::optional<std::uint32_t> g) {
   return g ? "generation " + std::to_string(*g) : std::string("the empty state (no calibration)");

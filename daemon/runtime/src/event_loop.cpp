@@ -5,7 +5,6 @@
 // Failures it survives: EINTR from epoll_wait; callbacks that remove their own (or any
 // other) fd or timer while events for them are still in the current batch; callbacks
 // that throw (logged, the loop keeps running); post() from any thread at any time.
-#include "calib/errno_text.hpp"
 #include "calib/runtime/event_loop.hpp"
 
 #include <sys/eventfd.h>
@@ -20,6 +19,8 @@
 #include <cstring>
 #include <exception>
 #include <string>
+
+#include "calib/errno_text.hpp"
 
 namespace calib::runtime {
 namespace {

@@ -1,6 +1,5 @@
 // SPDX-License-Identifier: MIT
 // SQLite implementation of the daemon store (schema and guarantees in store.hpp).
-#include "calib/errno_text.hpp"
 #include "calib/store/store.hpp"
 
 #include <fcntl.h>
@@ -13,6 +12,7 @@
 #include <cstring>
 #include <thread>
 
+#include "calib/errno_text.hpp"
 #include "sqlite_stmt.hpp"
 
 namespace calib::store {
@@ -92,7 +92,8 @@ Result<std::unique_ptr<Store>> Store::open(const std::string& path, const StoreO
   sqlite3_busy_handler(db, &Store::on_busy, store.get());
   if (file) {
     struct stat st {};
-    if (::stat(path.c_str(), &st) != 0) return fail(ErrorCode::kIo, "stat " + path + ": " + calib::errno_message(errno));
+    if (::stat(path.c_str(), &st) != 0)
+      return fail(ErrorCode::kIo, "stat " + path + ": " + calib::errno_message(errno));
     store->identity_ = {static_cast<std::uint64_t>(st.st_dev), static_cast<std::uint64_t>(st.st_ino)};
   }
   if (auto ok = store->check_integrity(); !ok) return std::unexpected(ok.error());

@@ -1,6 +1,5 @@
 // SPDX-License-Identifier: MIT
 // The state directory and the one-daemon-per-database lock (see store_lock.hpp).
-#include "calib/errno_text.hpp"
 #include "calib/store/store_lock.hpp"
 
 #include <fcntl.h>
@@ -12,6 +11,8 @@
 #include <cstring>
 #include <filesystem>
 #include <vector>
+
+#include "calib/errno_text.hpp"
 
 namespace calib::store {
 

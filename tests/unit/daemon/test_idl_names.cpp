@@ -14,8 +14,8 @@
 #include "calib/service/idl_errors.hpp"
 #include "calib/session/session_events.hpp"
 #include "calib/session/session_types.hpp"
-#include "varlink_server.hpp"
 #include "test_paths.hpp"
+#include "varlink_server.hpp"
 
 namespace {
 

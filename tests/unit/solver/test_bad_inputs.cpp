@@ -160,7 +160,8 @@ TEST(BadInputs, WellSpreadPosesPassTheFlatnessCheck) {
   // The same sensor over the 12-pose plan, and over a half sphere (no pose below the horizon, as
   // for a part that cannot be placed upside down): both solve.
   std::mt19937_64 rng(7);
-  auto poses = solver_sim::simulate(random_device_truth(), solver_sim::pose_plan(12), kStandardGravityMps2, 0.003, 200, rng, false);
+  auto poses = solver_sim::simulate(random_device_truth(), solver_sim::pose_plan(12), kStandardGravityMps2, 0.003, 200,
+                                    rng, false);
   EXPECT_TRUE(solve(poses, {}).has_value());
   std::vector<Eigen::Vector3d> upper;
   for (const auto& d : solver_sim::pose_plan(26))

@@ -2,7 +2,6 @@
 // Blocking varlink client over a Unix stream socket: NUL framing with a size bound and
 // poll()-based deadlines. Survives partial reads/writes and EINTR; reports EOF, timeouts,
 // oversize and malformed replies as errors instead of hanging or throwing.
-#include "calib/errno_text.hpp"
 #include "calib/client/varlink_client.hpp"
 
 #include <poll.h>
@@ -16,6 +15,7 @@
 #include <cstring>
 #include <utility>
 
+#include "calib/errno_text.hpp"
 #include "calib/socket_path.hpp"
 
 namespace calib::calibctl {

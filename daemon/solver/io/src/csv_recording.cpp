@@ -3,7 +3,6 @@
 // One pass over the text, mapped (or read in one go): lines found with memchr, fields split in
 // place up to the last column used, numbers parsed with std::from_chars (no locale, no
 // allocation per field).
-#include "calib/errno_text.hpp"
 #include "calib/solver_io/csv_recording.hpp"
 
 #include <fmt/format.h>
@@ -21,6 +20,7 @@
 #include <limits>
 #include <memory>
 
+#include "calib/errno_text.hpp"
 #include "csv_header.hpp"
 
 namespace calib::solver_io {

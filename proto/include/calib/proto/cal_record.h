@@ -40,7 +40,7 @@ enum cal_model_id {
 #define CAL_FLAG_QUADRATIC 0x0001u
 #define CAL_FLAG_TEMPERATURE 0x0002u
 
-typedef struct cal_record {  // NOLINT(readability-identifier-naming): C names of the firmware ABI
+typedef struct cal_record {   // NOLINT(readability-identifier-naming): C names of the firmware ABI
   uint32_t generation;        /* strictly increasing per device */
   uint16_t model_id;          /* enum cal_model_id */
   uint16_t flags;             /* CAL_FLAG_* */

@@ -12,11 +12,11 @@
 #include <sstream>
 
 #include "hex.hpp"
+#include "test_paths.hpp"
 #include "x_imu3/commands.hpp"
 #include "x_imu3/data_messages.hpp"
 #include "x_imu3/framing.hpp"
 #include "x_imu3/probe.hpp"
-#include "test_paths.hpp"
 
 namespace calib::drivers::ximu3 {
 namespace {
