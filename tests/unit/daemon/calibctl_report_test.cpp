@@ -127,7 +127,7 @@ TEST(ReportModel, PosesBeforeAfterAndPerAxisResiduals) {
   for (std::size_t i = 0; i < 6; ++i) {
     const auto& p = a.poses[i];
     EXPECT_EQ(p.index, static_cast<int>(i));
-    EXPECT_EQ(p.label, doc["poses"][i]["label"]);
+    EXPECT_EQ(p.label, doc["poses"][i]["label"].get<std::string>());
     // Before: the nominal 1000 counts/g against the true 990..1010 and the offset.
     EXPECT_NEAR(p.before_mps2, kG / 1000.0 * s.raw(s.ups[i]).norm() - kG, 1e-9);
     EXPECT_GT(std::abs(p.before_mps2), 0.01);
