@@ -26,8 +26,8 @@ double since(SteadyClock::time_point t0) {
 TEST(Lanes, ABlockedLaneDoesNotDelayAnother) {
   EventLoop loop;
   ASSERT_TRUE(loop.valid());
+  std::atomic<bool> release{false};  // before the lanes: their threads read it until they join
   Lanes lanes(loop);
-  std::atomic<bool> release{false};
   const auto t0 = SteadyClock::now();
   lanes.lane("silent").submit([&]() -> Continuation {
     while (!release) std::this_thread::sleep_for(1ms);  // a device that never answers
@@ -52,9 +52,9 @@ TEST(Lanes, ABlockedLaneDoesNotDelayAnother) {
 
 TEST(Lanes, JobsOfOneLaneRunInOrder) {
   EventLoop loop;
-  Lanes lanes(loop);
-  std::mutex m;
+  std::mutex m;  // before the lanes: their threads use them until they join
   std::vector<int> order;
+  Lanes lanes(loop);
   for (int i = 0; i < 50; ++i) {
     lanes.lane("dev").submit([&, i]() -> Continuation {
       {
@@ -74,15 +74,17 @@ TEST(Lanes, JobsOfOneLaneRunInOrder) {
 
 TEST(Lanes, AJobPastItsDeadlineIsNotRunAndItsCallerIsAnsweredAtTheDeadline) {
   EventLoop loop;
+  std::atomic<bool> late_ran{false};  // before the lanes: their threads may touch it until they join
+  double expired_s = -1.0;
+  bool expired_on_loop = false;
+  bool in_time_ran = false;
+  bool in_time_expired = false;
   Lanes lanes(loop);
   const auto t0 = SteadyClock::now();
   lanes.lane("dev").submit([]() -> Continuation {
     std::this_thread::sleep_for(500ms);  // the request in flight
     return {};
   });
-  std::atomic<bool> late_ran{false};
-  double expired_s = -1.0;
-  bool expired_on_loop = false;
   lanes.submit_by(
       "dev", 100ms,
       [&]() -> Continuation {
@@ -93,8 +95,6 @@ TEST(Lanes, AJobPastItsDeadlineIsNotRunAndItsCallerIsAnsweredAtTheDeadline) {
         expired_s = since(t0);
         expired_on_loop = loop.in_loop_thread();
       });
-  bool in_time_ran = false;
-  bool in_time_expired = false;
   lanes.submit_by(
       "dev", 3000ms,
       [&]() -> Continuation {
