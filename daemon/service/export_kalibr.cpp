@@ -16,6 +16,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "session_export.hpp"
@@ -41,8 +42,9 @@ void emit_matrix(YAML::Emitter& out, const Eigen::Matrix3d& m) {
 }
 
 struct WindowNoise {
-  double sigma_units = NAN;  // per-sample σ, input units, RMS over the axes and windows
-  double rate_hz = NAN;      // median sample rate of the windows
+  double sigma_units =
+      std::numeric_limits<double>::quiet_NaN();  // per-sample σ, input units, RMS over the axes and windows
+  double rate_hz = std::numeric_limits<double>::quiet_NaN();  // median sample rate of the windows
 };
 
 WindowNoise window_noise(const json& doc, const std::string& serial) {

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <ctime>
+#include <limits>
 #include <map>
 
 #include "report_device.hpp"
@@ -35,8 +36,8 @@ std::string row(const std::string& name, const std::string& value_html) {
 
 // min..max of the pose windows' temperatures, or why there is none.
 std::string temperatures(const json& doc) {
-  double lo = INFINITY;
-  double hi = -INFINITY;
+  double lo = std::numeric_limits<double>::infinity();
+  double hi = -std::numeric_limits<double>::infinity();
   for (const auto& pose : doc.value("poses", json::array())) {
     const json devices = pose.value("devices", json::object());
     for (const auto& [serial, w] : devices.items()) {

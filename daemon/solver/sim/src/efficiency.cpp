@@ -3,6 +3,7 @@
 #include "calib/solver_sim/efficiency.hpp"
 
 #include <cmath>
+#include <limits>
 
 #include "calib/solver/crlb.hpp"
 #include "calib/solver/model.hpp"
@@ -66,7 +67,7 @@ EfficiencyStats run_efficiency(const EfficiencyConfig& c) {
     st.per_parameter.push_back(ok > 0 ? std::sqrt(s / ok) : NAN);
     pooled += s;
   }
-  st.pooled = ok > 0 ? std::sqrt(pooled / (ok * layout.size)) : NAN;
+  st.pooled = ok > 0 ? std::sqrt(pooled / (ok * layout.size)) : std::numeric_limits<double>::quiet_NaN();
   st.mean_solve_s = ok > 0 ? st.mean_solve_s / ok : 0.0;
   return st;
 }
