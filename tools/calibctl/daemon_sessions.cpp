@@ -5,23 +5,14 @@
 #include <fmt/format.h>
 
 #include <cstdio>
-#include <ctime>
 
 #include "daemon_common.hpp"
+#include "report_html.hpp"
 
 namespace calib::calibctl {
 namespace {
 
 using nlohmann::json;
-
-std::string utc_text(double epoch_s) {
-  const std::time_t t = static_cast<std::time_t>(epoch_s);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%SZ", &tm);
-  return buf;
-}
 
 std::string text_of(const json& j) {
   if (j.is_null()) return "-";
@@ -50,7 +41,7 @@ int cmd_sessions(const SessionsArgs& a) {
     const std::string poses = fmt::format("{}/{}", s.value("poses_done", 0), s.value("pose_count", 0));
     std::printf("%-22s %-13s %-7s %-6s %-9s %-21s %-20s %s\n", s.value("session", "").c_str(),
                 s.value("state", "").c_str(), poses.c_str(), text_of(s.value("owner_uid", json())).c_str(),
-                s.value("detach", false) ? "yes" : "no", utc_text(s.value("created_s", 0.0)).c_str(),
+                s.value("detach", false) ? "yes" : "no", report::utc_time(s.value("created_s", 0.0)).c_str(),
                 text_of(s.value("abort_reason", json())).c_str(), devices.c_str());
   }
   return kExitOk;
