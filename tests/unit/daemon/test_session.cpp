@@ -89,6 +89,16 @@ void expect_near_truth(const solver::CalibrationResult& r, const FakeDevice& d) 
   }
 }
 
+// The record a device held before the session: an m6 at the nominal ±2 g scale.
+cal_record previous_m6_record(std::uint32_t generation = 3) {
+  cal_record old{};
+  old.generation = generation;
+  old.model_id = CAL_MODEL_M6;
+  for (int k = 0; k < 3; ++k) old.matrix[k * 4] = static_cast<float>(9.80665 / 16384.0);
+  old.g_mps2 = 9.80665F;
+  return old;
+}
+
 }  // namespace
 
 TEST(Session, TwelvePosesAnyOrderSolveWriteVerify) {
@@ -237,12 +247,7 @@ TEST(Session, SequenceGapRestartsCollection) {
 TEST(Session, FourDevicesOneRefusesWriteOthersSucceed) {
   Rig rig;
   for (unsigned i = 0; i < 4; ++i) rig.add_device("D" + std::to_string(i), 10 + i, 0.5 + i * 0.3);
-  cal_record old{};
-  old.generation = 5;
-  old.model_id = CAL_MODEL_M6;
-  for (int k = 0; k < 3; ++k) old.matrix[k * 4] = static_cast<float>(9.80665 / 16384.0);
-  old.g_mps2 = 9.80665F;
-  rig.devices[3]->set_record(old);
+  rig.devices[3]->set_record(previous_m6_record(5));
   rig.devices[3]->set_nak_writes(true);
   rig.create(options(12, true));
   for (const auto& p : rig.session->options().plan) rig.pose(p.up);
@@ -322,12 +327,7 @@ TEST(Session, RestoredSessionKeepsCompletedPoses) {
 TEST(Session, FailedVerificationRestoresPreviousCalibration) {
   Rig rig;
   rig.add_device("A1", 7);
-  cal_record old{};
-  old.generation = 3;
-  old.model_id = CAL_MODEL_M6;
-  for (int k = 0; k < 3; ++k) old.matrix[k * 4] = static_cast<float>(9.80665 / 16384.0);
-  old.g_mps2 = 9.80665F;
-  rig.devices[0]->set_record(old);
+  rig.devices[0]->set_record(previous_m6_record());
   rig.devices[0]->set_calibrated_gain(1.01);  // the device applies the record wrongly
   rig.create(options(12, true));
   for (const auto& p : rig.session->options().plan) rig.pose(p.up);
@@ -361,12 +361,7 @@ TEST(Session, DeviceLostWhileVerifyingReportsTheRestoreOnItsReturn) {
   for (const bool returns : {true, false}) {
     Rig rig;
     rig.add_device("A1", 7);
-    cal_record old{};
-    old.generation = 3;
-    old.model_id = CAL_MODEL_M6;
-    for (int k = 0; k < 3; ++k) old.matrix[k * 4] = static_cast<float>(9.80665 / 16384.0);
-    old.g_mps2 = 9.80665F;
-    rig.devices[0]->set_record(old);
+    rig.devices[0]->set_record(previous_m6_record());
     rig.create(options(12, true));
     for (const auto& p : rig.session->options().plan) rig.pose(p.up);
     rig.exec.run_all();
