@@ -9,6 +9,7 @@ calib_target_defaults(calib_client)
 add_executable(calibctl
   calibctl/main.cpp
   calibctl/offline_commands.cpp
+  calibctl/offline_check.cpp
   calibctl/offline_input.cpp
   calibctl/offline_text.cpp
   calibctl/daemon_commands.cpp

@@ -2,6 +2,7 @@
 // Offline commands, no daemon needed:
 //   calibctl solve FILE.csv    one model × method → JSON (docs/solver-json.md) or a text table
 //   calibctl compare FILE.csv  every valid model × method on the same poses (paper-style table)
+//   calibctl check --calibration CAL.json FILE.csv  an existing calibration against a recording
 // Exit status: 0 solved and accepted (compare: ran), 1 error or rejected, 2 usage.
 #include <fmt/format.h>
 
@@ -47,6 +48,7 @@ int run_solve(const SolveArgs& a) {
     print_error(r.error());
     return 1;
   }
+  add_detection_reasons(*r, *in);
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   if (a.common.format == "json") {
     nlohmann::json j = solver::result_to_json(*r);
@@ -102,6 +104,7 @@ int run_compare(const OfflineArgs& a) {
       opt.model = model;
       opt.method = mi.method;
       auto r = solver::solve(in->poses, opt);
+      if (r) add_detection_reasons(*r, *in);
       nlohmann::json row = {{"model", solver::model_name(model)},
                             {"method", solver::method_name(mi.method)},
                             {"orientation_knowledge", mi.orientation},
@@ -176,6 +179,8 @@ void add_offline_commands(CLI::App& app, int& exit_code) {
   CLI::App* compare = app.add_subcommand("compare", "run every valid model x method on a recording");
   add_offline_options(*compare, *compare_args);
   compare->callback([compare_args, &exit_code] { exit_code = run_compare(*compare_args); });
+
+  add_offline_check_command(app, exit_code);
 }
 
 }  // namespace calib::calibctl

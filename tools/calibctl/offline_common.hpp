@@ -48,6 +48,11 @@ struct PreparedInput {
 };
 
 Result<PreparedInput> prepare_input(const OfflineArgs& a);
+// The detector's verdict folded into a solve's: `pose_saturated` for every still interval it
+// dropped as saturated (solver::saturation_reasons); rejects.
+void add_detection_reasons(solver::CalibrationResult& r, const PreparedInput& in);
+// calibctl check (offline_check.cpp).
+void add_offline_check_command(CLI::App& app, int& exit_code);
 nlohmann::json detection_json(const PreparedInput& in);
 
 // Text form of one result (parameters ± 1σ, CRLB, poses, verdict).

@@ -141,6 +141,11 @@ Result<PreparedInput> prepare_input(const OfflineArgs& a) {
   return in;
 }
 
+void add_detection_reasons(solver::CalibrationResult& r, const PreparedInput& in) {
+  for (auto& reason : solver::saturation_reasons(in.detection)) r.reasons.push_back(std::move(reason));
+  r.accepted = r.accepted && in.detection.saturated.empty();
+}
+
 nlohmann::json detection_json(const PreparedInput& in) {
   const auto& d = in.detection;
   const std::string sep = in.csv.separator == '\t'  ? "tab"

@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -45,24 +46,49 @@ double quantile_in_place(std::vector<double>& v, double q) {
   return v[k];
 }
 
-bool interval_saturated(const Recording& rec, std::size_t a, std::size_t b, const StaticDetectorOptions& opt,
-                        const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
-  for (int j = 0; j < 3; ++j) {
-    bool constant = true;
-    for (std::size_t k = a; k < b; ++k) {
+// The first saturated or pegged axis of the interval [a, b), or -1. Pegged: at least half the
+// interval's samples of an axis sit exactly at the recording's extreme on that axis while another
+// axis moves — a clip (noise around a mean beyond the clip leaves a few samples below it, so the
+// axis need not be frozen).
+int saturated_axis(const Recording& rec, std::size_t a, std::size_t b, const StaticDetectorOptions& opt,
+                   const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  bool moves[3] = {false, false, false};
+  std::size_t at_extreme[3] = {0, 0, 0};
+  for (std::size_t k = a; k < b; ++k)
+    for (int j = 0; j < 3; ++j) {
       const double v = rec.accel[k](j);
-      if (opt.range_units > 0.0 && std::abs(v) >= opt.range_units * (1.0 - 1e-3)) return true;
-      constant = constant && v == rec.accel[a](j);
+      if (opt.range_units > 0.0 && std::abs(v) >= opt.range_units * (1.0 - 1e-3)) return j;
+      moves[j] = moves[j] || v != rec.accel[a](j);
+      at_extreme[j] += v == lo(j) || v == hi(j) ? 1 : 0;
     }
-    // Pegged: an axis frozen at the recording's extreme while another axis moves.
-    if (constant && (rec.accel[a](j) == lo(j) || rec.accel[a](j) == hi(j))) {
-      for (int o = 0; o < 3; ++o)
-        if (o != j)
-          for (std::size_t k = a + 1; k < b; ++k)
-            if (rec.accel[k](o) != rec.accel[a](o)) return true;
+  for (int j = 0; j < 3; ++j)
+    if (2 * at_extreme[j] >= b - a && (moves[(j + 1) % 3] || moves[(j + 2) % 3])) return j;
+  return -1;
+}
+
+// Whether the rows look like a logger faster than its sensor: more than half the rows repeat the
+// previous one exactly, or the most common run of identical rows is 2 or longer (a logger at 2×
+// the sensor's rate repeats exactly half its rows; at 2.5× runs of 2 and 3 alternate). Repeats a
+// quiet, coarsely quantised sensor produces on its own come in runs whose most common length is
+// 1 (geometric), and are kept.
+bool logger_repeats_rows(const Recording& rec) {
+  constexpr std::size_t kLongest = 64;  // longer runs share the last bin
+  std::array<std::size_t, kLongest + 1> runs{};
+  std::size_t repeats = 0, run = 1;
+  for (std::size_t i = 1; i <= rec.accel.size(); ++i) {
+    if (i < rec.accel.size() && rec.accel[i] == rec.accel[i - 1]) {
+      ++repeats;
+      ++run;
+      continue;
     }
+    ++runs[std::min(run, kLongest)];
+    run = 1;
   }
-  return false;
+  if (2 * repeats > rec.accel.size()) return true;
+  std::size_t mode = 1;
+  for (std::size_t l = 2; l <= kLongest; ++l)
+    if (runs[l] > runs[mode]) mode = l;
+  return mode >= 2;
 }
 
 // Rows equal to the previous row on all three axes, collapsed to the first of each run.
@@ -140,10 +166,8 @@ Result<DetectionReport> detect_static(const Recording& input, const StaticDetect
     return fail(ErrorCode::kInvalidArgument, "static detector options out of range");
   DetectionReport rep;
   rep.rows = input.accel.size();
-  std::size_t repeats = 0;
-  for (std::size_t i = 1; i < input.accel.size(); ++i) repeats += input.accel[i] == input.accel[i - 1] ? 1 : 0;
   Recording collapsed;
-  const bool collapse = opt.collapse_repeats && 2 * repeats > input.accel.size();
+  const bool collapse = opt.collapse_repeats && logger_repeats_rows(input);
   if (collapse) collapsed = collapse_repeats(input);
   const Recording& rec = collapse ? collapsed : input;
   const std::size_t n = rec.accel.size();
@@ -246,8 +270,9 @@ Result<DetectionReport> detect_static(const Recording& input, const StaticDetect
     while (b > a && rec.t_s[b] > rec.t_s[last] - opt.trim_s) --b;
     k = e + 1;
     if (b <= a || rec.t_s[b] - rec.t_s[a] < opt.min_still_s) continue;
-    if (interval_saturated(rec, a, b + 1, opt, lo, hi)) {
+    if (const int axis = saturated_axis(rec, a, b + 1, opt, lo, hi); axis >= 0) {
       ++rep.saturated_intervals;
+      rep.saturated.push_back({rec.t_s[a], rec.t_s[b], axis});
       continue;
     }
     std::vector<std::pair<std::size_t, std::size_t>> pieces;
@@ -256,6 +281,17 @@ Result<DetectionReport> detect_static(const Recording& input, const StaticDetect
     for (auto [pa, pb] : pieces) rep.poses.push_back(window_stats(rec, pa, pb, ref));
   }
   return rep;
+}
+
+std::vector<Reason> saturation_reasons(const DetectionReport& rep) {
+  std::vector<Reason> out;
+  for (const SaturatedInterval& s : rep.saturated)
+    out.push_back({"pose_saturated",
+                   fmt::format("the still interval {:.2f}-{:.2f} s has axis {} saturated (at full scale or pinned at "
+                               "the recording's extreme): that pose was left out and the calibration is not trusted; "
+                               "use a larger range (or a smaller offset) and redo the pose",
+                               s.t_start_s, s.t_end_s, "xyz"[s.axis])});
+  return out;
 }
 
 Result<std::vector<PoseWindow>> detect_static_intervals(const Recording& rec, const StaticDetectorOptions& opt) {

@@ -3,6 +3,8 @@
 // statistics, adapts to the noise level, splits at sample gaps and honours min duration.
 #include <gtest/gtest.h>
 
+#include <functional>
+
 #include "calib/solver/gravity.hpp"
 #include "calib/solver/solve.hpp"
 #include "calib/solver/static_detector.hpp"
@@ -137,6 +139,67 @@ TEST(StaticDetectorLoggers, RowsRepeatedFourTimes) {
   auto raw = detect_static(rec, keep);
   ASSERT_TRUE(raw.has_value());
   EXPECT_LT(raw->noise_variance, 0.5 * rep->noise_variance);  // what collapsing repairs
+}
+
+// Every update of `src` written `runs(k)` times (k = update index) at 1 ms steps.
+template <class Runs>
+Recording repeated_rows(const Recording& src, Runs runs) {
+  Recording rec;
+  for (std::size_t i = 0; i < src.accel.size(); ++i) {
+    const int times = runs(i);
+    for (int k = 0; k < times; ++k) {
+      rec.t_s.push_back(src.t_s[i] + 0.001 * k);
+      rec.accel.push_back(src.accel[i]);
+    }
+  }
+  return rec;
+}
+
+TEST(StaticDetectorLoggers, RowsRepeatedTwiceThriceAndIrregularly) {
+  // Loggers at 2×, 3×, 2.5× (runs of 2 and 3) and with a jittery poll (runs of 1–4 at random,
+  // 2.5× on average) the 100 Hz sensor's rate. At 2× exactly half the rows repeat.
+  const auto dirs = solver_sim::pose_plan(12);
+  const auto src = solver_test::make_recording(detector_truth(), dirs, kStandardGravityMps2, 20.0, 100, 4.0, 1.5, 25);
+  std::mt19937_64 rng(7);
+  std::uniform_int_distribution<int> jitter(1, 4);
+  struct Pattern {
+    const char* name;
+    std::function<int(std::size_t)> runs;
+    double factor;
+  };
+  const Pattern patterns[] = {
+      {"2x", [](std::size_t) { return 2; }, 2.0},
+      {"3x", [](std::size_t) { return 3; }, 3.0},
+      {"2.5x", [](std::size_t i) { return i % 2 == 0 ? 2 : 3; }, 2.5},
+      {"jitter 1-4", [&](std::size_t) { return jitter(rng); }, 2.5},
+  };
+  for (const Pattern& p : patterns) {
+    const Recording rec = repeated_rows(src, p.runs);
+    auto rep = detect_static(rec, {});
+    ASSERT_TRUE(rep.has_value()) << p.name << ": " << rep.error().message;
+    EXPECT_NEAR(rep->repeat_factor, p.factor, 0.05 * p.factor) << p.name;
+    EXPECT_EQ(rep->distinct, src.accel.size()) << p.name;
+    EXPECT_NEAR(rep->noise_variance, 3 * 20.0 * 20.0, 0.3 * 3 * 20.0 * 20.0) << p.name;
+    expect_poses(*rep, dirs, 20.0);
+    for (const auto& w : rep->poses) EXPECT_LE(w.n, 400) << p.name;  // distinct samples, not rows
+  }
+}
+
+TEST(StaticDetectorLoggers, AQuietSensorsOwnRepeatsAreKept) {
+  // A sensor quieter than its quantum (0.4 counts of noise, readings rounded): rows repeat on
+  // their own, at random (most runs have length 1). Those are samples, not a logger's copies.
+  const auto dirs = solver_sim::pose_plan(12);
+  auto rec = solver_test::make_recording(detector_truth(), dirs, kStandardGravityMps2, 0.4, 100, 4.0, 1.5, 26);
+  for (auto& u : rec.accel) u = u.array().round().matrix();
+  std::size_t repeats = 0;
+  for (std::size_t i = 1; i < rec.accel.size(); ++i) repeats += rec.accel[i] == rec.accel[i - 1] ? 1 : 0;
+  const double fraction = static_cast<double>(repeats) / static_cast<double>(rec.accel.size());
+  ASSERT_GT(fraction, 0.05);  // the case is real: many rows repeat
+  ASSERT_LT(fraction, 0.5);
+  auto rep = detect_static(rec, {});
+  ASSERT_TRUE(rep.has_value()) << rep.error().message;
+  EXPECT_DOUBLE_EQ(rep->repeat_factor, 1.0);
+  EXPECT_EQ(rep->distinct, rec.accel.size());
 }
 
 TEST(StaticDetectorLoggers, BurstyHostTimestamps) {

@@ -47,6 +47,13 @@ struct StaticDetectorOptions {
   bool collapse_repeats = true;  // treat repeated rows as one sensor update (see above)
 };
 
+// A still interval the detector dropped because an axis was saturated or pegged.
+struct SaturatedInterval {
+  double t_start_s = 0.0;
+  double t_end_s = 0.0;
+  int axis = 0;  // 0, 1, 2 = x, y, z
+};
+
 struct DetectionReport {
   std::vector<PoseWindow> poses;
   double noise_variance = 0.0;  // measured per-axis white-noise variance (sum of axes)
@@ -55,15 +62,21 @@ struct DetectionReport {
   int gaps = 0;                 // sample gaps found
   int saturated_intervals = 0;  // dropped because an axis was saturated or pegged
   // Additions: timing and the logger's repeat pattern.
-  double mean_dt_s = 0.0;       // typical spacing of distinct samples (clipped mean)
-  std::size_t rows = 0;         // samples in the recording
-  std::size_t distinct = 0;     // samples used (repeats collapsed)
-  double repeat_factor = 1.0;   // rows per distinct update (1: no repeats collapsed)
-  double update_rate_hz = 0.0;  // 1 / mean_dt_s
-  int tilted_intervals = 0;     // intervals split because the direction drifted
+  double mean_dt_s = 0.0;                    // typical spacing of distinct samples (clipped mean)
+  std::size_t rows = 0;                      // samples in the recording
+  std::size_t distinct = 0;                  // samples used (repeats collapsed)
+  double repeat_factor = 1.0;                // rows per distinct update (1: no repeats collapsed)
+  double update_rate_hz = 0.0;               // 1 / mean_dt_s
+  int tilted_intervals = 0;                  // intervals split because the direction drifted
+  std::vector<SaturatedInterval> saturated;  // the saturated_intervals dropped, in time order
 };
 
 Result<DetectionReport> detect_static(const Recording& rec, const StaticDetectorOptions& opt);
+// The verdict on what the detector dropped: one `pose_saturated` reason for every still interval
+// dropped because an axis was saturated or pegged (a range too small for this sensor's 1 g, or a
+// broken axis), so that a calibration from the remaining poses is not accepted as if nothing
+// happened. Used by the offline commands (solve, compare, check).
+std::vector<Reason> saturation_reasons(const DetectionReport& rep);
 // Convenience: the windows only; an error when none is found.
 Result<std::vector<PoseWindow>> detect_static_intervals(const Recording& rec, const StaticDetectorOptions& opt);
 
