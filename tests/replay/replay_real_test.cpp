@@ -9,7 +9,6 @@
 //  Both recordings carry a per-pose error floor above their white noise: accepted with the
 //  warning residual_above_noise and σ_p in the result.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <array>
 #include <cstdio>
@@ -21,6 +20,7 @@
 #include "calib/solver/result_json.hpp"
 #include "calib/solver/solve.hpp"
 #include "calib/solver_io/csv_recording.hpp"
+#include "run_calibctl.hpp"
 #include "test_paths.hpp"
 
 namespace calib::solver {
@@ -155,25 +155,18 @@ TEST(ReplayMpu6050, M6AndM9SolveAndM9IsHonestlyWider) {
   EXPECT_FALSE(r9->accepted);
   ASSERT_FALSE(r9->reasons.empty());
   EXPECT_EQ(r9->reasons.front().code, "predicted_error_high");
+  // The sentence says which figure is undetermined and what to do.
+  const std::string& why = r9->reasons.front().detail;
+  EXPECT_NE(why.find("do not determine the xy non-orthogonality"), std::string::npos) << why;
+  EXPECT_NE(why.find("between the x and y axes"), std::string::npos) << why;
+  EXPECT_NE(why.find("--model m6"), std::string::npos) << why;
+  // ... and whether m6, which these poses determine, is usable as it stands.
+  EXPECT_NE(why.find("m6 on these poses is accepted"), std::string::npos) << why;
+  EXPECT_NEAR(r9->predicted_error_direction.norm(), 1.0, 1e-9);
 }
 
 // The command line of the acceptance criterion, end to end through calibctl.
-struct RunResult {
-  std::string out;
-  int status = -1;
-};
-
-RunResult run_calibctl(const std::string& args) {
-  const std::string cmd = calib::test::binary_dir() + "/tools/calibctl " + args + " 2>/dev/null";
-  RunResult r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (pipe == nullptr) return r;
-  std::array<char, 4096> buf{};
-  while (std::size_t n = std::fread(buf.data(), 1, buf.size(), pipe)) r.out.append(buf.data(), n);
-  const int st = pclose(pipe);
-  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
+using calib::test::run_calibctl;
 
 TEST(ReplayCli, CalibctlSolveXsensJson) {
   const auto run = run_calibctl("solve --model m9 --method autocal --units counts --g 9.81744 --format json " +

@@ -15,11 +15,58 @@
 // (robust loss), poses_not_canonical (solve.cpp), richer_model (model_advice.cpp).
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include "steps.hpp"
 
 namespace calib::solver::detail {
+
+namespace {
+
+// The predicted_error_high sentence: the figures, where the error is worst and how far the
+// nearest pose is from there, and — when one non-orthogonality alone is too uncertain for the
+// tolerance (the poses do not determine that misalignment, e.g. no pose between +x and +y) —
+// which one and what to do.
+std::string predicted_error_detail(const CalibrationResult& r, const SolveOptions& opt,
+                                   const std::vector<Eigen::Vector3d>& dirs, const std::vector<bool>& use) {
+  std::string s = fmt::format(
+      "predicted calibrated-output error {:.3g} mg (1 sigma, worst direction, incl. the floor sigma_p = {:.3g} mg) "
+      "exceeds the tolerance {:.3g} mg",
+      r.predicted_error_mg, r.error_floor_mg, opt.tolerance_mg);
+  const int axis_pair = undetermined_misalignment(r, opt.tolerance_mg);
+  static constexpr const char* kPairs[] = {"xy", "xz", "yz"};
+  if (axis_pair >= 0)
+    return s + fmt::format(
+                   ": these poses do not determine the {} non-orthogonality ({:.2f} +- {:.2f} deg, {:.3g} mg at 1 g). "
+                   "Add poses between the {} and {} axes (tilted about 45 deg between them, both signs), or fit a "
+                   "model without misalignment terms (--model m6) if the axes' misalignment does not matter",
+                   kPairs[axis_pair], r.misalignment_deg(axis_pair), r.misalignment_deg_std(axis_pair),
+                   1e3 * std::sin(r.misalignment_deg_std(axis_pair) * std::numbers::pi / 180.0), kPairs[axis_pair][0],
+                   kPairs[axis_pair][1]);
+  const Eigen::Vector3d& w = r.predicted_error_direction;
+  if (w.squaredNorm() > 0.5) {
+    double nearest = 180.0;
+    for (std::size_t i = 0; i < dirs.size(); ++i)
+      if (i >= use.size() || use[i])
+        nearest =
+            std::min(nearest, std::acos(std::clamp(dirs[i].normalized().dot(w), -1.0, 1.0)) * 180.0 / std::numbers::pi);
+    s += fmt::format("; it is largest with gravity along ({:+.2f}, {:+.2f}, {:+.2f}), {:.0f} deg from the nearest pose",
+                     w(0), w(1), w(2), nearest);
+  }
+  return s + ": add poses near that direction, lengthen them, or use a model that fits (see warnings)";
+}
+
+}  // namespace
+
+int undetermined_misalignment(const CalibrationResult& r, double tolerance_mg) {
+  int pair = 0;
+  for (int k = 1; k < 3; ++k)
+    if (r.misalignment_deg_std(k) > r.misalignment_deg_std(pair)) pair = k;
+  const double mg = 1e3 * std::sin(r.misalignment_deg_std(pair) * std::numbers::pi / 180.0);
+  return std::isfinite(mg) && mg > tolerance_mg ? pair : -1;
+}
 
 void attach_verdict(std::span<const PoseWindow> poses, const SolveOptions& opt,
                     const std::vector<Eigen::Vector3d>& dirs, const std::vector<bool>& use, CalibrationResult& r) {
@@ -51,11 +98,7 @@ void attach_verdict(std::span<const PoseWindow> poses, const SolveOptions& opt,
                      "weighted by 1/(sigma^2/n + sigma_p^2) and every 1 sigma includes it",
                      r.rms_norm_error_after / kMgMps2, r.predicted_rms_mps2 / kMgMps2, r.error_floor_mg)});
   if (!std::isfinite(r.predicted_error_mg) || r.predicted_error_mg > opt.tolerance_mg)
-    reject("predicted_error_high",
-           fmt::format("predicted calibrated-output error {:.3g} mg (1 sigma, worst direction, incl. the floor "
-                       "sigma_p = {:.3g} mg) exceeds the tolerance {:.3g} mg: add poses, lengthen them, or use a "
-                       "model that fits (see warnings)",
-                       r.predicted_error_mg, r.error_floor_mg, opt.tolerance_mg));
+    reject("predicted_error_high", predicted_error_detail(r, opt, dirs, use));
   std::string bad;
   int n_bad = 0;
   for (std::size_t i = 0; i < r.poses.size(); ++i) {

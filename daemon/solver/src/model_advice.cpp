@@ -106,4 +106,23 @@ void attach_model_advice(std::span<const PoseWindow> poses, const SolveOptions& 
   }
 }
 
+void attach_simpler_model(std::span<const PoseWindow> poses, const SolveOptions& opt, CalibrationResult& r) {
+  if (opt.model == Model::kM6 || undetermined_misalignment(r, opt.tolerance_mg) < 0) return;
+  Reason* why = nullptr;
+  for (auto& x : r.reasons)
+    if (x.code == "predicted_error_high") why = &x;
+  if (why == nullptr || !pair_is_valid(Model::kM6, opt.method, opt.temperature_terms)) return;
+  SolveOptions o = opt;
+  o.model = Model::kM6;
+  o.advise_models = false;
+  o.compute_lopo = false;
+  auto r6 = solve(poses, o);
+  if (!r6) return;
+  why->detail += r6->accepted
+                     ? fmt::format(". m6 on these poses is accepted (predicted error {:.3g} mg, floor {:.3g} mg)",
+                                   r6->predicted_error_mg, r6->error_floor_mg)
+                     : fmt::format(". m6 on these poses is rejected too ({})",
+                                   r6->reasons.empty() ? "" : r6->reasons.front().code);
+}
+
 }  // namespace calib::solver::detail

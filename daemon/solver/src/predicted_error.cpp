@@ -17,17 +17,17 @@
 
 namespace calib::solver::detail {
 
-double worst_direction_error_mps2(const ModelLayout& l, const Eigen::VectorXd& theta, const Eigen::MatrixXd& cov,
-                                  double floor_var, double g_mps2) {
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  if (cov.rows() != l.size || !cov.allFinite() || !theta.allFinite()) return nan;
+WorstDirection worst_direction_error(const ModelLayout& l, const Eigen::VectorXd& theta, const Eigen::MatrixXd& cov,
+                                     double floor_var, double g_mps2) {
+  const WorstDirection none{std::numeric_limits<double>::quiet_NaN(), Eigen::Vector3d::Zero()};
+  if (cov.rows() != l.size || !cov.allFinite() || !theta.allFinite()) return none;
   const Eigen::Matrix3d k = k_matrix(l, theta.data());
-  if (!(std::abs(k.determinant()) > 0.0)) return nan;
+  if (!(std::abs(k.determinant()) > 0.0)) return none;
   const Eigen::Matrix3d m = k.inverse();
   const Eigen::Vector3d b = theta.segment<3>(l.b_offset);
   constexpr int kDirections = 256;
   const double golden = std::numbers::pi * (3.0 - std::sqrt(5.0));
-  double worst = 0.0;
+  WorstDirection worst;
   for (int i = 0; i < kDirections; ++i) {
     const double z = 1.0 - 2.0 * (i + 0.5) / kDirections;
     const double r = std::sqrt(1.0 - z * z);
@@ -36,9 +36,10 @@ double worst_direction_error_mps2(const ModelLayout& l, const Eigen::VectorXd& t
     const Eigen::MatrixXd j = jacobian_theta(l, theta, u, 0.0);
     const Eigen::Matrix3d s = j * cov * j.transpose() + floor_var * Eigen::Matrix3d::Identity();
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(s, Eigen::EigenvaluesOnly);
-    worst = std::max(worst, es.eigenvalues().maxCoeff());
+    if (es.eigenvalues().maxCoeff() > worst.error_mps2) worst = {es.eigenvalues().maxCoeff(), d};
   }
-  return std::sqrt(worst);
+  worst.error_mps2 = std::sqrt(worst.error_mps2);
+  return worst;
 }
 
 }  // namespace calib::solver::detail

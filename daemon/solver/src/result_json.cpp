@@ -148,6 +148,7 @@ json result_to_json(const CalibrationResult& r) {
   j["error_floor_mg"] = num(r.error_floor_mg);
   j["error_floor_significant"] = r.error_floor_significant;
   j["predicted_error_mg"] = num(r.predicted_error_mg);
+  j["predicted_error_direction"] = vec(r.predicted_error_direction);
   j["tolerance_mg"] = num(r.tolerance_mg);
   j["outlier_z_bound"] = num(r.outlier_z_bound);
   j["converged"] = r.converged;
@@ -279,6 +280,11 @@ Result<CalibrationResult> result_from_json(const json& j) {
       auto v = read_num(j, key, false, nan);
       if (!v) return std::unexpected(v.error());
       *dst = *v;
+    }
+    if (j.contains("predicted_error_direction")) {
+      auto d = read_vec(j["predicted_error_direction"], "predicted_error_direction", false);
+      if (!d) return std::unexpected(d.error());
+      r.predicted_error_direction = *d;
     }
     r.redundancy = j.value("redundancy", 0);
     r.iterations = j.value("iterations", 0);

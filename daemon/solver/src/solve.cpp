@@ -235,6 +235,7 @@ Result<CalibrationResult> solve(std::span<const PoseWindow> poses, const SolveOp
       opt.compute_lopo ? leave_one_pose_out(p, opt, dirs, *fit) : std::numeric_limits<double>::quiet_NaN();
   attach_verdict(poses, opt, fit->directions, p.use, r);
   if (opt.advise_models && r.error_floor_significant && opt.compute_lopo) attach_model_advice(poses, opt, r);
+  if (opt.advise_models) attach_simpler_model(poses, opt, r);
   if (not_canonical > 0)
     r.warnings.push_back({"poses_not_canonical",
                           fmt::format("{} pose(s) farther than {:.0f}° from every canonical axis were left out of "

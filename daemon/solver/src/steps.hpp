@@ -39,9 +39,14 @@ double leave_one_pose_out(const FitProblem& p, const SolveOptions& opt, const st
 // Fills covariance, 1σ, CRLB, condition, χ² scale, predicted RMS, redundancy, the error floor and
 // the predicted output error (p.floor_var is the floor already estimated).
 void attach_uncertainty(const FitProblem& p, const FitOutput& fit, bool known_directions, CalibrationResult& r);
-// Worst-direction 1σ error of the calibrated output at |a| = g, m/s² (predicted_error.cpp).
-double worst_direction_error_mps2(const ModelLayout& l, const Eigen::VectorXd& theta, const Eigen::MatrixXd& cov,
-                                  double floor_var, double g_mps2);
+// Worst-direction 1σ error of the calibrated output at |a| = g, m/s², and that direction
+// (predicted_error.cpp); NaN and zero when the covariance or K is unusable.
+struct WorstDirection {
+  double error_mps2 = 0.0;
+  Eigen::Vector3d direction = Eigen::Vector3d::Zero();
+};
+WorstDirection worst_direction_error(const ModelLayout& l, const Eigen::VectorXd& theta, const Eigen::MatrixXd& cov,
+                                     double floor_var, double g_mps2);
 
 // Verdict and reasons (reads the already-filled result).
 // `use`: poses the fit used (empty = all); coverage counts those only.
@@ -51,5 +56,12 @@ void attach_verdict(std::span<const PoseWindow> poses, const SolveOptions& opt,
 // When the residuals exceed the white noise: refit the richer models and warn with the one whose
 // leave-one-pose-out error is lowest (model_advice.cpp).
 void attach_model_advice(std::span<const PoseWindow> poses, const SolveOptions& opt, CalibrationResult& r);
+// The non-orthogonality (0 xy, 1 xz, 2 yz) whose 1σ alone, as an output error at 1 g (g·sin σ),
+// exceeds the tolerance — the poses do not determine it — or -1 (acceptance.cpp).
+int undetermined_misalignment(const CalibrationResult& r, double tolerance_mg);
+// A result rejected for predicted_error_high because a misalignment is undetermined: m6 (no
+// misalignment terms) is solved on the same poses and its verdict appended to the reason, so the
+// operator learns whether the simpler model is usable as it stands (model_advice.cpp).
+void attach_simpler_model(std::span<const PoseWindow> poses, const SolveOptions& opt, CalibrationResult& r);
 
 }  // namespace calib::solver::detail

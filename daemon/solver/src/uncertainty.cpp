@@ -97,7 +97,9 @@ void attach_uncertainty(const FitProblem& p, const FitOutput& fit, bool known_di
     r.covariance = crlb * r.chi2_scale;
     fill_std(l, crlb, r.matrix_crlb, r.bias_crlb, r.quadratic_crlb, r.bias_tc_crlb, r.scale_tc_crlb);
     fill_std(l, r.covariance, r.matrix_std, r.bias_std, r.quadratic_std, r.bias_tc_std, r.scale_tc_std);
-    r.predicted_error_mg = worst_direction_error_mps2(l, fit.theta, r.covariance, p.floor_var, p.g_mps2) / kMgMps2;
+    const WorstDirection w = worst_direction_error(l, fit.theta, r.covariance, p.floor_var, p.g_mps2);
+    r.predicted_error_mg = w.error_mps2 / kMgMps2;
+    r.predicted_error_direction = w.direction;
   } else {
     r.predicted_error_mg = nan;
     r.covariance = Eigen::MatrixXd::Constant(l.size, l.size, nan);

@@ -89,14 +89,17 @@ TEST(ResultJson, FloorVerdictAndDerivedFieldsRoundTrip) {
   auto r = solve(poses, {});
   ASSERT_TRUE(r.has_value());
   const auto j = result_to_json(*r);
-  for (const char* key : {"error_floor_mg", "error_floor_significant", "predicted_error_mg", "tolerance_mg",
-                          "outlier_z_bound", "converged", "scale_factors_std", "misalignment_deg_std", "warnings"})
+  for (const char* key :
+       {"error_floor_mg", "error_floor_significant", "predicted_error_mg", "predicted_error_direction", "tolerance_mg",
+        "outlier_z_bound", "converged", "scale_factors_std", "misalignment_deg_std", "warnings"})
     EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_TRUE(j["poses"][0].contains("z"));
   auto back = result_from_json(j);
   ASSERT_TRUE(back.has_value()) << back.error().message;
   EXPECT_DOUBLE_EQ(back->error_floor_mg, r->error_floor_mg);
   EXPECT_DOUBLE_EQ(back->predicted_error_mg, r->predicted_error_mg);
+  EXPECT_EQ(back->predicted_error_direction, r->predicted_error_direction);
+  EXPECT_NEAR(r->predicted_error_direction.norm(), 1.0, 1e-12);
   EXPECT_DOUBLE_EQ(back->tolerance_mg, r->tolerance_mg);
   EXPECT_EQ(back->error_floor_significant, r->error_floor_significant);
   EXPECT_EQ(back->scale_factors_std, r->scale_factors_std);

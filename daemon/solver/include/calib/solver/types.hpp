@@ -139,15 +139,17 @@ struct CalibrationResult {
 
   // Additions (solver engineer).
   std::string g_source = "default";
-  double predicted_rms_mps2 = 0.0;            // RMS(‖a‖ − g) the pose-mean noise alone explains
-  double residual_threshold_mps2 = 0.0;       // acceptance threshold actually applied
-  double chi2_scale = 1.0;                    // factor applied to the covariance (≥ 1)
-  int redundancy = 0;                         // equations − parameters
-  bool orientations_known = false;            // directions used as known (known, six-position)
-  std::vector<Reason> warnings;               // do not reject, but worth reading
-  double error_floor_mg = 0.0;                // σ_p, per axis of a, mg (REML; 0 when white noise explains all)
-  bool error_floor_significant = false;       // the residuals fail the white-noise χ² test at 1 %
-  double predicted_error_mg = 0.0;            // worst-direction 1σ of the calibrated output at 1 g, mg
+  double predicted_rms_mps2 = 0.0;       // RMS(‖a‖ − g) the pose-mean noise alone explains
+  double residual_threshold_mps2 = 0.0;  // acceptance threshold actually applied
+  double chi2_scale = 1.0;               // factor applied to the covariance (≥ 1)
+  int redundancy = 0;                    // equations − parameters
+  bool orientations_known = false;       // directions used as known (known, six-position)
+  std::vector<Reason> warnings;          // do not reject, but worth reading
+  double error_floor_mg = 0.0;           // σ_p, per axis of a, mg (REML; 0 when white noise explains all)
+  bool error_floor_significant = false;  // the residuals fail the white-noise χ² test at 1 %
+  double predicted_error_mg = 0.0;       // worst-direction 1σ of the calibrated output at 1 g, mg
+  // The direction of the specific force (unit vector, sensor frame) where that error is largest.
+  Eigen::Vector3d predicted_error_direction = Eigen::Vector3d::Zero();
   double tolerance_mg = kDefaultToleranceMg;  // the verdict's limit for predicted_error_mg
   std::string suggested_model;                // richer model that lowers the LOPO error (empty: none)
   double outlier_z_bound = 0.0;               // z above which a pose is an outlier (pose_outlier)
