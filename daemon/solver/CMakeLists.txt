@@ -70,7 +70,7 @@ target_link_libraries(calib_solver_io PUBLIC calib_solver PRIVATE fmt::fmt)
 calib_target_defaults(calib_solver_io)
 
 # calib_solver_sim: simulated poses with known truth (tests, efficiency study).
-add_library(calib_solver_sim STATIC sim/src/simulate.cpp sim/src/efficiency.cpp)
+add_library(calib_solver_sim STATIC sim/src/simulate.cpp sim/src/efficiency.cpp sim/src/pipeline_efficiency.cpp)
 target_include_directories(calib_solver_sim PUBLIC sim/include)
 target_link_libraries(calib_solver_sim PUBLIC calib_solver)
 calib_target_defaults(calib_solver_sim)
