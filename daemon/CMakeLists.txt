@@ -37,7 +37,8 @@ add_library(calib_flash STATIC
   flash/src/commit_flow.cpp
   flash/src/device_commit_target.cpp
   flash/src/lost_record.cpp
-  flash/src/host_calibration.cpp)
+  flash/src/host_calibration.cpp
+  flash/src/board_fit.cpp)
 target_include_directories(calib_flash PUBLIC flash/include)
 target_link_libraries(calib_flash PUBLIC calib_runtime calib_signal calib_solver calib_drivers calib_proto
   Eigen3::Eigen nlohmann_json::nlohmann_json)

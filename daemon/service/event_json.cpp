@@ -39,6 +39,7 @@ json outcome_json(const session::DeviceOutcome& o) {
     j["verify_error_mps2"] = o.verify_error_mps2;
     j["verify_tolerance_mps2"] = o.verify_tolerance_mps2;
   }
+  if (o.board_fit) j["board_fit"] = flash::board_fit_json(*o.board_fit);
   return j;
 }
 

@@ -92,7 +92,7 @@ void FlashMethods::write_calibration(const VarlinkCall& call, ReplyPtr reply) {
   // What the device cannot hold stays host-side (docs/daemon.md §Host-side calibration).
   const drivers::StoragePlan plan = d->device->plan_storage(*value);
   if (!plan.complete) {
-    request.host_part = flash::HostPartRequest{*value, plan.host_side, "", value->calibrated_unix_s};
+    request.host_part = flash::HostPartRequest{*value, plan.host_side, "", value->calibrated_unix_s, std::nullopt};
     request.value = plan.on_device;
   } else {
     request.value = std::move(*value);

@@ -43,6 +43,7 @@ StoragePlan plan_board(const Calibration& wanted) {
   plan.on_device.g_mps2 = wanted.g_mps2;
   plan.on_device.calibrated_unix_s = wanted.calibrated_unix_s;
   plan.complete = false;
+  plan.board_model = "m6";  // the session fits m6 for the board (on_device above: a fallback)
   plan.host_side =
       "misalignment (off-diagonal K), quadratic and temperature terms: the board stores offsets and "
       "per-axis scales only";

@@ -109,6 +109,12 @@ int cmd_device_info(const std::string& socket, const std::string& device, bool a
     const json rem = host.value("remainder", json::object());
     for (const auto& row : rem.value("matrix", json::array())) std::printf("    K_host %s\n", row.dump().c_str());
     std::printf("    b_host %s\n", rem.value("bias", json::array()).dump().c_str());
+    const json board = host.value("board_fit", json());
+    if (board.is_object()) {
+      std::printf("  board fit %s: predicted error %.3f mg on the board alone, %.3f mg with the host-side part\n",
+                  text(board, "model", "?").c_str(), board.value("board_only_predicted_error_mg", 0.0),
+                  board.value("with_host_predicted_error_mg", 0.0));
+    }
   }
   return kExitOk;
 }

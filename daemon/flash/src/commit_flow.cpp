@@ -228,6 +228,7 @@ void CommitFlow::on_written(Written w) {
     // cannot be inverted: the write stands as before, only the remainder is not kept.
     if (auto host = make_host_calibration(hp.fit, w.write->value, hp.host_side, hp.session, hp.unix_s)) {
       host_ = std::move(*host);
+      host_->board_fit = hp.board_fit;
     } else {
       outcome_.host_calibration_error = host.error().message;
     }

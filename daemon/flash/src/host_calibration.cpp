@@ -113,7 +113,8 @@ Result<HostCalibration> make_host_calibration(const drivers::Calibration& fit,
     if (!std::isfinite(det) || std::abs(det) < 1e-300)
       return fail(ErrorCode::kInvalidArgument, "host calibration: the device part's matrix is singular");
   }
-  return HostCalibration{fit, std::move(on_device), std::move(host_side), std::move(session), since_unix_s};
+  return HostCalibration{fit,          std::move(on_device), std::move(host_side), std::move(session),
+                         since_unix_s, std::nullopt};
 }
 
 Eigen::Vector3d apply_model(const drivers::Calibration& c, const Eigen::Vector3d& u, double temp_c) {
@@ -198,7 +199,8 @@ json host_calibration_json(const HostCalibration& h) {
           {"host_side", h.host_side},
           {"on_device", h.on_device ? model_json(*h.on_device) : json(nullptr)},
           {"fit", model_json(h.fit)},
-          {"remainder", {{"matrix", matrix_json(r.matrix)}, {"bias", eigen_vec_json(r.bias)}}}};
+          {"remainder", {{"matrix", matrix_json(r.matrix)}, {"bias", eigen_vec_json(r.bias)}}},
+          {"board_fit", h.board_fit ? board_fit_json(*h.board_fit) : json(nullptr)}};
 }
 
 Result<HostCalibration> host_calibration_from_json(const json& j) {
@@ -213,10 +215,18 @@ Result<HostCalibration> host_calibration_from_json(const json& j) {
     if (!d) return std::unexpected(d.error());
     on_device = *d;
   }
+  std::optional<BoardFitReport> board_fit;
+  if (j.contains("board_fit") && !j["board_fit"].is_null()) {  // absent in records before it existed
+    auto b = board_fit_from_json(j["board_fit"]);
+    if (!b) return std::unexpected(b.error());
+    board_fit = *b;
+  }
   const json session = j.value("session", json());
-  return make_host_calibration(*fit, std::move(on_device), j["host_side"].get<std::string>(),
-                               session.is_string() ? session.get<std::string>() : std::string(),
-                               j["since_unix_s"].get<std::uint64_t>());
+  auto host = make_host_calibration(*fit, std::move(on_device), j["host_side"].get<std::string>(),
+                                    session.is_string() ? session.get<std::string>() : std::string(),
+                                    j["since_unix_s"].get<std::uint64_t>());
+  if (host) host->board_fit = std::move(board_fit);
+  return host;
 }
 
 }  // namespace calib::flash

@@ -18,32 +18,41 @@ std::string error_text(const Error& e) {
 
 }  // namespace
 
+std::vector<solver::PoseWindow> Session::collected_windows(const Slot& slot) const {
+  std::vector<solver::PoseWindow> windows;
+  for (std::size_t p = 0; p < status_.size(); ++p) {
+    if (status_[p] != PoseStatus::kDone) continue;
+    auto it = slot.windows.find(static_cast<int>(p));
+    if (it != slot.windows.end()) windows.push_back(it->second);
+  }
+  return windows;
+}
+
+solver::SolveOptions Session::solve_options(const Slot& slot) const {
+  solver::SolveOptions opt = options_.solve;
+  opt.nominal_units_per_g = slot.units_per_g;
+  if (slot.device) {
+    const auto& caps = slot.device->capabilities();
+    opt.range_units = caps.range_g * caps.counts_per_g;
+  }
+  return opt;
+}
+
 void Session::begin_solve() {
   set_state(SessionState::kSolving);
   for (std::size_t i = 0; i < slots_.size(); ++i) {
     auto& slot = slots_[i];
     if (slot.phase != Phase::kCollect) continue;
     slot.phase = Phase::kSolving;
-    std::vector<solver::PoseWindow> windows;
-    for (std::size_t p = 0; p < status_.size(); ++p) {
-      if (status_[p] != PoseStatus::kDone) continue;
-      auto it = slot.windows.find(static_cast<int>(p));
-      if (it != slot.windows.end()) windows.push_back(it->second);
-    }
-    solver::SolveOptions opt = options_.solve;
-    opt.nominal_units_per_g = slot.units_per_g;
-    if (slot.device) {
-      const auto& caps = slot.device->capabilities();
-      opt.range_units = caps.range_g * caps.counts_per_g;
-    }
     auto solve = deps_.solve;
     std::weak_ptr<Session> weak = weak_from_this();
-    deps_.executor->submit([weak, i, solve, windows = std::move(windows), opt]() -> runtime::Continuation {
-      auto result = solve(windows, opt);
-      return [weak, i, result = std::move(result)]() mutable {
-        if (auto self = weak.lock()) self->on_solved(i, std::move(result));
-      };
-    });
+    deps_.executor->submit(
+        [weak, i, solve, windows = collected_windows(slot), opt = solve_options(slot)]() -> runtime::Continuation {
+          auto result = solve(windows, opt);
+          return [weak, i, result = std::move(result)]() mutable {
+            if (auto self = weak.lock()) self->on_solved(i, std::move(result));
+          };
+        });
   }
 }
 
@@ -73,7 +82,42 @@ void Session::on_solved(std::size_t i, Result<solver::CalibrationResult> result)
     finalize(i);
     return;
   }
+  if (slot.device && slot.device->capabilities().flash_calibration) {
+    auto value = flash::calibration_from_result(*slot.outcome.result, static_cast<std::uint64_t>(deps_.now_s()));
+    if (value) {
+      if (auto model = flash::board_fit_model(slot.device->plan_storage(*value), *slot.outcome.result)) {
+        begin_board_fit(i, *model);
+        return;
+      }
+    }
+  }
   begin_write(i);
+}
+
+void Session::begin_board_fit(std::size_t i, solver::Model model) {
+  auto& slot = slots_[i];
+  auto solve = deps_.solve;
+  std::weak_ptr<Session> weak = weak_from_this();
+  deps_.executor->submit([weak, i, solve, windows = collected_windows(slot),
+                          opt = flash::board_fit_options(solve_options(slot), model)]() -> runtime::Continuation {
+    auto result = solve(windows, opt);
+    return [weak, i, result = std::move(result)]() mutable {
+      auto self = weak.lock();
+      if (!self || is_terminal(self->state_)) return;
+      auto& s = self->slots_[i];
+      if (result) {
+        s.board_result = std::move(*result);
+      } else {
+        // The write goes on with the plan's part of the session fit (its diagonal and offsets).
+        SessionEvent ev = self->new_event(EventType::kLog);
+        ev.device = s.spec.id;
+        ev.message = "device " + s.spec.serial + ": the board's own fit failed (" + error_text(result.error()) +
+                     "); the board gets the session fit's part it can hold";
+        self->emit(std::move(ev));
+      }
+      self->begin_write(i);
+    };
+  });
 }
 
 void Session::begin_write(std::size_t i) {
@@ -104,8 +148,16 @@ void Session::begin_write(std::size_t i) {
   flash::CommitRequest request;
   const drivers::StoragePlan plan = slot.device->plan_storage(*value);
   if (!plan.complete) {
-    request.host_part = flash::HostPartRequest{*value, plan.host_side, id_, value->calibrated_unix_s};
+    request.host_part = flash::HostPartRequest{*value, plan.host_side, id_, value->calibrated_unix_s, std::nullopt};
     request.value = plan.on_device;
+    if (slot.board_result) {
+      auto board = flash::calibration_from_result(*slot.board_result, value->calibrated_unix_s);
+      if (board) {
+        request.value = slot.device->plan_storage(*board).on_device;
+        request.host_part->board_fit = flash::board_fit_report(*slot.board_result, *slot.outcome.result);
+        slot.outcome.board_fit = request.host_part->board_fit;
+      }
+    }
   } else {
     request.value = std::move(*value);
   }

@@ -27,6 +27,7 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 extern char** environ;
@@ -227,6 +228,32 @@ inline std::pair<int, std::string> run_calibctl(const TempDir& dir, std::vector<
   Process p(args, dir / out_name);
   const int rc = p.wait(timeout_s);
   return {rc, p.output()};
+}
+
+// A finished `calibctl calibrate`: its exit status, output and JSON result (an empty object
+// when the output holds none).
+struct CalibrateRun {
+  int rc = -1;
+  std::string out;
+  json result = json::object();
+};
+
+// `calibctl calibrate SERIAL --plan 12 --collect-s 0.5 --rig unix:DIR/rig.sock --json` with
+// `extra` (e.g. --write --yes), output in dir/calibrate.out.
+inline CalibrateRun run_rig_calibration(const TempDir& dir, const std::string& serial,
+                                        const std::vector<std::string>& extra = {}) {
+  std::vector<std::string> args = {
+      "calibrate", "--socket", dir / "calibd.sock",          serial,  "--plan", "12", "--collect-s",
+      "0.5",       "--rig",    "unix:" + (dir / "rig.sock"), "--json"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  CalibrateRun run;
+  std::tie(run.rc, run.out) = run_calibctl(dir, std::move(args), 180, "calibrate.out");
+  const auto brace = run.out.find('{');
+  if (brace != std::string::npos) {
+    const json j = json::parse(run.out.substr(brace), nullptr, false);
+    if (j.is_object()) run.result = j;
+  }
+  return run;
 }
 
 // Starts mock_device on dir/imu (rig dir/rig.sock, flash dir/`flash`, seed 7) and waits

@@ -9,7 +9,9 @@
 #include <cmath>
 #include <filesystem>
 
+#include "calib/flash/board_fit.hpp"
 #include "calib/flash/host_calibration.hpp"
+#include "calib/solver/solve.hpp"
 #include "calib/store/store.hpp"
 
 using namespace calib;
@@ -208,4 +210,57 @@ TEST(HostCalibration, StoredTermsNameWhatAPlanKeepsOnTheDevice) {
   record.complete = true;
   EXPECT_EQ(flash::stored_terms(record), "offsets, full matrix, quadratic terms, temperature terms");
   EXPECT_EQ(flash::stored_terms(drivers::StoragePlan{}), "nothing");
+}
+
+TEST(HostCalibration, BoardFitReportRoundTripsAndOlderRecordsHaveNone) {
+  auto h = flash::make_host_calibration(flash::probe_model(), std::nullopt, "misalignment", "sess-2", 3000);
+  ASSERT_TRUE(h);
+  nlohmann::json older = flash::host_calibration_json(*h);
+  EXPECT_TRUE(older["board_fit"].is_null());
+  older.erase("board_fit");  // a record stored before the field existed
+  auto read_older = flash::host_calibration_from_json(older);
+  ASSERT_TRUE(read_older) << read_older.error().message;
+  EXPECT_FALSE(read_older->board_fit);
+
+  h->board_fit = flash::BoardFitReport{"m6", 7.9, 0.55, 0.03, 0.002};
+  const nlohmann::json j = flash::host_calibration_json(*h);
+  EXPECT_EQ(j["board_fit"]["model"], "m6");
+  EXPECT_DOUBLE_EQ(j["board_fit"]["board_only_predicted_error_mg"].get<double>(), 7.9);
+  auto back = flash::host_calibration_from_json(nlohmann::json::parse(j.dump()));
+  ASSERT_TRUE(back) << back.error().message;
+  EXPECT_EQ(*back, *h);
+  nlohmann::json broken = j;
+  broken["board_fit"].erase("with_host_predicted_error_mg");
+  EXPECT_FALSE(flash::host_calibration_from_json(broken));
+}
+
+TEST(BoardFit, FittedOnlyWhenThePlanNamesAPoorerModelThanTheSessions) {
+  drivers::StoragePlan plan;
+  plan.board_model = "m6";
+  solver::CalibrationResult m9;
+  m9.model = solver::Model::kM9;
+  EXPECT_EQ(flash::board_fit_model(plan, m9), solver::Model::kM6);
+  solver::CalibrationResult m6;
+  m6.model = solver::Model::kM6;
+  EXPECT_FALSE(flash::board_fit_model(plan, m6));  // the session fit already is the board's
+  m6.has_temperature = true;
+  EXPECT_EQ(flash::board_fit_model(plan, m6), solver::Model::kM6);  // m6+t: the board has no temperature terms
+  plan.complete = true;
+  EXPECT_FALSE(flash::board_fit_model(plan, m9));
+  plan.complete = false;
+  plan.board_model.clear();
+  EXPECT_FALSE(flash::board_fit_model(plan, m9));  // the board takes the plan's part
+
+  solver::SolveOptions session;
+  session.model = solver::Model::kM9;
+  session.method = solver::Method::kMle;
+  session.temperature_terms = true;
+  const solver::SolveOptions board = flash::board_fit_options(session, solver::Model::kM6);
+  EXPECT_EQ(board.model, solver::Model::kM6);
+  EXPECT_FALSE(board.temperature_terms);
+  EXPECT_FALSE(board.advise_models);
+  EXPECT_FALSE(board.compute_lopo);
+  EXPECT_EQ(board.method, solver::pair_is_valid(solver::Model::kM6, solver::Method::kMle, false)
+                              ? solver::Method::kMle
+                              : solver::Method::kAutocal);
 }

@@ -48,6 +48,10 @@ struct StoragePlan {
   Calibration on_device{};  // the part the device will hold (equal to the wanted value when complete)
   bool complete = false;    // true when the device holds everything; false: a host-side remainder
   std::string host_side;    // what stays host-side, in words ("misalignment", "quadratic terms"), empty when complete
+  // The solver model the device holds ("m6"), when the session should fit it separately for
+  // the device part instead of taking on_device from a richer fit (daemon/flash board_fit.hpp);
+  // empty: on_device is the plan's part of the wanted value.
+  std::string board_model;
 };
 
 }  // namespace calib::drivers

@@ -119,10 +119,11 @@ struct VerifySettings {
 
 // What a partial-storage write keeps host-side (see the note above).
 struct HostPartRequest {
-  drivers::Calibration fit;  // the whole fitted model
-  std::string host_side;     // StoragePlan::host_side
-  std::string session;       // for the record (empty: a direct write)
-  std::uint64_t unix_s = 0;  // since when
+  drivers::Calibration fit;                 // the whole fitted model
+  std::string host_side;                    // StoragePlan::host_side
+  std::string session;                      // for the record (empty: a direct write)
+  std::uint64_t unix_s = 0;                 // since when
+  std::optional<BoardFitReport> board_fit;  // when the device part is the board's own fit
 };
 
 struct CommitRequest {

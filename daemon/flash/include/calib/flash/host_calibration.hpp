@@ -25,6 +25,7 @@
 
 #include "calib/drivers/calibration.hpp"
 #include "calib/drivers/sample.hpp"
+#include "calib/flash/board_fit.hpp"
 #include "calib/result.hpp"
 
 namespace calib::flash {
@@ -35,6 +36,7 @@ struct HostCalibration {
   std::string host_side;                          // what stays host-side, in words (StoragePlan::host_side)
   std::string session;                            // the session that made the fit (empty: a direct write)
   std::uint64_t since_unix_s = 0;                 // when the remainder was stored
+  std::optional<BoardFitReport> board_fit;        // the board's own fit (board_fit.hpp), when one was made
   bool operator==(const HostCalibration&) const = default;
 };
 
@@ -69,7 +71,7 @@ std::string stored_terms(const drivers::StoragePlan& plan);
 // says what of any fit a device can hold.
 drivers::Calibration probe_model();
 
-// io.calibd HostCalibration: {since_unix_s, session, host_side, on_device, fit, remainder};
+// io.calibd HostCalibration: {since_unix_s, session, host_side, on_device, fit, remainder, board_fit};
 // the store keeps the same JSON (host_calibration_from_json reads it back exactly).
 nlohmann::json host_calibration_json(const HostCalibration& h);
 Result<HostCalibration> host_calibration_from_json(const nlohmann::json& j);

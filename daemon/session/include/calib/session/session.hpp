@@ -182,8 +182,9 @@ class Session : public std::enable_shared_from_this<Session> {
     // after collection
     Phase phase = Phase::kCollect;
     DeviceOutcome outcome;
-    std::shared_ptr<flash::CommitFlow> commit;  // from the write on
-    bool written_reported = false;              // the "written" event went out
+    std::optional<solver::CalibrationResult> board_result;  // the board's own fit (begin_board_fit)
+    std::shared_ptr<flash::CommitFlow> commit;              // from the write on
+    bool written_reported = false;                          // the "written" event went out
   };
 
   // FSM steps
@@ -197,7 +198,11 @@ class Session : public std::enable_shared_from_this<Session> {
   void prompt();
   void progress(const Slot& slot, std::uint64_t t_us);
   void begin_solve();
+  std::vector<solver::PoseWindow> collected_windows(const Slot& slot) const;
+  solver::SolveOptions solve_options(const Slot& slot) const;
   void on_solved(std::size_t slot_index, Result<solver::CalibrationResult> result);
+  // The board's own fit on the same windows (flash/board_fit.hpp), then begin_write.
+  void begin_board_fit(std::size_t slot_index, solver::Model model);
   void begin_write(std::size_t slot_index);
   void on_commit_phase(std::size_t slot_index, flash::CommitPhase phase, const flash::CommitOutcome& outcome);
   void on_commit_done(std::size_t slot_index, const flash::CommitOutcome& outcome);

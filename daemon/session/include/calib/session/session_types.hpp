@@ -9,6 +9,7 @@
 #include <string_view>
 #include <vector>
 
+#include "calib/flash/board_fit.hpp"
 #include "calib/result.hpp"
 #include "calib/session/pose_plan.hpp"
 #include "calib/solver/types.hpp"
@@ -76,6 +77,7 @@ struct DeviceOutcome {
   bool final = false;
   double verify_error_mps2 = 0.0;
   double verify_tolerance_mps2 = 0.0;
+  std::optional<flash::BoardFitReport> board_fit;  // the board's own fit was written (board_fit.hpp)
 };
 
 }  // namespace calib::session
