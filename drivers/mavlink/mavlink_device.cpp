@@ -23,6 +23,9 @@
 #include <functional>
 #include <mutex>
 #include <optional>
+#include <span>
+#include <string>
+#include <vector>
 
 #include "calib/drivers/streaming_device.hpp"
 #include "calib/drivers/units.hpp"
@@ -107,11 +110,18 @@ class MavlinkDevice final : public StreamingDevice {
     (void)generation;  // the board keeps none; the daemon's store keeps the history
     auto board = board_params_for(value, options_.counts_per_g);
     if (!board) return fail(board.error().code, "record: " + board.error().message);
+    auto old = read_board_cal();  // what a failed write sets back
+    if (!old) return fail(old.error().code, "read: " + old.error().message);
+    std::vector<ParamWrite> writes;
     for (std::size_t i = 0; i < 3; ++i) {
-      if (auto r = set_param(names_.offset[i], static_cast<float>(board->offset_mps2[i])); !r)
-        return std::unexpected(r.error());
-      if (auto r = set_param(names_.scale[i], static_cast<float>(board->scale[i])); !r)
-        return std::unexpected(r.error());
+      writes.push_back(
+          {names_.offset[i], static_cast<float>(board->offset_mps2[i]), static_cast<float>(old->offset_mps2[i])});
+      writes.push_back({names_.scale[i], static_cast<float>(board->scale[i]), static_cast<float>(old->scale[i])});
+    }
+    for (std::size_t i = 0; i < writes.size(); ++i) {
+      if (auto r = set_param(writes[i].id, writes[i].value); !r) {
+        return std::unexpected(undo_partial_write(std::span(writes).first(i + 1), r.error()));
+      }
     }
     if (autopilot_ == Autopilot::kPx4) {
       CommandLong c;
@@ -135,6 +145,36 @@ class MavlinkDevice final : public StreamingDevice {
   }
 
  private:
+  struct ParamWrite {
+    std::string id;
+    float value = 0.0f;
+    float old_value = 0.0f;
+  };
+
+  // A failed write leaves the parameters set so far (the failed one perhaps too: a lost echo)
+  // on the board, which persists each PARAM_SET (ArduPilot at once, PX4 by autosave): set
+  // them back and read the board. Its old values there: the write failed cleanly (`failure`,
+  // a "stage:" error). Otherwise some new values may be active: a "confirm:" error, so the
+  // flow restores the previous calibration, or records a restore pending while the board is
+  // gone (a reboot) and restores it when it is back.
+  Error undo_partial_write(std::span<const ParamWrite> sent, const Error& failure) {
+    std::string left;
+    for (const auto& w : sent) {
+      (void)set_param(w.id, w.old_value);
+      auto now = read_param(w.id);
+      if (!now) {
+        left += (left.empty() ? "" : ", ") + w.id + " unreadable (" + now.error().message + ")";
+      } else if (now->value != w.old_value) {
+        left += (left.empty() ? "" : ", ") + w.id + " = " + std::to_string(now->value);
+      }
+    }
+    if (left.empty()) {
+      return Error{failure.code, failure.message + "; the board's previous parameters are set again"};
+    }
+    const std::string what = failure.message.starts_with("stage: ") ? failure.message.substr(7) : failure.message;
+    return Error{failure.code, "confirm: " + what + "; the board may apply new parameters: " + left};
+  }
+
   // PARAM_SET `id` = value; the PARAM_VALUE echo must carry the value (float32 exact).
   Result<void> set_param(const std::string& id, float value) {
     auto payload = encode(ParamSet{sysid_, compid_, id, value, kParamTypeReal32});

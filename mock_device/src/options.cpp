@@ -59,6 +59,8 @@ Result<Options> parse_options(int argc, char** argv, int& exit_status) {
   app.add_option("--lost-reply-rate", o.lost_reply_rate, "families: probability a reply/echo is lost")
       ->check(CLI::Range(0.0, 1.0));
   app.add_option("--reset-at-write", o.reset_at_write, "families: the device resets at the N-th write");
+  app.add_option("--lost-param-echo", o.lost_param_echo,
+                 "mavlink: from the N-th PARAM_SET on, sets of that parameter are applied but never echoed");
   app.add_option("--witmotion-offset-lsb-counts", o.witmotion_offset_lsb_counts,
                  "witmotion: counts per offset-register LSB (undocumented on real devices)")
       ->check(CLI::Range(0.01, 100.0));

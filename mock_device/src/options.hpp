@@ -51,6 +51,7 @@ struct Options {
   int imus = 1;                                // MAVLink boards: IMU instances
   double lost_reply_rate = 0.0;                // families: replies/echoes swallowed
   std::uint64_t reset_at_write = 0;            // families: reset at the N-th write (0: never)
+  std::uint64_t lost_param_echo = 0;           // mavlink: the N-th PARAM_SET's parameter never echoes a set (0: never)
   double witmotion_offset_lsb_counts = 2.048;  // WitMotion: counts per offset-register LSB
   // Hostile / absurd devices (calibd-wire): identity strings sent verbatim (empty: default),
   // a rate INFO declares instead of the real one, a constant accel reading in counts.

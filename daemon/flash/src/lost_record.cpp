@@ -9,6 +9,15 @@ using detail::active_of;
 using detail::error_text;
 using detail::generation_text;
 
+namespace {
+
+bool same_parameters(const drivers::Calibration& a, const drivers::Calibration& b) {
+  return a.matrix == b.matrix && a.bias == b.bias && a.quadratic == b.quadratic && a.bias_tc == b.bias_tc &&
+         a.scale_tc == b.scale_tc;
+}
+
+}  // namespace
+
 std::string pending_text(const LostRecord& lost) {
   return "unverified generation " + std::to_string(lost.unverified_generation) + " active, restore pending (to " +
          generation_text(lost.previous_generation) + ")";
@@ -25,13 +34,17 @@ RestoreReport restore_lost_record(CommitTarget& target, const LostRecord& lost) 
   }
   r.pending = false;
   r.active_generation = active_of(*now);
-  if (r.active_generation == lost.previous_generation) {
+  // A device without generations (a MAVLink board: parameters, no record) reads back as the
+  // previous generation whatever it applies: its parameters tell.
+  const bool same_generation_other_values = r.active_generation == lost.previous_generation && lost.previous_value &&
+                                            now->has_calibration && !same_parameters(now->value, *lost.previous_value);
+  if (r.active_generation == lost.previous_generation && !same_generation_other_values) {
     r.restored = true;
     r.text = "restore at re-attach: " + generation_text(r.active_generation) +
              " already active (the unverified record did not stay)";
     return r;
   }
-  if (r.active_generation != lost.unverified_generation) {
+  if (r.active_generation != lost.unverified_generation && !same_generation_other_values) {
     r.text = "restore at re-attach: the device applies " + generation_text(r.active_generation) +
              ", neither the unverified generation " + std::to_string(lost.unverified_generation) + " nor " +
              generation_text(lost.previous_generation) + "; left unchanged";

@@ -51,7 +51,8 @@ struct FamilyConfig {
   std::string pty_link;       // --pty: republished when a USB device re-enumerates
   double lost_reply_rate = 0.0;
   bool nak_writes = false;
-  std::uint64_t reset_at_write = 0;  // 0: never
+  std::uint64_t reset_at_write = 0;   // 0: never
+  std::uint64_t lost_param_echo = 0;  // MAVLink: the N-th PARAM_SET's parameter is never echoed again (0: never)
 };
 
 // One accelerometer (+ gyro) of the device, read at the rig's motion.

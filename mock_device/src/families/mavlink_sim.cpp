@@ -182,6 +182,7 @@ void MavlinkSim::on_param_set(const mav::Packet& p, std::int64_t now_ns) {
     return;
   }
   if (write_triggers_reset(now_ns)) return;
+  if (config_.lost_param_echo != 0 && param_sets_ == config_.lost_param_echo) mute_echo_ = name;
   const float raw = mav::rd_f32(p.payload, 0);
   prm->value = prm->is_int && autopilot_ == Autopilot::kPx4 ? static_cast<double>(std::bit_cast<std::int32_t>(raw))
                                                             : static_cast<double>(raw);
@@ -189,6 +190,10 @@ void MavlinkSim::on_param_set(const mav::Packet& p, std::int64_t now_ns) {
     persist();  // handle_param_set → vp->save()
   } else {
     autosave_at_ns_ = std::max(now_ns + kAutosaveDelayNs, last_save_ns_ + kAutosaveSpacingNs);
+  }
+  if (!mute_echo_.empty() && name == mute_echo_) {
+    ++echoes_lost_;
+    return;
   }
   send_param(index, true);
 }
@@ -355,11 +360,9 @@ nlohmann::json MavlinkSim::truth_json() const {
 }
 
 nlohmann::json MavlinkSim::family_stats() const {
-  return {{"param_sets", param_sets_},
-          {"denied", denied_},
-          {"imu_messages", imu_messages_},
-          {"reboots_requested", reboots_requested_},
-          {"crc_errors", rx_.crc_errors()}};
+  return {{"param_sets", param_sets_},         {"denied", denied_},
+          {"imu_messages", imu_messages_},     {"reboots_requested", reboots_requested_},
+          {"param_echoes_lost", echoes_lost_}, {"crc_errors", rx_.crc_errors()}};
 }
 
 }  // namespace calib::mock::families

@@ -10,6 +10,9 @@
 // autosaves ≥300 ms after a set, at most once per 2 s, and saves at once on
 // MAV_CMD_PREFLIGHT_STORAGE(1). MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN(1) reboots. Unknown
 // parameter names get no reply. PX4 integer parameters travel bytewise in the float.
+// --lost-param-echo N: from the N-th PARAM_SET on, every set of that parameter is applied
+// but its PARAM_VALUE echo is lost (reads of it are still answered): a link that drops the
+// echo the host waits for.
 #pragma once
 
 #include <map>
@@ -83,6 +86,8 @@ class MavlinkSim final : public FamilySim {
   std::uint64_t denied_ = 0;
   std::uint64_t imu_messages_ = 0;
   std::uint64_t reboots_requested_ = 0;
+  std::string mute_echo_;  // --lost-param-echo: the parameter whose set echoes are lost
+  std::uint64_t echoes_lost_ = 0;
 };
 
 }  // namespace calib::mock::families

@@ -123,7 +123,8 @@ struct FlowRun {
     flash::CommitRequest req;
     req.verify.enabled = verify;
     req.value = on_device;
-    req.host_part = flash::HostPartRequest{*flash::calibration_from_result(r, 1700000000), "misalignment", "S", 42};
+    req.host_part =
+        flash::HostPartRequest{*flash::calibration_from_result(r, 1700000000), "misalignment", "S", 42, std::nullopt};
     req.result = r;
     flash::CommitCallbacks cb;
     cb.audit = [this](const flash::AuditEntry& a) { audit.push_back(a); };
@@ -420,6 +421,35 @@ TEST(FlashCommit, RestoreOfALostRecordNeverRemovesARecordItDidNotWrite) {
     EXPECT_TRUE(r.restored);
     EXPECT_EQ(r.active_generation, 7U);
     EXPECT_EQ(t.active->value, previous_record().value);
+  }
+}
+
+// A device without generations (a MAVLink board) reads back as generation 0 whatever its
+// parameters: after a reboot during write-back it claims the previous generation, but its
+// parameters are partly new. They tell: the previous ones are written back; the old ones
+// unchanged are already restored.
+TEST(FlashCommit, RestoreOfALostRecordOnADeviceWithoutGenerationsComparesItsParameters) {
+  flash::LostRecord lost{1, 0, previous_record().value};
+  {
+    ScriptedTarget t;
+    t.revert_supported = false;
+    t.active = previous_record();
+    t.active->generation = 0;
+    t.active->value.bias[1] += 3.0;  // the parameters set before the reboot
+    const auto r = flash::restore_lost_record(t, lost);
+    EXPECT_TRUE(r.restored) << r.text;
+    EXPECT_FALSE(r.pending);
+    EXPECT_NE(r.text.find("rewrite of the previous parameters"), std::string::npos) << r.text;
+    EXPECT_EQ(t.active->value, previous_record().value);
+  }
+  {
+    ScriptedTarget t;
+    t.revert_supported = false;
+    t.active = previous_record();
+    t.active->generation = 0;  // the board lost the unsaved sets (PX4)
+    const auto r = flash::restore_lost_record(t, lost);
+    EXPECT_TRUE(r.restored);
+    EXPECT_NE(r.text.find("already active"), std::string::npos) << r.text;
   }
 }
 

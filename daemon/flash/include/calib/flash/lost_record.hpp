@@ -13,7 +13,10 @@
 // applies, so it never removes a record it did not write:
 //   - the unverified generation is active → raw output, revert it (a target that cannot
 //     revert gets the previous parameters written back as a new generation, when known);
-//   - the previous generation (or the empty state) is already active → nothing to undo;
+//   - the previous generation (or the empty state) is already active → nothing to undo,
+//     unless the previous parameters are known and differ from what it applies: a device
+//     without generations (MAVLink parameters read back as generation 0) then gets them
+//     written back;
 //   - anything else → left unchanged and reported (someone else wrote the device).
 // A device that is gone again or does not answer the read keeps the restore pending.
 #pragma once
