@@ -22,9 +22,8 @@ struct Board {
 };
 
 Board start_board(const TempDir& dir, const std::string& family, const std::vector<std::string>& faults) {
-  std::vector<std::string> args = {Binaries{}.mock, "--family",   family,           "--pty",
-                                   dir / "imu",     "--rig",      dir / "rig.sock", "--seed",
-                                   "7",             "--flash",    dir / "params.json", "--truth-out",
+  std::vector<std::string> args = {Binaries{}.mock,   "--family", family, "--pty",   dir / "imu",         "--rig",
+                                   dir / "rig.sock",  "--seed",   "7",    "--flash", dir / "params.json", "--truth-out",
                                    dir / "truth.json"};
   args.insert(args.end(), faults.begin(), faults.end());
   Board b;
@@ -119,7 +118,8 @@ TEST(MavlinkWriteFaultsSim, AbortDuringVerificationRestoresTheOldParameters) {
   TempDir dir;
   auto board = start_board(dir, "mavlink-ardupilot", {});
   ASSERT_EQ(board.serials.size(), 1U) << board.mock->output();
-  const json started = start_detached_session(dir, board.serials, {{"write", true}, {"verify_s", 30.0}, {"verify_timeout_s", 60.0}});
+  const json started =
+      start_detached_session(dir, board.serials, {{"write", true}, {"verify_s", 30.0}, {"verify_timeout_s", 60.0}});
   ASSERT_TRUE(started.contains("parameters")) << started.dump();
   const std::string id = started["parameters"]["session"];
   Process driver({Binaries{}.calibctl, "attach", "--socket", dir / "calibd.sock", id, "--rig",
