@@ -2,6 +2,7 @@
 // x-IMU3 JSON command codec and calibration model (see commands.hpp).
 #include "x_imu3/commands.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "x_imu3/framing.hpp"
@@ -84,6 +85,31 @@ Result<void> apply_calibration_response(const CommandResponse& r, AccelCalibrati
     return fail(ErrorCode::kProtocol, "x-imu3: " + r.key + " is not an accelerometer calibration key");
   }
   return {};
+}
+
+nlohmann::json calibration_setting(const AccelCalibration& cal, std::string_view key) {
+  const auto array = [](const auto& values) {
+    nlohmann::json j = nlohmann::json::array();
+    for (double v : values) j.push_back(v);
+    return j;
+  };
+  if (key == kKeyMisalignment) return array(cal.misalignment);
+  if (key == kKeySensitivity) return array(cal.sensitivity);
+  return array(cal.offset_g);
+}
+
+bool same_in_device_format(double a, double b) noexcept {
+  return std::abs(a - b) <= 1e-6 * std::max(std::abs(a), std::abs(b)) + 1e-9;
+}
+
+bool same_settings(const AccelCalibration& a, const AccelCalibration& b) noexcept {
+  const auto same = [](const auto& x, const auto& y) {
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      if (!same_in_device_format(x[i], y[i])) return false;
+    }
+    return true;
+  };
+  return same(a.misalignment, b.misalignment) && same(a.sensitivity, b.sensitivity) && same(a.offset_g, b.offset_g);
 }
 
 std::array<double, 3> calibrate(const std::array<double, 3>& raw, const AccelCalibration& cal) noexcept {

@@ -24,6 +24,7 @@ namespace calib::drivers::ximu3 {
 inline constexpr std::string_view kKeyMisalignment = "accelerometer_misalignment";
 inline constexpr std::string_view kKeySensitivity = "accelerometer_sensitivity";
 inline constexpr std::string_view kKeyOffset = "accelerometer_offset";
+inline constexpr std::string_view kKeyRateDivisor = "inertial_message_rate_divisor";
 
 // {"key":value}\n (value null for a read or a plain command).
 std::vector<std::uint8_t> encode_command(std::string_view key, const nlohmann::json& value = nullptr);
@@ -56,6 +57,13 @@ struct AccelCalibration {
 
 // Stores one of the three calibration responses into cal (kProtocol: wrong shape).
 Result<void> apply_calibration_response(const CommandResponse& response, AccelCalibration& cal);
+// The value to write for one of the three calibration keys (9 or 3 numbers).
+nlohmann::json calibration_setting(const AccelCalibration& cal, std::string_view key);
+// Equal in the device's number format: the settings are float (x-io's Fusion library, whose
+// model the firmware applies, keeps them as float), so a value comes back rounded to float32
+// and printed with its shortest digits: within 1e-6 relative (a few float32 steps), 1e-9 absolute.
+bool same_in_device_format(double a, double b) noexcept;
+bool same_settings(const AccelCalibration& a, const AccelCalibration& b) noexcept;
 // The device's correction and its inverse, u = (M·diag(s))⁻¹·a + b.
 std::array<double, 3> calibrate(const std::array<double, 3>& raw_g, const AccelCalibration& cal) noexcept;
 Result<std::array<double, 3>> uncalibrate(const std::array<double, 3>& calibrated_g, const AccelCalibration& cal);

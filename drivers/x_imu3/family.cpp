@@ -16,9 +16,11 @@
 namespace calib::drivers::ximu3 {
 namespace {
 
-constexpr std::array<OptionSpec, 2> kOptions = {{
+constexpr std::array<OptionSpec, 3> kOptions = {{
     {"counts_per_g", OptionType::kNumber, "1000000", "fixed point of the de-calibrated accel samples (counts per g)"},
     {"reply_ms", OptionType::kInteger, "1000", "command echo timeout"},
+    {"factory", OptionType::kBool, "0",
+     "opt in to writing the accelerometer calibration in factory mode (x-io: misuse may damage the device)"},
 }};
 
 ProbeResult classify(std::span<const std::uint8_t> received) {
@@ -44,6 +46,7 @@ Result<std::unique_ptr<Device>> open(std::unique_ptr<Transport> transport, const
   XImu3Options o;
   o.counts_per_g = options.number("counts_per_g");
   o.reply_ms = options.integer("reply_ms");
+  o.factory = options.flag("factory");
   return open_ximu3_device(std::move(transport), o);
 }
 

@@ -62,6 +62,9 @@ Result<Options> parse_options(int argc, char** argv, int& exit_status) {
   app.add_option("--witmotion-offset-lsb-counts", o.witmotion_offset_lsb_counts,
                  "witmotion: counts per offset-register LSB (undocumented on real devices)")
       ->check(CLI::Range(0.01, 100.0));
+  app.add_option("--ximu3-lost-echoes-at-write", o.ximu3_lost_echoes_at_write,
+                 "x-imu3: the echoes of the N-th write (a setting or save) and of the next one are lost; both "
+                 "take effect");
   const auto identity_text = [](const std::string& v) {
     return v.size() < 24 ? std::string() : std::string("at most 23 bytes (INFO char[24])");
   };

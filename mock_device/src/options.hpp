@@ -48,10 +48,11 @@ struct Options {
   double g_mps2 = 9.80665;
   // Third-party device simulators (docs/devices/): the protocol spoken on the pty.
   std::string family = "calibd-wire";
-  int imus = 1;                                // MAVLink boards: IMU instances
-  double lost_reply_rate = 0.0;                // families: replies/echoes swallowed
-  std::uint64_t reset_at_write = 0;            // families: reset at the N-th write (0: never)
-  double witmotion_offset_lsb_counts = 2.048;  // WitMotion: counts per offset-register LSB
+  int imus = 1;                                  // MAVLink boards: IMU instances
+  double lost_reply_rate = 0.0;                  // families: replies/echoes swallowed
+  std::uint64_t reset_at_write = 0;              // families: reset at the N-th write (0: never)
+  double witmotion_offset_lsb_counts = 2.048;    // WitMotion: counts per offset-register LSB
+  std::uint64_t ximu3_lost_echoes_at_write = 0;  // x-IMU3: the echoes of writes N and N+1 are lost (0: never)
   // Hostile / absurd devices (calibd-wire): identity strings sent verbatim (empty: default),
   // a rate INFO declares instead of the real one, a constant accel reading in counts.
   std::string vendor;

@@ -52,7 +52,7 @@ Result<std::unique_ptr<FamilySim>> make_sim(const Options& o, std::unique_ptr<Pt
   c.lost_reply_rate = o.lost_reply_rate;
   c.nak_writes = o.nak_writes;
   c.reset_at_write = o.reset_at_write;
-  if (o.family == "x-imu3") return std::make_unique<XImu3Sim>(c, std::move(pty), rig, t);
+  if (o.family == "x-imu3") return std::make_unique<XImu3Sim>(c, o.ximu3_lost_echoes_at_write, std::move(pty), rig, t);
   if (o.family == "mavlink-ardupilot") {
     return std::make_unique<MavlinkSim>(Autopilot::kArduPilot, c, std::move(pty), rig, t);
   }

@@ -4,7 +4,9 @@
 
 #include <bit>
 #include <cctype>
+#include <charconv>
 #include <cstdio>
+#include <cstdlib>
 #include <random>
 
 namespace calib::mock::families {
@@ -37,6 +39,22 @@ bool same_shape(const nlohmann::json& a, const nlohmann::json& b) {
   return false;
 }
 
+// A number as the device's float setting holds it, printed with the shortest digits that
+// give that float back (so 0.01 stays 0.01).
+nlohmann::json as_stored(const nlohmann::json& v) {
+  if (v.is_array()) {
+    nlohmann::json out = nlohmann::json::array();
+    for (const auto& x : v) out.push_back(as_stored(x));
+    return out;
+  }
+  if (v.is_number_float()) {
+    char buf[32];
+    const auto r = std::to_chars(buf, buf + sizeof buf, static_cast<float>(v.get<double>()));
+    return std::strtod(std::string(buf, r.ptr).c_str(), nullptr);
+  }
+  return v;
+}
+
 // Device-side encoders, written from the protocol facts (not the driver's codec).
 void append_escaped(std::vector<std::uint8_t>& out, std::uint8_t b) {
   if (b == 0x0A) {
@@ -50,14 +68,16 @@ void append_escaped(std::vector<std::uint8_t>& out, std::uint8_t b) {
 
 }  // namespace
 
-XImu3Sim::XImu3Sim(const FamilyConfig& config, std::unique_ptr<PtyEndpoint> pty, const Rig& rig, std::int64_t now_ns)
+XImu3Sim::XImu3Sim(const FamilyConfig& config, std::uint64_t lost_echoes_at_write, std::unique_ptr<PtyEndpoint> pty,
+                   const Rig& rig, std::int64_t now_ns)
     : FamilySim(config, std::move(pty), rig, now_ns),
       serial_([&] {
         char buf[16];
         std::snprintf(buf, sizeof buf, "%08X", static_cast<unsigned>(family_seed(config.seed, 0) & 0xFFFFFFFFU));
         return std::string(buf);
       }()),
-      imu_(family_truth(config, 0, serial_), config, family_seed(config.seed, 0) ^ 0x6E6F697365ULL) {
+      imu_(family_truth(config, 0, serial_), config, family_seed(config.seed, 0) ^ 0x6E6F697365ULL),
+      lost_echoes_at_write_(lost_echoes_at_write) {
   // Factory calibration: the truth as K'·(u − b') in g, decomposed into M·diag(s), with the
   // small residual errors of a factory calibration.
   const double c = imu_.counts_per_g();
@@ -93,6 +113,7 @@ XImu3Sim::XImu3Sim(const FamilyConfig& config, std::unique_ptr<PtyEndpoint> pty,
       {"temperature_message_rate_divisor", 1, false},
       {"gyroscope_offset_correction_enabled", true, false},
   };
+  for (auto& d : defaults_) d.value = as_stored(d.value);
   load_persisted();
 }
 
@@ -141,6 +162,10 @@ void XImu3Sim::reply(const std::string& key, const nlohmann::json& value) {
   send_reply(std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
 }
 
+bool XImu3Sim::echo_lost() const noexcept {
+  return lost_echoes_at_write_ != 0 && (writes_ == lost_echoes_at_write_ || writes_ == lost_echoes_at_write_ + 1);
+}
+
 void XImu3Sim::reply_error(const std::string& key, const std::string& text) {
   ++errors_;
   reply(key, {{"error", text}});
@@ -168,6 +193,7 @@ void XImu3Sim::command(const std::string& text, std::int64_t now_ns) {
     if (write_triggers_reset(now_ns)) return;
     save_ack_at_ns_ = now_ns + kSaveDelayNs;
     save_key_ = key;
+    save_echo_lost_ = echo_lost();
   } else if (n == "default") {
     for (auto& s : settings_) {
       if (!s.read_only) {
@@ -195,8 +221,12 @@ void XImu3Sim::command(const std::string& text, std::int64_t now_ns) {
     if (!same_shape(s->value, value)) return reply_error(key, "Invalid value");
     if (config_.nak_writes && s->key.starts_with("accelerometer_")) return reply_error(key, "Write failed");
     if (write_triggers_reset(now_ns)) return;
-    s->value = value;
+    s->value = as_stored(value);
     apply_at_ns_ = now_ns + kApplyDelayNs;
+    if (echo_lost()) {
+      ++echoes_lost_;
+      return;
+    }
     reply(key, s->value);
   } else {
     reply_error(key, "Unknown command");
@@ -268,10 +298,12 @@ void XImu3Sim::tick(std::int64_t now_ns) {
   }
   if (save_ack_at_ns_ != 0 && now_ns >= save_ack_at_ns_) {
     save_ack_at_ns_ = 0;
-    if (store_.store(persisted())) {
-      reply(save_key_, nullptr);
-    } else {
+    if (!store_.store(persisted())) {
       reply_error(save_key_, "Unable to save");
+    } else if (save_echo_lost_) {
+      ++echoes_lost_;
+    } else {
+      reply(save_key_, nullptr);
     }
   }
   const bool data = applied_["usb_data_messages_enabled"].get<bool>();
@@ -320,8 +352,8 @@ nlohmann::json XImu3Sim::truth_json() const {
 }
 
 nlohmann::json XImu3Sim::family_stats() const {
-  return {
-      {"commands", commands_}, {"errors", errors_}, {"inertial_sent", inertial_sent_}, {"factory_mode", factory_mode_}};
+  return {{"commands", commands_},         {"errors", errors_},           {"inertial_sent", inertial_sent_},
+          {"factory_mode", factory_mode_}, {"echoes_lost", echoes_lost_}, {"saves", store_.saves()}};
 }
 
 }  // namespace calib::mock::families

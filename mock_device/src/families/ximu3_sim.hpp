@@ -9,6 +9,11 @@
 // last inertial_message_rate_divisor samples, stamped with the last one's µs since power-on,
 // factory-calibrated i_c = M·diag(s)·(u − b) with the device's own (applied) settings, in
 // binary (stuffed) or ASCII per binary_mode_enabled. Temperature at 1 Hz.
+// Settings are float on the device: a written number is stored (and echoed) as float32.
+// The calibration keys are read-only until {"factory":null}; factory mode lasts until a reset.
+// Faults: the common ones (family_sim.hpp; a reset is a USB disconnect: unsaved writes are
+// lost) and lost_echoes_at_write N: the echoes of the N-th write (a setting or "save") and of
+// the one after it are not sent, although both take effect (a host retrying once times out).
 #pragma once
 
 #include <map>
@@ -19,7 +24,8 @@ namespace calib::mock::families {
 
 class XImu3Sim final : public FamilySim {
  public:
-  XImu3Sim(const FamilyConfig& config, std::unique_ptr<PtyEndpoint> pty, const Rig& rig, std::int64_t now_ns);
+  XImu3Sim(const FamilyConfig& config, std::uint64_t lost_echoes_at_write, std::unique_ptr<PtyEndpoint> pty,
+           const Rig& rig, std::int64_t now_ns);
   std::string serial() const override { return serial_; }
   nlohmann::json truth_json() const override;
 
@@ -39,6 +45,7 @@ class XImu3Sim final : public FamilySim {
   };
   void command(const std::string& text, std::int64_t now_ns);
   void reply(const std::string& key, const nlohmann::json& value);
+  bool echo_lost() const noexcept;  // the write just counted is one whose echo is lost
   void reply_error(const std::string& key, const std::string& text);
   Setting* find(const std::string& raw_key);
   void load_persisted();
@@ -56,6 +63,9 @@ class XImu3Sim final : public FamilySim {
   std::int64_t apply_at_ns_ = 0;     // 0: nothing pending
   std::int64_t save_ack_at_ns_ = 0;  // 0: no save in progress
   std::string save_key_;
+  bool save_echo_lost_ = false;
+  std::uint64_t lost_echoes_at_write_ = 0;
+  std::uint64_t echoes_lost_ = 0;
   std::uint64_t sample_index_ = 0;  // 400 Hz samples since power-on
   std::uint64_t in_mean_ = 0;
   Eigen::Vector3d sum_accel_ = Eigen::Vector3d::Zero();

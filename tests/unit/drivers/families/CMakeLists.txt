@@ -17,7 +17,7 @@ add_dependencies(family_sim_tests mock_device)
 # The family device classes on their simulators over real ptys, opened through the probe
 # chain (label sim).
 calib_add_gtest(family_device_tests LABEL sim TIMEOUT 120
-  SOURCES ximu3_device_test.cpp witmotion_device_test.cpp mavlink_device_test.cpp
+  SOURCES ximu3_device_test.cpp ximu3_write_test.cpp witmotion_device_test.cpp mavlink_device_test.cpp
   LIBS calib_drivers calib_mock_sim_harness Eigen3::Eigen)
 target_include_directories(family_device_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/sim/mock)
 add_dependencies(family_device_tests mock_device)

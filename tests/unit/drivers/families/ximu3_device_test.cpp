@@ -42,7 +42,10 @@ TEST(XImu3Device, ProbedStreamsRawAndReadsFactorySettings) {
       EXPECT_NEAR(st->value.matrix[3 * r + c], k, 1e-15) << r << c;
     }
   }
-  EXPECT_TRUE(d.plan_storage(st->value).complete);
+  // Float settings: the rounding stays host-side, so the plan is never complete.
+  const StoragePlan plan = d.plan_storage(st->value);
+  EXPECT_FALSE(plan.complete);
+  EXPECT_EQ(plan.host_side, "the float rounding of M, s and b");
 
   constexpr std::size_t kN = 100;
   const auto got = test::collect(d, kN, 5s);
