@@ -205,6 +205,13 @@ class XImu3Device final : public StreamingDevice {
   // applied at once and read back. The error keeps the failing step first.
   Result<CalibrationState> restore_after(const std::string& step, const Error& why, const AccelCalibration& before,
                                          bool saved) {
+    if (gone()) {  // unplugged or reset: nothing can be sent; what it restarts with depends on the save
+      return fail(why.code, step + why.message +
+                                (saved ? "; the device was lost after the save was sent: it may restart with the new "
+                                         "settings (check them with calibctl device-info when it is back)"
+                                       : "; the device was lost before the new settings were saved: it restarts "
+                                         "with its previous (saved) settings"));
+    }
     auto restored = [&]() -> Result<void> {
       if (auto r = put_settings(before); !r) return r;
       if (saved) {

@@ -122,8 +122,8 @@ TEST(XImu3Write, FactoryWriteBecomesWhatTheDriverInverts) {
   for (std::size_t i = 0; i < 3; ++i) EXPECT_NEAR(saved[i], want.bias[i] / 1e6, 1e-8) << i;
   // The device now applies the new settings; inverted with them, the raw values stay put.
   const Eigen::Vector3d raw_after = mean_accel(test::collect(d, 100, 5s));
-  EXPECT_LT((raw_after - raw_before).cwiseAbs().maxCoeff(), 300.0) << raw_before.transpose() << " / "
-                                                                   << raw_after.transpose();  // 0.0003 g
+  EXPECT_LT((raw_after - raw_before).cwiseAbs().maxCoeff(), 300.0)
+      << raw_before.transpose() << " / " << raw_after.transpose();  // 0.0003 g
   // Calibrated output is the device's own: K_new·(u − b_new) in µm/s².
   ASSERT_TRUE(d.set_output_mode(OutputMode::kCalibrated));
   const auto cal = test::collect(d, 50, 5s);
@@ -132,8 +132,7 @@ TEST(XImu3Write, FactoryWriteBecomesWhatTheDriverInverts) {
   Eigen::Matrix3d k;
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) k(r, c) = want.matrix[static_cast<std::size_t>(3 * r + c)];
-  const Eigen::Vector3d expect_um =
-      1e6 * k * (raw_after - Eigen::Vector3d(want.bias[0], want.bias[1], want.bias[2]));
+  const Eigen::Vector3d expect_um = 1e6 * k * (raw_after - Eigen::Vector3d(want.bias[0], want.bias[1], want.bias[2]));
   EXPECT_LT((mean_accel(cal) - expect_um).cwiseAbs().maxCoeff(), 5000.0);  // 0.005 m/s²
   std::printf("[ figures  ] x-imu3 factory write: raw mean moved %.1f counts (1e6/g) across the write\n",
               (raw_after - raw_before).cwiseAbs().maxCoeff());
@@ -172,7 +171,7 @@ TEST(XImu3Write, DisconnectDuringTheWriteLeavesTheSavedSettings) {
   ASSERT_FALSE(w);
   EXPECT_EQ(w.error().code, ErrorCode::kDeviceGone) << w.error().message;
   EXPECT_TRUE(w.error().message.starts_with("stage: accelerometer_sensitivity: ")) << w.error().message;
-  EXPECT_NE(w.error().message.find("until it is reset (they were not saved)"), std::string::npos)
+  EXPECT_NE(w.error().message.find("it restarts with its previous (saved) settings"), std::string::npos)
       << w.error().message;
   EXPECT_TRUE((*dev)->gone());
   dev->reset();
