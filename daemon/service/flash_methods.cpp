@@ -118,6 +118,10 @@ void FlashMethods::write_calibration(const VarlinkCall& call, ReplyPtr reply) {
   callbacks.lost = [this, alive, serial, uid](const flash::LostRecord& lost) {
     if (!alive.expired()) (void)restores_.lost("", serial, uid, lost);
   };
+  callbacks.archive = [this, alive, serial](const drivers::CalibrationState& active) -> Result<void> {
+    if (alive.expired()) return fail(ErrorCode::kState, "calibd is stopping");
+    return sessions_.on_archive("", serial, active);
+  };
   callbacks.done = [this, alive, serial, id, reply](const flash::CommitOutcome& o) {
     if (!alive.expired()) finish(serial, id, reply, o);
   };

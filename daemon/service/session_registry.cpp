@@ -6,6 +6,7 @@
 
 #include <algorithm>
 
+#include "calib/flash/calibration_value.hpp"
 #include "calib/runtime/clock.hpp"
 #include "calib/session/options_codec.hpp"
 #include "calib/solver/solve.hpp"
@@ -292,6 +293,13 @@ Result<void> SessionRegistry::on_restore_pending(const std::string& session_id, 
 
 Result<void> SessionRegistry::on_host_calibration(const std::string& serial, const flash::HostCalibration& host) {
   return logged(ctx_.store.put_host_calibration(serial, flash::host_calibration_json(host)), "host calibration");
+}
+
+Result<void> SessionRegistry::on_archive(const std::string& session_id, const std::string& serial,
+                                         const drivers::CalibrationState& active) {
+  nlohmann::json record = {{"calibration", flash::calibration_json(active)}, {"location", active.location}};
+  return logged(ctx_.store.archive_calibration(session_id, serial, runtime::wall_s(), record),
+                "archive of the active calibration");
 }
 
 Result<void> SessionRegistry::on_state(const std::string& session_id, session::SessionState state, double wall_s) {

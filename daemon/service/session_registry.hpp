@@ -75,6 +75,8 @@ class SessionRegistry final : public session::SessionObserver {
   Result<void> on_restore_pending(const std::string& session_id, const std::string& serial, std::uint32_t uid,
                                   const flash::LostRecord& lost) override;
   Result<void> on_host_calibration(const std::string& serial, const flash::HostCalibration& host) override;
+  Result<void> on_archive(const std::string& session_id, const std::string& serial,
+                          const drivers::CalibrationState& active) override;
 
  private:
   struct Subscriber {

@@ -155,7 +155,8 @@ void CommitFlow::start() {
   auto self = shared_from_this();
   auto target = target_;
   const auto value = request_.value;
-  executor_.submit([self, target, value]() -> runtime::Continuation {
+  const bool archive = static_cast<bool>(callbacks_.archive);
+  executor_.submit([self, target, value, archive]() -> runtime::Continuation {
     Written w;
     auto before = target->read();
     if (!before) {
@@ -163,9 +164,34 @@ void CommitFlow::start() {
     } else {
       w.before = *before;
       w.generation = before->has_calibration ? before->generation + 1 : 1;
-      w.write = target->write(value, w.generation);
-      if (!w.write) w.after = target->read();
+      if (!archive) write_step(*target, value, w);
     }
+    return [self, w = std::move(w), archive]() mutable {
+      if (archive && !w.read_error) {
+        self->on_read(std::move(w));
+      } else {
+        self->on_written(std::move(w));
+      }
+    };
+  });
+}
+
+void CommitFlow::write_step(CommitTarget& target, const drivers::Calibration& value, Written& w) {
+  w.write = target.write(value, w.generation);
+  if (!w.write) w.after = target.read();
+}
+
+void CommitFlow::on_read(Written w) {
+  if (auto archived = callbacks_.archive(w.before); !archived) {
+    w.read_error = Error{archived.error().code, "archive of the active calibration: " + archived.error().message};
+    on_written(std::move(w));  // nothing written
+    return;
+  }
+  auto self = shared_from_this();
+  auto target = target_;
+  const auto value = request_.value;
+  executor_.submit([self, target, value, w = std::move(w)]() mutable -> runtime::Continuation {
+    write_step(*target, value, w);
     return [self, w = std::move(w)]() mutable { self->on_written(std::move(w)); };
   });
 }

@@ -134,6 +134,11 @@ void Session::begin_write(std::size_t i) {
     if (auto self = weak.lock())
       (void)self->deps_.observer->on_restore_pending(self->id_, serial, self->options_.uid, lost);
   };
+  callbacks.archive = [weak, serial](const drivers::CalibrationState& active) -> Result<void> {
+    auto self = weak.lock();
+    if (!self) return fail(ErrorCode::kState, "the session is gone");
+    return self->deps_.observer->on_archive(self->id_, serial, active);
+  };
   callbacks.phase = [weak, i](flash::CommitPhase p, const flash::CommitOutcome& o) {
     if (auto self = weak.lock()) self->on_commit_phase(i, p, o);
   };

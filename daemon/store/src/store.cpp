@@ -58,6 +58,9 @@ CREATE TABLE IF NOT EXISTS pending_restores (
   unverified_generation INTEGER NOT NULL, previous_generation INTEGER, text TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS host_calibrations (
   serial TEXT PRIMARY KEY, record TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS calibration_archive (
+  id INTEGER PRIMARY KEY AUTOINCREMENT, session TEXT, serial TEXT NOT NULL, time_s REAL NOT NULL,
+  record TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS events (
   session TEXT NOT NULL REFERENCES sessions(id) ON DELETE CASCADE, seq INTEGER NOT NULL,
   event TEXT NOT NULL, PRIMARY KEY (session, seq));

@@ -156,6 +156,19 @@ Result<void> Store::put_host_calibration(const std::string& serial, const nlohma
   return s.run();
 }
 
+Result<void> Store::archive_calibration(const std::string& session, const std::string& serial, double time_s,
+                                        const nlohmann::json& record) {
+  if (auto ok = writable(); !ok) return ok;
+  Stmt s(db_, "INSERT INTO calibration_archive(session,serial,time_s,record) VALUES(?1,?2,?3,?4)");
+  if (session.empty()) {
+    s.null(1);
+  } else {
+    s.text(1, session);
+  }
+  s.text(2, serial).real(3, time_s).text(4, record.dump());
+  return s.run();
+}
+
 Result<std::optional<nlohmann::json>> Store::host_calibration(const std::string& serial) {
   Stmt s(db_, "SELECT record FROM host_calibrations WHERE serial=?1");
   if (!s.ok()) return s.error("prepare");

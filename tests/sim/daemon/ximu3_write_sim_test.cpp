@@ -5,6 +5,7 @@
 // float), keeps the float rounding host-side (remainder ≈ identity, stored and shown by
 // device-info), passes the verification pose on the device's own output, and recovers the
 // simulator's truth within 4σ. Without the opt-in --write is refused and nothing changes.
+// The previous settings are archived in the store (calibration_archive) before the write.
 // A lost save echo and a disconnect during the write each end with the previous settings
 // on the device, a clear error and the attempt in the audit trail.
 #include <gtest/gtest.h>
@@ -32,9 +33,10 @@ json x_info(const TempDir& dir, const std::string& serial, const std::string& ta
 }
 
 std::unique_ptr<Process> start_ximu3(const TempDir& dir, std::vector<std::string> extra, const std::string& log) {
-  std::vector<std::string> args = {Binaries{}.mock, "--family", "x-imu3",    "--pty",   dir / "imu",         "--rig",
-                                   dir / "rig.sock", "--seed",  "7",         "--flash", dir / "flash.json", "--truth-out",
-                                   dir / "truth.json"};
+  std::vector<std::string> args = {
+      Binaries{}.mock,   "--family", "x-imu3", "--pty",   dir / "imu",        "--rig",
+      dir / "rig.sock",  "--seed",   "7",      "--flash", dir / "flash.json", "--truth-out",
+      dir / "truth.json"};
   args.insert(args.end(), extra.begin(), extra.end());
   auto p = std::make_unique<Process>(args, dir / log);
   wait_for([&] { return p->output().find("ready") != std::string::npos; }, 10.0);
@@ -68,8 +70,17 @@ json moved_solve(const json& cal) {
   m[0][0] = m[0][0].get<double>() * 1.01;
   json b = cal["bias"];
   for (std::size_t i = 0; i < 3; ++i) b[i] = b[i].get<double>() + 1e4;
-  return {{"model", "m9"}, {"method", "autocal"}, {"matrix", m}, {"bias", b}, {"g_mps2", kG}, {"accepted", true},
-          {"rms_norm_error_after", 5e-4}};
+  return {{"model", "m9"},    {"method", "autocal"},         {"matrix", m}, {"bias", b}, {"g_mps2", kG},
+          {"accepted", true}, {"rms_norm_error_after", 5e-4}};
+}
+
+// The calibration_archive rows of the serial: the active calibration before each write.
+std::vector<json> archived(const TempDir& dir, const std::string& serial) {
+  std::vector<json> out;
+  for (const auto& row : query_rows(dir / "calibd.db",
+                                    "SELECT record FROM calibration_archive WHERE serial='" + serial + "' ORDER BY id"))
+    out.push_back(json::parse(row, nullptr, false));
+  return out;
 }
 
 std::vector<std::string> ximu3_audit(const TempDir& dir) {
@@ -89,12 +100,14 @@ TEST(XImu3WriteSim, FactoryOptInSessionWritesTheFitAndKeepsTheRoundingHostSide) 
                          "the float rounding of M, s and b"),
             std::string::npos)
       << devices;
+  const json cal_before = x_info(dir, serials[0], "before")["calibration"];
+  ASSERT_TRUE(cal_before.is_object());
 
-  auto [rc, out] = run_calibctl(dir,
-                                {"calibrate", "--socket", dir / "calibd.sock", serials[0], "--plan", "12", "--model",
-                                 "m9", "--method", "autocal", "--collect-s", "0.5", "--rig",
-                                 "unix:" + (dir / "rig.sock"), "--write", "--yes", "--json"},
-                                180, "calibrate.out");
+  auto [rc, out] = run_calibctl(
+      dir,
+      {"calibrate", "--socket", dir / "calibd.sock", serials[0], "--plan", "12", "--model", "m9", "--method", "autocal",
+       "--collect-s", "0.5", "--rig", "unix:" + (dir / "rig.sock"), "--write", "--yes", "--json"},
+      180, "calibrate.out");
   ASSERT_EQ(rc, 0) << out << "\n" << calibd->output();
   const json r = json::parse(out.substr(out.find('{')), nullptr, false);
   ASSERT_TRUE(r.is_object()) << out;
@@ -103,6 +116,10 @@ TEST(XImu3WriteSim, FactoryOptInSessionWritesTheFitAndKeepsTheRoundingHostSide) 
   EXPECT_TRUE(d["verified"].get<bool>()) << d.dump();
   EXPECT_TRUE(d["error"].is_null()) << d.dump();
   const json& res = d["result"];
+  // The previous (factory) settings were archived in the store before the write.
+  const auto archive = archived(dir, serials[0]);
+  ASSERT_EQ(archive.size(), 1U);
+  EXPECT_EQ(archive[0]["calibration"], cal_before) << archive[0].dump();
   expect_truth_within_4_sigma(res, json::parse(read_file(dir.path / "truth.json")));
 
   // On the device (its saved settings): M = K_g·diag(s)⁻¹, s = diag(K_g), b in g, as float.
@@ -144,10 +161,11 @@ TEST(XImu3WriteSim, FactoryOptInSessionWritesTheFitAndKeepsTheRoundingHostSide) 
     const double k = res["matrix"][i][i].get<double>();
     EXPECT_NEAR(cal["matrix"][i][i].get<double>(), k, 1e-6 * k) << i;
   }
-  std::printf("[ figures  ] x-imu3 factory session: verification |‖a‖ − g| = %.5f m/s² (tolerance %.5f); "
-              "remainder |K_h − I| %.2g, |b_h| %.2g m/s²\n",
-              std::abs(d.value("verify_error_mps2", json(0.0)).get<double>()),
-              d.value("verify_tolerance_mps2", json(0.0)).get<double>(), worst_k, worst_b);
+  std::printf(
+      "[ figures  ] x-imu3 factory session: verification |‖a‖ − g| = %.5f m/s² (tolerance %.5f); "
+      "remainder |K_h − I| %.2g, |b_h| %.2g m/s²\n",
+      std::abs(d.value("verify_error_mps2", json(0.0)).get<double>()),
+      d.value("verify_tolerance_mps2", json(0.0)).get<double>(), worst_k, worst_b);
 }
 
 TEST(XImu3WriteSim, WithoutTheOptInWriteIsRefusedAndTheOperatorToldWhy) {
@@ -205,6 +223,9 @@ TEST_P(XImu3WriteFaultSim, ThePreviousSettingsStayOnTheDevice) {
   ASSERT_FALSE(rows.empty());
   EXPECT_NE(rows.back().find(f.error), std::string::npos) << joined_rows(rows);
   EXPECT_TRUE(x_info(dir, serials[0], "host")["host_calibration"].is_null());
+  const auto archive = archived(dir, serials[0]);
+  ASSERT_EQ(archive.size(), 1U);
+  EXPECT_EQ(archive[0]["calibration"], cal_before) << archive[0].dump();
 }
 
 INSTANTIATE_TEST_SUITE_P(

@@ -143,6 +143,11 @@ struct CommitCallbacks {
   // Entering awaiting: the record to restore when the device is back. Its failure (the
   // store could not keep it) is the caller's to act on; the flow waits all the same.
   std::function<void(const LostRecord&)> lost;
+  // Set: between the read and the write, the calibration the device applies as read, to
+  // archive in the store (a device that keeps no generations, such as an x-IMU3 or a
+  // MAVLink board, has no other copy of it). Its failure ends the flow at the read step,
+  // before anything is written.
+  std::function<Result<void>(const drivers::CalibrationState&)> archive;
 };
 
 class CommitFlow : public std::enable_shared_from_this<CommitFlow> {
@@ -168,6 +173,8 @@ class CommitFlow : public std::enable_shared_from_this<CommitFlow> {
 
  private:
   struct Written;
+  static void write_step(CommitTarget& target, const drivers::Calibration& value, Written& w);
+  void on_read(Written w);  // with callbacks.archive
   void on_written(Written w);
   void on_output(Result<void> r);
   void end_verification(std::optional<CommitFailure> failure);

@@ -89,6 +89,15 @@ class SessionObserver {
     (void)host;
     return {};
   }
+  // Before a device is written: the calibration it applies, archived (flash::CommitCallbacks::archive);
+  // a failure ends the write before the device is touched.
+  virtual Result<void> on_archive(const std::string& session_id, const std::string& serial,
+                                  const drivers::CalibrationState& active) {
+    (void)session_id;
+    (void)serial;
+    (void)active;
+    return {};
+  }
 };
 
 using SolveFn =

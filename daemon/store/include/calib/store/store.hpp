@@ -33,6 +33,9 @@
 //  - the host-side remainder of a device's latest calibration (what its family cannot store:
 //    flash::HostCalibration as JSON) has one host_calibrations row per serial, replaced by
 //    every newer one.
+//  - before every flash write, the calibration the device applied (io.calibd Calibration
+//    JSON and its location) has a calibration_archive row: the previous values of a device
+//    that keeps no generations (x-IMU3, MAVLink) survive the write and the daemon.
 // Schema (version 1): devices, sessions, session_devices, pose_status, pose_windows,
 // pose_samples (added later; created in an older file on open), results, flash_writes (audit:
 // uid, time, old/new generation, error), pending_restores, host_calibrations, events. See
@@ -161,6 +164,9 @@ class Store {
   // The serial's host-side calibration (io.calibd HostCalibration JSON), replacing the last.
   Result<void> put_host_calibration(const std::string& serial, const nlohmann::json& record);
   Result<std::optional<nlohmann::json>> host_calibration(const std::string& serial);
+  // Before a write: the device's active calibration, {calibration, location} (session empty: a direct write).
+  Result<void> archive_calibration(const std::string& session, const std::string& serial, double time_s,
+                                   const nlohmann::json& record);
 
   Result<void> add_event(const std::string& session, std::uint64_t seq, const nlohmann::json& event);
   Result<std::vector<nlohmann::json>> events(const std::string& session, std::uint64_t after_seq);
