@@ -103,6 +103,7 @@ struct FlowRun {
   std::optional<flash::CommitOutcome> done;
   std::shared_ptr<flash::CommitFlow> flow;
   double clock_s = 100.0;
+  std::function<Result<void>(const drivers::CalibrationState&)> archive;  // unset: none
 
   void start(const solver::CalibrationResult& r, bool verify = true) {
     flash::CommitRequest req;
@@ -114,6 +115,7 @@ struct FlowRun {
     cb.done = [this](const flash::CommitOutcome& o) { done = o; };
     cb.mono_s = [this] { return clock_s; };
     cb.lost = [this](const flash::LostRecord& l) { lost.push_back(l); };
+    cb.archive = archive;
     flow = std::make_shared<flash::CommitFlow>(target, exec, std::move(req), std::move(cb));
     flow->start();
     exec.run_all();
@@ -207,6 +209,38 @@ TEST(FlashCommit, VerifiedWriteLeavesTheNewRecordAndRawOutput) {
   EXPECT_EQ(run.audit[0].old_generation, 5U);
   EXPECT_EQ(run.audit[0].new_generation, 6U);
   EXPECT_EQ(run.audit[0].text, "");
+}
+
+TEST(FlashCommit, TheActiveRecordIsArchivedBeforeTheWrite) {
+  FlowRun run;
+  run.target->active = previous_record();
+  std::vector<std::pair<drivers::CalibrationState, int>> archived;  // with the writes made by then
+  run.archive = [&](const drivers::CalibrationState& st) -> Result<void> {
+    archived.emplace_back(st, run.target->writes);
+    return {};
+  };
+  run.start(kGood);
+  run.hold_still(9.80665);
+  ASSERT_TRUE(run.done);
+  EXPECT_TRUE(run.done->ok()) << run.done->error_text();
+  ASSERT_EQ(archived.size(), 1U);
+  EXPECT_TRUE(same(archived[0].first, previous_record()));
+  EXPECT_EQ(archived[0].second, 0);
+  EXPECT_EQ(run.target->writes, 1);
+}
+
+TEST(FlashCommit, AFailedArchiveWritesNothing) {
+  FlowRun run;
+  run.target->active = previous_record();
+  run.archive = [](const drivers::CalibrationState&) -> Result<void> { return fail(ErrorCode::kIo, "disk I/O error"); };
+  run.start(kGood);
+  ASSERT_TRUE(run.done);
+  ASSERT_TRUE(run.done->failure);
+  EXPECT_EQ(run.done->failure->step, flash::CommitStep::kRead);
+  EXPECT_EQ(run.target->writes, 0);
+  EXPECT_TRUE(same(run.target->state(), previous_record()));
+  ASSERT_EQ(run.audit.size(), 1U);
+  EXPECT_EQ(run.audit[0].text, "read: io: archive of the active calibration: disk I/O error") << run.audit[0].text;
 }
 
 TEST(FlashCommit, FailedVerificationRestoresThePreviousRecordExactly) {
