@@ -40,7 +40,7 @@ namespace {
 constexpr std::array<std::string_view, 3> kCalibrationKeys = {kKeyMisalignment, kKeySensitivity, kKeyOffset};
 
 // The rates the divisor can give exactly: 400 Hz / n for the n that divide 400.
-std::vector<std::uint32_t> exact_rates() {
+std::vector<std::uint32_t> divisor_rates() {
   std::vector<std::uint32_t> rates;
   for (std::uint32_t n = 1; n <= 400; ++n) {
     if (400 % n == 0) rates.push_back(400 / n);
@@ -48,7 +48,7 @@ std::vector<std::uint32_t> exact_rates() {
   return rates;
 }
 
-std::string rates_text(const std::vector<std::uint32_t>& rates) {
+std::string divisor_rates_text(const std::vector<std::uint32_t>& rates) {
   std::string s;
   for (auto r : rates) s += (s.empty() ? "" : ", ") + std::to_string(r);
   return s;
@@ -80,7 +80,7 @@ class XImu3Device final : public StreamingDevice {
     caps_.range_g = 16;
     caps_.counts_per_g = options_.counts_per_g;
     caps_.rate_hz = static_cast<std::uint32_t>(std::lround(kBaseRateHz / divisor->get<int>()));
-    caps_.rates_hz = exact_rates();
+    caps_.rates_hz = divisor_rates();
     caps_.flash_calibration = options_.factory;
     caps_.calibrated_output = options_.factory;
     std::lock_guard lock(mutex_);
@@ -103,7 +103,7 @@ class XImu3Device final : public StreamingDevice {
     if (rate_hz == 0 || 400 % rate_hz != 0) {
       return fail(ErrorCode::kInvalidArgument, name() + ": " + std::to_string(rate_hz) +
                                                    " Hz is not 400 Hz divided by a whole number (" +
-                                                   rates_text(exact_rates()) + " Hz)");
+                                                   divisor_rates_text(divisor_rates()) + " Hz)");
     }
     const int divisor = static_cast<int>(400 / rate_hz);
     auto echo = command(kKeyRateDivisor, divisor);
