@@ -195,6 +195,10 @@ struct WriteFault {
   const char* error;  // in the write's error
 };
 
+void PrintTo(const WriteFault& f, std::ostream* os) {
+  *os << f.name;
+}
+
 class XImu3WriteFaultSim : public ::testing::TestWithParam<WriteFault> {};
 
 TEST_P(XImu3WriteFaultSim, ThePreviousSettingsStayOnTheDevice) {

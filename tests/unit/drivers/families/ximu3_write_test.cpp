@@ -6,6 +6,7 @@
 // move; a lost save echo and a disconnect during the write each leave the previous settings.
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cstdio>
 #include <thread>
