@@ -45,6 +45,7 @@ add_library(calib_drivers STATIC
   transport/hidapi_io.cpp
   transport/usb_bulk.cpp
   common/streaming_device.cpp
+  common/drain_pacer.cpp
   common/family_options.cpp
   common/device_strings.cpp
   common/plausibility.cpp

@@ -4,20 +4,42 @@
 // a family's decoder may throw; none of it may block or crash the reader, and the reason a
 // device went away must reach the operator. Survives: transport errors and hang-ups (gone,
 // with the transport's reason), exceptions from on_bytes() (gone, "reader thread: …"), a full
-// ring (counted overrun, the reader never blocks), stop requests while blocked in poll
-// (eventfd wake-up).
+// ring (counted overrun, the reader never blocks), stop requests while blocked in poll or
+// paused between drains (eventfd wake-up). A busy stream is drained every few ms rather than
+// once per frame (common/drain_pacer.hpp has the bound).
 #include "calib/drivers/streaming_device.hpp"
 
+#include <poll.h>
 #include <sys/eventfd.h>
 #include <unistd.h>
 
 #include <array>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 
 #include "calib/drivers/device_strings.hpp"
+#include "common/drain_pacer.hpp"
 
 namespace calib::drivers {
+namespace {
+
+std::uint64_t steady_now_us() {
+  return static_cast<std::uint64_t>(
+      std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now().time_since_epoch())
+          .count());
+}
+
+// Sleeps pause_us, or less when wake_fd becomes readable (stop_reader()).
+void pause_unless_woken(int wake_fd, std::uint64_t pause_us) {
+  pollfd pfd{wake_fd, POLLIN, 0};
+  const timespec ts{static_cast<std::time_t>(pause_us / 1'000'000), static_cast<long>(pause_us % 1'000'000) * 1000};
+  while (::ppoll(&pfd, 1, &ts, nullptr) < 0 && errno == EINTR) {
+  }
+}
+
+}  // namespace
 
 StreamingDevice::StreamingDevice(std::unique_ptr<Transport> transport, std::string family)
     : transport_(std::move(transport)), family_(std::move(family)), name_(transport_->description()) {
@@ -62,6 +84,7 @@ void StreamingDevice::reader_main() noexcept {
 
 void StreamingDevice::reader_loop() {
   std::array<std::uint8_t, 8192> buf{};
+  DrainPacer pacer;
   while (!stop_.load(std::memory_order_relaxed)) {
     auto ready = wait_readable(*transport_, wake_fd_, 200);
     if (!ready) {
@@ -69,6 +92,7 @@ void StreamingDevice::reader_loop() {
       return;
     }
     if (!*ready) continue;
+    std::size_t drained = 0;
     for (int burst = 0; burst < 16; ++burst) {  // drain, then go back to poll
       auto n = transport_->read(buf);
       if (!n) {
@@ -76,8 +100,13 @@ void StreamingDevice::reader_loop() {
         return;
       }
       if (*n == 0) break;
+      drained += *n;
       on_bytes(std::span<const std::uint8_t>(buf.data(), *n));
       if (*n < buf.size()) break;
+    }
+    // Only an attached stream is paused: probes and request/reply exchanges stay prompt.
+    if (const std::uint64_t pause_us = pacer.after_drain(drained, steady_now_us(), streaming()); pause_us > 0) {
+      pause_unless_woken(wake_fd_, pause_us);
     }
   }
 }
@@ -162,10 +191,7 @@ void StreamingDevice::push_samples(std::span<const Sample> samples) {
     ring_->try_push(s);
   }
   if (implausible != 0) out_of_range_.fetch_add(implausible, std::memory_order_relaxed);
-  const auto now_us = static_cast<std::uint64_t>(
-      std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now().time_since_epoch())
-          .count());
-  if (rate_.observe(samples.size(), now_us, declared_hz_.load(std::memory_order_relaxed))) {
+  if (rate_.observe(samples.size(), steady_now_us(), declared_hz_.load(std::memory_order_relaxed))) {
     rate_excess_.store(rate_.excess_windows(), std::memory_order_relaxed);
     excess_hz_.store(rate_.last_excess_hz(), std::memory_order_relaxed);
   }

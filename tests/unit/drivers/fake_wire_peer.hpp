@@ -11,6 +11,7 @@
 
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <cstring>
 #include <mutex>
 #include <string>
@@ -34,6 +35,7 @@ class FakeWirePeer {
     bool lose_first_commit_reply = false;  // first CAL_COMMIT executed but its reply lost
     std::uint8_t samples_per_batch = 10;
     int batch_interval_us = 1000;
+    int split_pause_us = 0;  // > 0: each frame written in two halves this far apart
   };
 
   FakeWirePeer(int fd, Options options) : fd_(fd), options_(options) {
@@ -69,9 +71,15 @@ class FakeWirePeer {
     proto::EncodedFrame frame{};
     auto n = proto::encode_frame(type, seq, payload, frame);
     if (!n) return;
+    const std::size_t half = options_.split_pause_us > 0 ? *n / 2 : *n;
     std::size_t done = 0;
+    bool paused = false;
     while (done < *n && !stop_) {
-      const ssize_t w = ::write(fd_, frame.data() + done, *n - done);
+      if (!paused && done == half && half < *n) {
+        std::this_thread::sleep_for(std::chrono::microseconds(options_.split_pause_us));
+        paused = true;
+      }
+      const ssize_t w = ::write(fd_, frame.data() + done, (done < half ? half : *n) - done);
       if (w > 0) {
         done += static_cast<std::size_t>(w);
       } else {
