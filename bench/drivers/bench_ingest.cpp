@@ -3,7 +3,8 @@
 // (mock_device over ptys → serial transport → calibd-wire device reader threads → SPSC rings
 // → one consumer thread), printing samples received, expected (from the mock's own
 // --stats-out count, cross-checked against R×T), lost, sequence gaps, ring overruns, frames
-// rejected and the CPU time of this (receiving) process from getrusage.
+// rejected and the CPU time of this (receiving) process from getrusage, with the consumer
+// thread's own share (the rest is the reader threads: docs/drivers.md §6.1).
 //
 // Usage: bench_ingest --devices N --rate R --seconds T [--mock PATH] [--ring SAMPLES]
 #include <fcntl.h>
@@ -19,6 +20,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -70,6 +72,12 @@ double cpu_seconds() {
   ::getrusage(RUSAGE_SELF, &ru);
   return static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
          static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) / 1e6;
+}
+
+double thread_cpu_seconds() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) / 1e9;
 }
 
 struct ConsumerCounts {
@@ -161,6 +169,7 @@ int main(int argc, char** argv) {
 
   std::atomic<bool> stop{false};
   std::vector<ConsumerCounts> counts(devices.size());
+  double consumer_cpu = 0.0;  // written by the consumer, read after join()
   std::thread consumer([&] {
     std::array<calib::drivers::Sample, 512> buf{};
     while (true) {
@@ -179,7 +188,10 @@ int main(int argc, char** argv) {
           c.samples += n;
         }
       }
-      if (stopping && total == 0) return;
+      if (stopping && total == 0) {
+        consumer_cpu = thread_cpu_seconds();
+        return;
+      }
       if (total == 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
   });
@@ -251,6 +263,8 @@ int main(int argc, char** argv) {
   std::printf("  frames rejected             %llu  (bytes discarded %llu)\n", static_cast<unsigned long long>(rejected),
               static_cast<unsigned long long>(discarded));
   std::printf("  cpu (receiving process)     %.2f s = %.1f %% of one core\n", cpu, 100.0 * cpu / wall);
+  std::printf("    of which consumer thread  %.2f s = %.1f %% (the rest: reader threads)\n", consumer_cpu,
+              100.0 * consumer_cpu / wall);
   for (std::size_t d = 0; d < st.size(); ++d) {
     if (sent[d] != counts[d].samples || st[d].sequence_gaps != 0 || st[d].ring_overruns != 0) {
       std::printf("  device %zu (%s): sent %llu consumed %llu gaps %llu overruns %llu\n", d, serials[d].c_str(),
