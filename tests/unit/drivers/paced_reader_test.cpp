@@ -5,7 +5,6 @@
 // frame torn across two drains still decodes, and an unplug or a stop during a pause is
 // still seen.
 #include <gtest/gtest.h>
-#include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -22,6 +21,7 @@
 #include "common/drain_pacer.hpp"
 #include "fake_wire_peer.hpp"
 #include "test_util.hpp"
+#include "transport/fd_io.hpp"
 
 namespace calib::drivers {
 namespace {
@@ -150,17 +150,7 @@ class CounterWriter {
         const auto* p = reinterpret_cast<const std::uint8_t*>(&v);
         bytes.insert(bytes.end(), p, p + sizeof v);
       }
-      std::size_t done = 0;
-      while (done < bytes.size()) {
-        const ssize_t w = ::write(fd_, bytes.data() + done, bytes.size() - done);
-        if (w > 0) {
-          done += static_cast<std::size_t>(w);
-          continue;
-        }
-        if (w < 0 && errno != EAGAIN && errno != EINTR) return;
-        pollfd pfd{fd_, POLLOUT, 0};
-        ::poll(&pfd, 1, 10);
-      }
+      if (!detail::fd_write_all(fd_, bytes, 1000, "counter writer")) return;
       next_.fetch_add(per_write_);
       writes_.fetch_add(1);
       if (close_after_ != 0 && next_.load() >= close_after_) {
@@ -189,15 +179,22 @@ std::size_t pop_all(SampleRing& ring, std::vector<Sample>& out) {
   return total;
 }
 
-TEST(PacedReader, EveryByteOfABusyPtyStreamArrivesOnceAndInOrder) {
+// A CountingDevice on a fresh pty, streaming into its own ring once start() succeeded.
+struct CountingPty {
   testing::Pty pty;
-  CountingDevice dev(make_serial_transport(pty.slave_path));
-  ASSERT_TRUE(dev.start());
-  SampleRing ring(1 << 16);
-  ASSERT_TRUE(dev.start_stream(ring));
+  SampleRing ring{1 << 16};
+  std::unique_ptr<CountingDevice> dev = std::make_unique<CountingDevice>(make_serial_transport(pty.slave_path));
+  bool start() { return dev->start() && dev->start_stream(ring); }
+};
+
+TEST(PacedReader, EveryByteOfABusyPtyStreamArrivesOnceAndInOrder) {
+  CountingPty line;
+  ASSERT_TRUE(line.start());
+  CountingDevice& dev = *line.dev;
+  SampleRing& ring = line.ring;
   std::vector<Sample> got;
   {
-    CounterWriter writer(pty.master, 100);
+    CounterWriter writer(line.pty.master, 100);
     while (writer.sent() < 100'000) {
       pop_all(ring, got);
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
@@ -220,29 +217,23 @@ TEST(PacedReader, EveryByteOfABusyPtyStreamArrivesOnceAndInOrder) {
 }
 
 TEST(PacedReader, UnplugDuringABusyStreamIsSeenAndStopStaysPrompt) {
-  testing::Pty pty;
-  CountingDevice dev(make_serial_transport(pty.slave_path));
-  ASSERT_TRUE(dev.start());
-  SampleRing ring(1 << 16);
-  ASSERT_TRUE(dev.start_stream(ring));
+  CountingPty unplugged;
+  ASSERT_TRUE(unplugged.start());
   // The device vanishes mid-stream, while the reader paces it.
-  CounterWriter writer(std::exchange(pty.master, -1), 100, 20'000);
+  CounterWriter writer(std::exchange(unplugged.pty.master, -1), 100, 20'000);
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(2);
-  while (!dev.gone() && std::chrono::steady_clock::now() < deadline) {
+  while (!unplugged.dev->gone() && std::chrono::steady_clock::now() < deadline) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
-  ASSERT_TRUE(dev.gone());
-  EXPECT_FALSE(dev.gone_reason().empty());
+  ASSERT_TRUE(unplugged.dev->gone());
+  EXPECT_FALSE(unplugged.dev->gone_reason().empty());
 
-  testing::Pty busy;
-  auto other = std::make_unique<CountingDevice>(make_serial_transport(busy.slave_path));
-  ASSERT_TRUE(other->start());
-  SampleRing ring2(1 << 16);
-  ASSERT_TRUE(other->start_stream(ring2));
-  CounterWriter writer2(busy.master, 100);
+  CountingPty busy;
+  ASSERT_TRUE(busy.start());
+  CounterWriter writer2(busy.pty.master, 100);
   while (writer2.sent() < 20'000) std::this_thread::sleep_for(std::chrono::milliseconds(5));
   const auto t0 = std::chrono::steady_clock::now();
-  other.reset();  // stop_reader() while the stream is busy and the reader pauses
+  busy.dev.reset();  // stop_reader() while the stream is busy and the reader pauses
   EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(500));
 }
 
