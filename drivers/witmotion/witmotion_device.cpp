@@ -8,15 +8,21 @@
 // one outstanding register read (reads are serialised; a late reply to a timed-out read is
 // dropped because every read first clears the slot). Identification at open: the version
 // register (0x2E) must answer within reply_ms; then RRATE (0x03), ACCRANGE (0x21) and the
-// accel offset registers (0x05–0x07) are read. Samples are de-calibrated when the offset
-// register's unit is known (option offset_lsb_counts, or measured by a write-back):
-// raw = output + offset·unit, since the device outputs measured − offset.
-// write_calibration: the unit, unless given, is measured on the device
-// (AXOFFSET at +N and −N for kUnitSamples packets each, then restored; the writes follow an
-// unlock, as the device ignores them otherwise and sends no ACK), the bias becomes the three
-// offset registers, written with unlock + save, and the registers are read back. A session
-// writes while it streams: no sample reaches the ring while the offsets move (from the first
-// register write until the read back), so no pose or verification sees a half-written state.
+// accel offset registers (0x05–0x07) are read. Samples are raw counts, de-calibrated as
+// raw = output + offset·unit (the device outputs measured − offset), so the sample domain
+// never moves when the registers do. The register unit is the option offset_lsb_counts, or
+// measured on the device: at open when the registers already hold offsets (else the
+// samples would be in the device's offset domain), otherwise at the first write. The
+// measurement sets AXOFFSET to base ± kUnitStep for kUnitSamples packets each and restores
+// it; if it fails with offsets held, the device streams its output and refuses writes
+// (warnings() says why). Every register write follows an unlock and is checked by a read
+// back, re-sent when a write was lost (the device never ACKs).
+// write_calibration: the registers before it are kept, the bias becomes the three offset
+// registers (unlock, writes, save, read back), and the effect is checked on the output:
+// each axis must move by −Δregister·unit (kEffectTolerance); otherwise the old registers are
+// written back and the write fails ("readback: …"). revert_calibration puts back exactly the
+// registers held before the last write (also 0 when they were 0). A session writes while it
+// streams: no sample reaches the ring from the first register write until the check ends.
 #include "witmotion/witmotion_device.hpp"
 
 #include <atomic>
@@ -33,6 +39,9 @@
 
 namespace calib::drivers::witmotion {
 namespace {
+
+using Offsets = std::array<std::int16_t, 3>;
+using Means = std::array<double, 3>;
 
 class WitMotionDevice final : public StreamingDevice {
  public:
@@ -64,18 +73,34 @@ class WitMotionDevice final : public StreamingDevice {
       caps_.rate_hz = static_cast<std::uint32_t>(*hz);
       caps_.rates_hz = {caps_.rate_hz};
     }
-    std::lock_guard lock(mutex_);
-    offsets_ = *offsets;
+    set_offsets(*offsets);
+    // Offsets already held: the unit is needed now, or the samples would be the device's
+    // output (raw − offsets·unit), a domain that moves with every write.
+    if (!(lsb_counts() > 0.0) && *offsets != Offsets{}) {
+      Hold hold{holding_};
+      auto unit = measure_unit();
+      if (!unit) {
+        unit_problem_ = "offset registers hold " + offsets_text(*offsets) +
+                        " but their unit could not be measured at open (" + unit.error().message +
+                        "): samples are the device's offset output and writes are refused; set offset_lsb_counts";
+        return {};
+      }
+      std::lock_guard lock(mutex_);
+      lsb_counts_ = *unit;
+    }
     return {};
+  }
+
+  std::vector<std::string> warnings() const override {
+    auto w = StreamingDevice::warnings();
+    if (!unit_problem_.empty()) w.push_back(unit_problem_);
+    return w;
   }
 
   Result<CalibrationState> read_calibration() override {
     auto offsets = read_offsets();
     if (!offsets) return std::unexpected(offsets.error());
-    {
-      std::lock_guard lock(mutex_);
-      offsets_ = *offsets;
-    }
+    set_offsets(*offsets);
     return calibration_from_offsets(*offsets, lsb_counts(), caps_.counts_per_g);
   }
 
@@ -83,11 +108,11 @@ class WitMotionDevice final : public StreamingDevice {
 
   Result<CalibrationState> write_calibration(const Calibration& value, std::uint32_t generation) override {
     (void)generation;  // the device keeps none
-    holding_ = true;
-    struct Release {
-      std::atomic<bool>& flag;
-      ~Release() { flag = false; }
-    } release{holding_};
+    if (!unit_problem_.empty()) return fail(ErrorCode::kState, "stage: " + unit_problem_);
+    Hold hold{holding_};
+    auto before = read_offsets();
+    if (!before) return fail(before.error().code, "read: " + before.error().message);
+    set_offsets(*before);
     double unit = lsb_counts();
     if (!(unit > 0.0)) {
       auto measured = measure_unit();
@@ -96,83 +121,171 @@ class WitMotionDevice final : public StreamingDevice {
       std::lock_guard lock(mutex_);
       lsb_counts_ = unit;
     }
-    std::array<std::int16_t, 3> regs{};
+    Offsets regs{};
     for (std::size_t i = 0; i < 3; ++i) {
       auto r = offset_register_for(value.bias[i], unit);
       if (!r) return fail(r.error().code, "record: axis " + std::to_string(i) + ": " + r.error().message);
       regs[i] = *r;
     }
-    if (auto w = transport().write(offset_write_sequence(regs), options_.reply_ms); !w) {
-      return fail(w.error().code, "stage: " + w.error().message);
+    auto output_before = mean_output();
+    if (!output_before) return fail(output_before.error().code, "stage: " + output_before.error().message);
+    if (auto w = write_offsets(regs, true); !w) {
+      return fail(w.error().code, "readback: " + w.error().message + restore_old(*before));
     }
-    auto back = read_offsets();
-    if (!back) return fail(back.error().code, "readback: " + back.error().message);
-    if (*back != regs) return fail(ErrorCode::kVerifyFailed, "readback: the offset registers did not take the values");
+    auto output_after = mean_output();
+    if (!output_after) {
+      return fail(output_after.error().code, "readback: " + output_after.error().message + restore_old(*before));
+    }
+    if (auto bad = effect_error(*before, regs, unit, *output_before, *output_after)) {
+      return fail(ErrorCode::kVerifyFailed, "readback: " + *bad + restore_old(*before));
+    }
     {
       std::lock_guard lock(mutex_);
-      offsets_ = *back;
+      before_write_ = *before;
     }
-    return calibration_from_offsets(*back, unit, caps_.counts_per_g);
+    return calibration_from_offsets(regs, unit, caps_.counts_per_g);
+  }
+
+  Result<CalibrationState> revert_calibration(std::uint32_t generation) override {
+    (void)generation;
+    std::optional<Offsets> old;
+    {
+      std::lock_guard lock(mutex_);
+      old = before_write_;
+    }
+    if (!old) return fail(ErrorCode::kUnsupported, "revert: nothing written since the device was opened");
+    Hold hold{holding_};
+    if (auto w = write_offsets(*old, true); !w) return fail(w.error().code, "revert: " + w.error().message);
+    {
+      std::lock_guard lock(mutex_);
+      before_write_.reset();
+    }
+    return calibration_from_offsets(*old, lsb_counts(), caps_.counts_per_g);
   }
 
  private:
   static constexpr std::int16_t kUnitStep = 400;    // register LSB moved each way
   static constexpr std::uint64_t kUnitSamples = 8;  // packets averaged per step
   static constexpr int kSettleMs = 150;             // packets in flight after a write are skipped
+  static constexpr int kWriteAttempts = 3;          // a write lost on the wire is re-sent
+  // The output must move by −Δregister·unit on each axis within this share (or kEffectFloor
+  // counts, the noise and motion of a held device).
+  static constexpr double kEffectTolerance = 0.2;
+  static constexpr double kEffectFloor = 20.0;
+
+  // No sample reaches the ring while the registers move.
+  struct Hold {
+    std::atomic<bool>& flag;
+    explicit Hold(std::atomic<bool>& f) : flag(f) { flag = true; }
+    ~Hold() { flag = false; }
+    Hold(const Hold&) = delete;
+    Hold& operator=(const Hold&) = delete;
+  };
 
   double lsb_counts() {
     std::lock_guard lock(mutex_);
     return lsb_counts_;
   }
+  void set_offsets(const Offsets& o) {
+    std::lock_guard lock(mutex_);
+    offsets_ = o;
+  }
+
+  static std::string offsets_text(const Offsets& o) {
+    return std::to_string(o[0]) + " " + std::to_string(o[1]) + " " + std::to_string(o[2]);
+  }
+
+  // Writes the old registers back after a failed write; the suffix says how that went.
+  std::string restore_old(const Offsets& old) {
+    if (auto w = write_offsets(old, true); !w) {
+      return "; putting back the previous registers " + offsets_text(old) + " failed: " + w.error().message;
+    }
+    return "; the previous registers " + offsets_text(old) + " are back";
+  }
+
+  // The moved output against −Δregister·unit, per axis; a text when an axis is off.
+  static std::optional<std::string> effect_error(const Offsets& before, const Offsets& after, double unit,
+                                                 const Means& out_before, const Means& out_after) {
+    for (std::size_t i = 0; i < 3; ++i) {
+      const double want = -(after[i] - before[i]) * unit;
+      const double got = out_after[i] - out_before[i];
+      if (std::abs(got - want) > std::max(kEffectFloor, kEffectTolerance * std::abs(want))) {
+        char buf[200];
+        std::snprintf(buf, sizeof buf,
+                      "axis %zu: the output moved by %.1f counts, the registers (%d → %d at %.4f counts/LSB) "
+                      "should move it by %.1f",
+                      i, got, before[i], after[i], unit, want);
+        return std::string(buf);
+      }
+    }
+    return std::nullopt;
+  }
 
   // Mean X output with AXOFFSET at base ± kUnitStep, then base again.
   Result<double> measure_unit() {
-    auto base = read_offsets();
-    if (!base) return std::unexpected(base.error());
+    Offsets base{};
+    {
+      std::lock_guard lock(mutex_);
+      base = offsets_;
+    }
     std::array<double, 2> x{};
     for (std::size_t k = 0; k < 2; ++k) {
-      const auto v = static_cast<std::int16_t>((*base)[0] + (k == 0 ? kUnitStep : -kUnitStep));
-      auto m = mean_x_after(v);
+      Offsets moved = base;
+      moved[0] = static_cast<std::int16_t>(base[0] + (k == 0 ? kUnitStep : -kUnitStep));
+      auto w = write_offsets(moved, false);
+      auto m = w ? mean_output() : Result<Means>(std::unexpected(w.error()));
       if (!m) {
-        (void)write_ax((*base)[0]);
+        (void)write_offsets(base, false);
         return std::unexpected(m.error());
       }
-      x[k] = *m;
+      x[k] = (*m)[0];
     }
-    if (auto w = write_ax((*base)[0]); !w) return std::unexpected(w.error());
+    if (auto w = write_offsets(base, false); !w) return std::unexpected(w.error());
     return offset_counts_per_lsb(2 * kUnitStep, x[0] - x[1]);
   }
 
-  Result<void> write_ax(std::int16_t v) {
-    std::vector<std::uint8_t> seq;
-    const auto u = unlock();
-    const auto w = write_register(kRegAxOffset, static_cast<std::uint16_t>(v));
-    seq.insert(seq.end(), u.begin(), u.end());
-    seq.insert(seq.end(), w.begin(), w.end());
-    return transport().write(seq, options_.reply_ms);
+  // Unlock, the three offset registers (and save when `persist`), then a read back; re-sent
+  // while the read back differs (a write the device never got).
+  Result<void> write_offsets(const Offsets& regs, bool persist) {
+    std::vector<std::uint8_t> seq = offset_write_sequence(regs);
+    if (!persist) seq.resize(seq.size() - save().size());
+    Offsets seen{};
+    for (int attempt = 0; attempt < kWriteAttempts; ++attempt) {
+      if (auto w = transport().write(seq, options_.reply_ms); !w) return w;
+      auto back = read_offsets();
+      if (!back) return std::unexpected(back.error());
+      set_offsets(*back);
+      if (*back == regs) return {};
+      seen = *back;
+    }
+    return fail(ErrorCode::kVerifyFailed, "the offset registers read back " + offsets_text(seen) + " after " +
+                                              std::to_string(kWriteAttempts) + " writes of " + offsets_text(regs) +
+                                              " (writes lost: no unlock, or a locked device)");
   }
 
-  Result<double> mean_x_after(std::int16_t ax_register) {
-    if (auto w = write_ax(ax_register); !w) return std::unexpected(w.error());
+  // Mean output of kUnitSamples accel packets, after kSettleMs for those in flight.
+  Result<Means> mean_output() {
     std::this_thread::sleep_for(std::chrono::milliseconds(kSettleMs));
     std::unique_lock lock(mutex_);
-    sum_x_ = 0.0;
-    n_x_ = 0;
+    sum_ = {};
+    n_ = 0;
     const int wait_ms =
         3000 + static_cast<int>(kUnitSamples) * 1000 / std::max<int>(1, static_cast<int>(caps_.rate_hz));
     if (!reply_cv_.wait_for(lock, std::chrono::milliseconds(wait_ms),
-                            [this] { return n_x_ >= kUnitSamples || gone(); }) ||
+                            [this] { return n_ >= kUnitSamples || gone(); }) ||
         gone()) {
-      return fail(ErrorCode::kTimeout, "no accel packets while measuring");
+      return fail(ErrorCode::kTimeout, "no accel packets while measuring the output");
     }
-    return sum_x_ / static_cast<double>(n_x_);
+    Means m{};
+    for (std::size_t i = 0; i < 3; ++i) m[i] = sum_[i] / static_cast<double>(n_);
+    return m;
   }
 
-  Result<std::array<std::int16_t, 3>> read_offsets() {
+  Result<Offsets> read_offsets() {
     auto r = read_registers(kRegAxOffset);
     if (!r) return fail(r.error().code, name() + ": read offsets: " + r.error().message);
-    return std::array<std::int16_t, 3>{static_cast<std::int16_t>((*r)[0]), static_cast<std::int16_t>((*r)[1]),
-                                       static_cast<std::int16_t>((*r)[2])};
+    return Offsets{static_cast<std::int16_t>((*r)[0]), static_cast<std::int16_t>((*r)[1]),
+                   static_cast<std::int16_t>((*r)[2])};
   }
 
   // One register read (four registers from `reg`), re-sent once per third of reply_ms.
@@ -227,14 +340,14 @@ class WitMotionDevice final : public StreamingDevice {
     if (p.type != kAccel) return;
     auto counts = accel_counts(p);
     if (!counts) return;
-    std::array<std::int16_t, 3> offsets{};
+    Offsets offsets{};
     double unit = 0.0;
     {
       std::lock_guard lock(mutex_);
       offsets = offsets_;
       unit = lsb_counts_;
-      sum_x_ += (*counts)[0];
-      if (++n_x_ == kUnitSamples) reply_cv_.notify_all();
+      for (std::size_t i = 0; i < 3; ++i) sum_[i] += (*counts)[i];
+      if (++n_ == kUnitSamples) reply_cv_.notify_all();
     }
     if (!streaming() || holding_) return;  // held back while a write moves the offsets
     Sample s;
@@ -252,14 +365,16 @@ class WitMotionDevice final : public StreamingDevice {
 
   WitMotionOptions options_;
   std::mutex request_mutex_;  // one register read at a time
-  std::mutex mutex_;          // guards reply_, offsets_, lsb_counts_, sum_x_, n_x_
+  std::mutex mutex_;          // guards reply_, offsets_, lsb_counts_, before_write_, sum_, n_
   std::condition_variable reply_cv_;
   std::optional<std::array<std::uint16_t, 4>> reply_;
-  std::array<std::int16_t, 3> offsets_{};
-  double lsb_counts_ = 0.0;  // counts per offset LSB: the option, or measured
-  double sum_x_ = 0.0;       // X output since the last reset (unit measurement)
-  std::uint64_t n_x_ = 0;
-  std::atomic<bool> holding_{false};  // a write runs: samples are not pushed
+  Offsets offsets_{};                    // the registers as last read back
+  double lsb_counts_ = 0.0;              // counts per offset LSB: the option, or measured
+  std::optional<Offsets> before_write_;  // the registers before the last write (revert)
+  Means sum_{};                          // output since the last reset (mean_output)
+  std::uint64_t n_ = 0;
+  std::atomic<bool> holding_{false};  // registers move: samples are not pushed
+  std::string unit_problem_;          // set at open, read-only afterwards
 
   // Reader thread only.
   PacketParser parser_;

@@ -62,6 +62,16 @@ Result<Options> parse_options(int argc, char** argv, int& exit_status) {
   app.add_option("--witmotion-offset-lsb-counts", o.witmotion_offset_lsb_counts,
                  "witmotion: counts per offset-register LSB (undocumented on real devices)")
       ->check(CLI::Range(0.01, 100.0));
+  app.add_option("--witmotion-offsets", o.witmotion_offsets,
+                 "witmotion: initial offset registers X,Y,Z (default: an earlier calibration's, near the bias)")
+      ->expected(3)
+      ->delimiter(',')
+      ->check(CLI::Range(-32768, 32767));
+  app.add_option("--witmotion-z-offset-lsb-counts", o.witmotion_z_offset_lsb_counts,
+                 "witmotion: counts per LSB of the Z offset register, when it differs from X and Y (a fault)")
+      ->check(CLI::Range(0.01, 100.0));
+  app.add_option("--witmotion-lose-offset-write", o.witmotion_lose_offset_write,
+                 "witmotion: the N-th offset-register write never arrives (no ACK: only a read back shows it)");
   const auto identity_text = [](const std::string& v) {
     return v.size() < 24 ? std::string() : std::string("at most 23 bytes (INFO char[24])");
   };

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "calib/result.hpp"
 #include "nor_flash.hpp"
@@ -48,10 +49,13 @@ struct Options {
   double g_mps2 = 9.80665;
   // Third-party device simulators (docs/devices/): the protocol spoken on the pty.
   std::string family = "calibd-wire";
-  int imus = 1;                                // MAVLink boards: IMU instances
-  double lost_reply_rate = 0.0;                // families: replies/echoes swallowed
-  std::uint64_t reset_at_write = 0;            // families: reset at the N-th write (0: never)
-  double witmotion_offset_lsb_counts = 2.048;  // WitMotion: counts per offset-register LSB
+  int imus = 1;                                   // MAVLink boards: IMU instances
+  double lost_reply_rate = 0.0;                   // families: replies/echoes swallowed
+  std::uint64_t reset_at_write = 0;               // families: reset at the N-th write (0: never)
+  double witmotion_offset_lsb_counts = 2.048;     // WitMotion: counts per offset-register LSB
+  std::vector<int> witmotion_offsets;             // WitMotion: initial offset registers (empty: near the bias)
+  double witmotion_z_offset_lsb_counts = 0.0;     // WitMotion: the Z register's unit when it differs (0: same)
+  std::uint64_t witmotion_lose_offset_write = 0;  // WitMotion: the N-th offset-register write is lost
   // Hostile / absurd devices (calibd-wire): identity strings sent verbatim (empty: default),
   // a rate INFO declares instead of the real one, a constant accel reading in counts.
   std::string vendor;

@@ -60,7 +60,17 @@ Result<std::unique_ptr<FamilySim>> make_sim(const Options& o, std::unique_ptr<Pt
   if (o.family == "witmotion") {
     c.counts_per_g = 32768.0 / 16.0;  // the 0x51 scale: v/32768·16 g
     c.range_g = 16.0;
-    return std::make_unique<WitMotionSim>(c, o.witmotion_offset_lsb_counts, std::move(pty), rig, t);
+    WitMotionModel m;
+    m.offset_lsb_counts = {
+        o.witmotion_offset_lsb_counts, o.witmotion_offset_lsb_counts,
+        o.witmotion_z_offset_lsb_counts > 0.0 ? o.witmotion_z_offset_lsb_counts : o.witmotion_offset_lsb_counts};
+    if (o.witmotion_offsets.size() == 3) {
+      m.initial_offsets = {static_cast<std::int16_t>(o.witmotion_offsets[0]),
+                           static_cast<std::int16_t>(o.witmotion_offsets[1]),
+                           static_cast<std::int16_t>(o.witmotion_offsets[2])};
+    }
+    m.lose_offset_write = o.witmotion_lose_offset_write;
+    return std::make_unique<WitMotionSim>(c, m, std::move(pty), rig, t);
   }
   return fail(ErrorCode::kInvalidArgument, "unknown family " + o.family);
 }

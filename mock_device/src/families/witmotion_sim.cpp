@@ -42,11 +42,11 @@ double rate_of(std::uint16_t code) {
 
 }  // namespace
 
-WitMotionSim::WitMotionSim(const FamilyConfig& config, double offset_lsb_counts, std::unique_ptr<PtyEndpoint> pty,
+WitMotionSim::WitMotionSim(const FamilyConfig& config, const WitMotionModel& model, std::unique_ptr<PtyEndpoint> pty,
                            const Rig& rig, std::int64_t now_ns)
     : FamilySim(config, std::move(pty), rig, now_ns),
       serial_("WT901-" + std::to_string(config.seed)),
-      offset_lsb_counts_(offset_lsb_counts),
+      model_(model),
       imu_(family_truth(config, 0, serial_), config, family_seed(config.seed, 0) ^ 0x6E6F697365ULL) {
   factory_[0x02] = 0x000E;  // RSW: accel, gyro, angle
   factory_[0x03] = 6;       // RRATE: 10 Hz
@@ -58,9 +58,10 @@ WitMotionSim::WitMotionSim(const FamilyConfig& config, double offset_lsb_counts,
   std::mt19937_64 rng(family_seed(config.seed, 0) ^ 0x77697400ULL);
   std::uniform_real_distribution<double> u(-20.0, 20.0);
   const Eigen::Vector3d b = imu_.truth().bias;
-  for (int i = 0; i < 3; ++i) {
-    factory_[static_cast<std::size_t>(0x05 + i)] =
-        static_cast<std::uint16_t>(saturate_i16(b[i] / offset_lsb_counts + u(rng)));
+  for (std::size_t i = 0; i < 3; ++i) {
+    const double reg = model_.initial_offsets ? (*model_.initial_offsets)[i]
+                                              : b[static_cast<Eigen::Index>(i)] / model_.offset_lsb_counts[i] + u(rng);
+    factory_[0x05 + i] = static_cast<std::uint16_t>(saturate_i16(reg));
   }
   load_registers();
 }
@@ -136,6 +137,10 @@ void WitMotionSim::command(std::uint8_t reg, std::uint16_t value, std::int64_t n
     ++writes_ignored_;
     return;
   }
+  if (offset && ++offset_writes_ == model_.lose_offset_write) {
+    ++writes_lost_;  // as if the bytes never arrived
+    return;
+  }
   if (write_triggers_reset(now_ns)) return;
   if (reg == 0x00) {
     if (value == 0x0000) {
@@ -174,7 +179,7 @@ void WitMotionSim::emit(std::int64_t t_ns) {
   const std::uint16_t rsw = regs_[0x02];
   std::array<std::int16_t, 3> a{};
   for (std::size_t i = 0; i < 3; ++i) {
-    const double off = static_cast<std::int16_t>(regs_[0x05 + i]) * offset_lsb_counts_;
+    const double off = static_cast<std::int16_t>(regs_[0x05 + i]) * model_.offset_lsb_counts[i];
     a[i] = saturate_i16(r.accel[i] - off);
   }
   if (rsw & 0x02) packet(0x51, {a[0], a[1], a[2], 2526}, false);
@@ -214,7 +219,8 @@ nlohmann::json WitMotionSim::truth_json() const {
                  {"raw_unit", "counts"},
                  {"counts_per_raw_unit", 1.0},
                  {"model", "output = counts - offset_register * offset_lsb_counts"},
-                 {"offset_lsb_counts", offset_lsb_counts_},
+                 {"offset_lsb_counts", model_.offset_lsb_counts[0]},
+                 {"offset_lsb_counts_xyz", model_.offset_lsb_counts},
                  {"factory_offsets",
                   {static_cast<std::int16_t>(factory_[5]), static_cast<std::int16_t>(factory_[6]),
                    static_cast<std::int16_t>(factory_[7])}}};
@@ -222,7 +228,10 @@ nlohmann::json WitMotionSim::truth_json() const {
 }
 
 nlohmann::json WitMotionSim::family_stats() const {
-  return {{"writes_ignored", writes_ignored_}, {"register_reads", reads_}, {"groups_sent", groups_sent_}};
+  return {{"writes_ignored", writes_ignored_},
+          {"offset_writes_lost", writes_lost_},
+          {"register_reads", reads_},
+          {"groups_sent", groups_sent_}};
 }
 
 }  // namespace calib::mock::families

@@ -8,19 +8,29 @@
 // restarts, 1 restores factory defaults; READADDR (0x27) answers with a 0x5F packet of 4
 // registers. The accel offset registers act as output = measured − offset·unit, with a
 // per-model unit the protocol never states (here one LSB = --witmotion-offset-lsb-counts
-// counts; written to the truth file so tests can check the driver measured it).
+// counts; written to the truth file so tests can check the driver measured it). Faults of
+// the model: a Z register with another unit (--witmotion-z-offset-lsb-counts) and a lost
+// offset-register write (--witmotion-lose-offset-write N); --witmotion-offsets sets the
+// registers an earlier calibration left.
 #pragma once
 
 #include <array>
+#include <optional>
 
 #include "families/family_sim.hpp"
 
 namespace calib::mock::families {
 
+struct WitMotionModel {
+  std::array<double, 3> offset_lsb_counts{2.048, 2.048, 2.048};  // counts per offset LSB, per axis
+  std::optional<std::array<std::int16_t, 3>> initial_offsets;    // none: near the truth's bias
+  std::uint64_t lose_offset_write = 0;                           // the N-th offset write is lost (0: never)
+};
+
 class WitMotionSim final : public FamilySim {
  public:
-  WitMotionSim(const FamilyConfig& config, double offset_lsb_counts, std::unique_ptr<PtyEndpoint> pty, const Rig& rig,
-               std::int64_t now_ns);
+  WitMotionSim(const FamilyConfig& config, const WitMotionModel& model, std::unique_ptr<PtyEndpoint> pty,
+               const Rig& rig, std::int64_t now_ns);
   std::string serial() const override { return serial_; }
   nlohmann::json truth_json() const override;
 
@@ -39,7 +49,7 @@ class WitMotionSim final : public FamilySim {
   nlohmann::json persisted() const;
 
   std::string serial_;
-  double offset_lsb_counts_;
+  WitMotionModel model_;
   ImuChannel imu_;
   std::array<std::uint16_t, 256> factory_{};
   std::array<std::uint16_t, 256> regs_{};
@@ -48,6 +58,8 @@ class WitMotionSim final : public FamilySim {
   std::int64_t period_ns_ = 100'000'000;
   std::uint64_t index_ = 0;  // packets groups since power-on
   std::uint64_t writes_ignored_ = 0;
+  std::uint64_t offset_writes_ = 0;
+  std::uint64_t writes_lost_ = 0;
   std::uint64_t reads_ = 0;
   std::uint64_t groups_sent_ = 0;
 };
