@@ -112,10 +112,13 @@ void DeviceMethods::list_devices(const VarlinkCall&, ReplyPtr reply) {
   }
   // Configured specs that can never open (device_pool.hpp): the operator sees why.
   json refused = json::array();
+  // Specs tried and not open (yet): a silent or unparsable port, with why.
+  json unrecognised = json::array();
   if (ctx_.pool != nullptr) {
     for (const auto& r : ctx_.pool->refused()) refused.push_back({{"spec", r.spec}, {"reason", r.reason}});
+    for (const auto& r : ctx_.pool->unrecognised()) unrecognised.push_back({{"spec", r.spec}, {"reason", r.reason}});
   }
-  reply->reply({{"devices", list}, {"refused", refused}});
+  reply->reply({{"devices", list}, {"refused", refused}, {"unrecognised", unrecognised}});
 }
 
 void DeviceMethods::queue(const VarlinkCall& call, const ReplyPtr& reply, const pool::PoolDevice& d,

@@ -9,7 +9,9 @@
 // the ring while streaming. The first recognised layout is named in Identity::model
 // ("text-stream (ax,ay,az,gx,gy,gz)"); when lines are recognised but none converts in the
 // configured units (raw counts sent without units=counts), opening fails with the layout and
-// text_units_hint() on the median of the first lines, so discovery reports why. Survives: torn first line, CRLF, junk
+// text_units_hint() on the median of the first lines; when no line is in a known layout, it
+// fails with how many lines were read and the first of them (escaped), so discovery and
+// `calibctl devices` (unrecognised) report why. Survives: torn first line, CRLF, junk
 // lines (counted as rejected), EOF or hang-up (reported gone, with the reason), a full ring (counted overrun). The
 // reader thread, ring port, statistics and the unsupported calibration operations come from StreamingDevice.
 #include <algorithm>
@@ -20,6 +22,7 @@
 #include <optional>
 #include <vector>
 
+#include "calib/drivers/device_strings.hpp"
 #include "calib/drivers/streaming_device.hpp"
 #include "calib/drivers/text_stream.hpp"
 
@@ -61,6 +64,11 @@ class TextStreamDevice final : public StreamingDevice {
              " line(s) recognised, none convertible in the configured units";
       if (auto hint = text_units_hint(median_seen(), options_.format)) why += ": " + *hint;
       why += ")";
+    } else if (unknown_lines_ > 0) {
+      why += " (" + std::to_string(unknown_lines_) +
+             " line(s) read, none in a known layout (ax,ay,az; t,ax,ay,az; six columns; i2cdevlib a/g; ax:… "
+             "labels); the first: \"" +
+             clean_device_string(first_unknown_, 48).text + "\")";
     }
     return fail(ErrorCode::kTimeout, why);
   }
@@ -98,7 +106,10 @@ class TextStreamDevice final : public StreamingDevice {
   void on_line(std::string_view text) {
     auto recognised = recognise_text_line(text);
     if (!recognised) {
-      if (recognised.error().code != ErrorCode::kNotFound) add_rejected(1);
+      if (recognised.error().code != ErrorCode::kNotFound) {
+        add_rejected(1);
+        if (lines_ok_ == 0) remember_unknown(text);
+      }
       return;
     }
     const TextLine& parsed = recognised->line;
@@ -121,6 +132,11 @@ class TextStreamDevice final : public StreamingDevice {
     std::lock_guard lock(probe_mutex_);
     if (!layout_) layout_ = r.layout;
     if (seen_.size() < kHintLines) seen_.push_back(r.line.accel);
+  }
+
+  void remember_unknown(std::string_view text) {
+    std::lock_guard lock(probe_mutex_);
+    if (unknown_lines_++ == 0) first_unknown_ = std::string(text.substr(0, 64));
   }
 
   std::array<double, 3> median_seen() const {  // caller holds probe_mutex_
@@ -156,6 +172,8 @@ class TextStreamDevice final : public StreamingDevice {
   int lines_ok_ = 0;                         // guarded by probe_mutex_ for the waiter; written once by the reader
   std::optional<TextLayout> layout_;         // guarded by probe_mutex_
   std::vector<std::array<double, 3>> seen_;  // guarded by probe_mutex_
+  std::size_t unknown_lines_ = 0;            // guarded by probe_mutex_: lines in no layout
+  std::string first_unknown_;                // guarded by probe_mutex_
 
   // Reader thread only.
   std::string line_;

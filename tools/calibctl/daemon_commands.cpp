@@ -58,6 +58,11 @@ int cmd_devices(const std::string& socket, bool as_json) {
     std::printf("refused %s: %s\n", terminal_safe(r.value("spec", "")).c_str(),
                 terminal_safe(r.value("reason", "")).c_str());
   }
+  // Configured specs not open (yet): missing, silent, or not a device calibd recognises.
+  for (const auto& r : reply->value("unrecognised", json::array())) {
+    std::printf("unrecognised %s: %s\n", terminal_safe(r.value("spec", "")).c_str(),
+                terminal_safe(r.value("reason", "")).c_str());
+  }
   return kExitOk;
 }
 

@@ -108,6 +108,12 @@ const PoolDevice* DevicePool::find(const std::string& id_or_serial) const {
   return nullptr;
 }
 
+std::vector<RefusedSpec> DevicePool::unrecognised() const {
+  std::vector<RefusedSpec> out;
+  for (const auto& [spec, reason] : unopened_) out.push_back({spec, reason});
+  return out;
+}
+
 void DevicePool::bury(std::shared_ptr<drivers::Device> device) {
   {
     std::lock_guard lock(mutex_);
@@ -182,6 +188,7 @@ void DevicePool::opener_main() {
 
 void DevicePool::on_opened(std::shared_ptr<Opened> o) {
   if (!o->device) {
+    unopened_[o->spec] = o->error;
     std::lock_guard lock(mutex_);
     open_specs_.erase(o->spec);
     auto& last = last_error_[o->spec];
@@ -197,6 +204,7 @@ void DevicePool::on_opened(std::shared_ptr<Opened> o) {
     bury(std::move(o->device));
     return;
   }
+  unopened_.erase(o->spec);
   {
     std::lock_guard lock(mutex_);
     last_error_.erase(o->spec);

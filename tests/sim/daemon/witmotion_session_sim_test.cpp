@@ -27,8 +27,8 @@ struct WitSession {
   json device;  // calibctl calibrate --json, devices[0]
   json info;    // calibctl device-info --json afterwards
   json truth;
-  json flash;   // the simulator's persisted registers
-  json stats;   // mock_device --stats-out
+  json flash;  // the simulator's persisted registers
+  json stats;  // mock_device --stats-out
   std::string log;
 };
 
@@ -45,10 +45,23 @@ std::int16_t flash_register(const json& flash, const char* key) {
 WitSession run_witmotion_session(const TempDir& dir, std::vector<std::string> extra, const std::string& seed = "11",
                                  const Offsets& old = kOldOffsets) {
   WitSession s;
-  std::vector<std::string> args{Binaries{}.mock, "--family",    "witmotion",         "--pty",   dir / "imu",
-                                "--rig",         dir / "rig.sock", "--seed",         seed,      "--flash",
-                                dir / "flash.json", "--truth-out", dir / "truth.json", "--stats-out", dir / "stats.json",
-                                "--witmotion-offsets", offsets_arg(old)};
+  std::vector<std::string> args{Binaries{}.mock,
+                                "--family",
+                                "witmotion",
+                                "--pty",
+                                dir / "imu",
+                                "--rig",
+                                dir / "rig.sock",
+                                "--seed",
+                                seed,
+                                "--flash",
+                                dir / "flash.json",
+                                "--truth-out",
+                                dir / "truth.json",
+                                "--stats-out",
+                                dir / "stats.json",
+                                "--witmotion-offsets",
+                                offsets_arg(old)};
   args.insert(args.end(), extra.begin(), extra.end());
   Process mock(args, dir / "mock.log");
   if (!wait_for([&] { return mock.output().find("ready") != std::string::npos; }, 10.0)) {
@@ -124,10 +137,11 @@ TEST(WitMotionSessionSim, WriteMeasuresTheUnitOnADeviceHoldingOffsetsAndSurvives
   const json& host = s.info["host_calibration"];
   ASSERT_TRUE(host.is_object()) << s.info.dump();
   for (std::size_t i = 0; i < 3; ++i) EXPECT_EQ(s.info["calibration"]["bias"][i], host["on_device"]["bias"][i]) << i;
-  std::printf("[ figures  ] witmotion session without the unit: registers within %.2f LSB of the fit, "
-              "verification |‖a‖ − g| = %.5f m/s² (tolerance %.5f)\n",
-              worst_reg, std::abs(s.device.value("verify_error_mps2", json(0.0)).get<double>()),
-              s.device.value("verify_tolerance_mps2", json(0.0)).get<double>());
+  std::printf(
+      "[ figures  ] witmotion session without the unit: registers within %.2f LSB of the fit, "
+      "verification |‖a‖ − g| = %.5f m/s² (tolerance %.5f)\n",
+      worst_reg, std::abs(s.device.value("verify_error_mps2", json(0.0)).get<double>()),
+      s.device.value("verify_tolerance_mps2", json(0.0)).get<double>());
 }
 
 // Z's register unit 12 % above X's: the driver's effect check (20 %) lets the write through,

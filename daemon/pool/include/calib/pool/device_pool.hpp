@@ -13,7 +13,9 @@
 // A spec that can never open as written (it does not parse, names an unknown family or
 // option, gives a bad value, or breaks its family's rules: a text: spec without serial=) is
 // refused at start with the reason — logged once, listed by refused(), never retried. A spec
-// whose port is missing or silent may work later and is retried.
+// whose port is missing or silent may work later and is retried; until it opens,
+// unrecognised() lists it with the last reason (e.g. the text-stream parser's "no parsable
+// sample line …" with its units hint), so the operator sees it beside the devices.
 #pragma once
 
 #include <condition_variable>
@@ -80,6 +82,8 @@ class DevicePool {
   const std::map<std::string, PoolDevice>& devices() const noexcept { return devices_; }
   const PoolDevice* find(const std::string& id_or_serial) const;
   const std::vector<RefusedSpec>& refused() const noexcept { return refused_; }
+  // Loop thread: the specs tried and not open, with the last open error.
+  std::vector<RefusedSpec> unrecognised() const;
 
  private:
   struct Opened {
@@ -98,9 +102,10 @@ class DevicePool {
   runtime::EventLoop& loop_;
   DevicePoolOptions options_;
   DevicePoolCallbacks callbacks_;
-  std::vector<std::string> specs_;             // the specs that may open (fixed by start())
-  std::vector<RefusedSpec> refused_;           // the others, with their reasons
-  std::map<std::string, PoolDevice> devices_;  // serial → device (loop thread)
+  std::vector<std::string> specs_;               // the specs that may open (fixed by start())
+  std::vector<RefusedSpec> refused_;             // the others, with their reasons
+  std::map<std::string, PoolDevice> devices_;    // serial → device (loop thread)
+  std::map<std::string, std::string> unopened_;  // spec → last open error (loop thread)
   std::vector<drivers::Sample> buffer_;
   runtime::TimerId timer_ = 0;
   std::unique_ptr<drivers::DeviceDiscovery> discovery_;
