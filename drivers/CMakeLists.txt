@@ -48,6 +48,7 @@ add_library(calib_drivers STATIC
   common/family_options.cpp
   common/device_strings.cpp
   common/plausibility.cpp
+  common/stream_health.cpp
   discovery/device_spec.cpp
   discovery/port_scan.cpp
   discovery/probe_chain.cpp

@@ -67,6 +67,10 @@ json DeviceMethods::device_json(const pool::PoolDevice& d) const {
   }
   if (flash_.busy(d.serial)) state = "writing";
   if (d.device->gone()) state = "gone";
+  std::vector<std::string> warnings = d.device->warnings();
+  if (ctx_.pool != nullptr) {
+    if (auto w = ctx_.pool->stream_warning(d.serial)) warnings.push_back(*w);
+  }
   return {{"id", d.id},
           {"serial", d.serial},
           {"family", ident.family},
@@ -77,7 +81,7 @@ json DeviceMethods::device_json(const pool::PoolDevice& d) const {
           {"state", state},
           {"capabilities", caps_json(d.device->capabilities())},
           {"stats", stats_json(d.device->stats())},
-          {"warnings", d.device->warnings()},
+          {"warnings", warnings},
           {"stores", writes ? flash::stored_terms(plan) : std::string("nothing")},
           {"host_side", writes ? plan.host_side : std::string("everything (calibd stores nothing on this device)")},
           {"session", session_id}};

@@ -137,6 +137,11 @@ std::optional<SessionMethods::StartRequest> SessionMethods::checked_start(const 
       reply->error(idl_errors::kDeviceBusy, device_being_written(d->id));
       return std::nullopt;
     }
+    // A second reader on the port would take part of the samples of every pose.
+    if (auto elsewhere = ctx_.pool != nullptr ? ctx_.pool->stream_warning(d->serial) : std::nullopt) {
+      reply->error(idl_errors::kDeviceBusy, {{"id", d->id}, {"reason", *elsewhere}});
+      return std::nullopt;
+    }
     if (auto refused = check_device(o, d->id, d->device->capabilities(), r.warnings)) {
       reply->error(refused->error, refused->parameters);
       return std::nullopt;

@@ -46,6 +46,9 @@ int cmd_devices(const std::string& socket, bool as_json) {
                 terminal_safe(d.value("serial", "")).c_str(), terminal_safe(d.value("family", "")).c_str(),
                 terminal_safe(d.value("state", "")).c_str(), st.value("samples_received", 0ull),
                 st.value("sequence_gaps", 0ull), st.value("ring_overruns", 0ull), st.value("frames_rejected", 0ull));
+    for (const auto& w : d.value("warnings", json::array())) {
+      if (w.is_string()) std::printf("  warning: %s\n", terminal_safe(w.get<std::string>()).c_str());
+    }
     // What of a fit goes on the device and what calibd keeps (absent for a paused device).
     if (d.value("stores", json()).is_string()) {
       const std::string host = d.value("host_side", std::string());

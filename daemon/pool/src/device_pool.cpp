@@ -4,6 +4,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <chrono>
 #include <exception>
 
 #include "calib/drivers/device_spec.hpp"
@@ -112,6 +113,11 @@ std::vector<RefusedSpec> DevicePool::unrecognised() const {
   std::vector<RefusedSpec> out;
   for (const auto& [spec, reason] : unopened_) out.push_back({spec, reason});
   return out;
+}
+
+std::optional<std::string> DevicePool::stream_warning(const std::string& serial) const {
+  auto it = health_.find(serial);
+  return it == health_.end() ? std::nullopt : it->second.warning();
 }
 
 void DevicePool::bury(std::shared_ptr<drivers::Device> device) {
@@ -228,6 +234,7 @@ void DevicePool::detach(const std::string& serial) {
   auto dev = std::move(it->second.device);
   const std::string spec = it->second.spec;
   devices_.erase(it);
+  health_.erase(serial);
   {
     std::lock_guard lock(mutex_);
     open_specs_.erase(spec);
@@ -239,11 +246,13 @@ void DevicePool::detach(const std::string& serial) {
 
 void DevicePool::drain() {
   std::vector<std::string> gone;
+  const double now_s = std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
   for (auto& [serial, d] : devices_) {
     if (d.device->gone()) {
       gone.push_back(serial);
       continue;
     }
+    health_[serial].update(d.device->stats(), d.device->capabilities().rate_hz, now_s);
     for (;;) {
       const std::size_t n = d.ring->pop_bulk(std::span<drivers::Sample>(buffer_));
       if (n == 0) break;

@@ -24,6 +24,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <span>
 #include <string>
@@ -31,6 +32,7 @@
 #include <vector>
 
 #include "calib/drivers/device.hpp"
+#include "calib/drivers/stream_health.hpp"
 #include "calib/runtime/event_loop.hpp"
 
 namespace calib::drivers {
@@ -84,6 +86,9 @@ class DevicePool {
   const std::vector<RefusedSpec>& refused() const noexcept { return refused_; }
   // Loop thread: the specs tried and not open, with the last open error.
   std::vector<RefusedSpec> unrecognised() const;
+  // Loop thread: "samples are going elsewhere: …" while the device's stream says so
+  // (drivers::StreamHealth, judged at each drain).
+  std::optional<std::string> stream_warning(const std::string& serial) const;
 
  private:
   struct Opened {
@@ -102,10 +107,11 @@ class DevicePool {
   runtime::EventLoop& loop_;
   DevicePoolOptions options_;
   DevicePoolCallbacks callbacks_;
-  std::vector<std::string> specs_;               // the specs that may open (fixed by start())
-  std::vector<RefusedSpec> refused_;             // the others, with their reasons
-  std::map<std::string, PoolDevice> devices_;    // serial → device (loop thread)
-  std::map<std::string, std::string> unopened_;  // spec → last open error (loop thread)
+  std::vector<std::string> specs_;                       // the specs that may open (fixed by start())
+  std::vector<RefusedSpec> refused_;                     // the others, with their reasons
+  std::map<std::string, PoolDevice> devices_;            // serial → device (loop thread)
+  std::map<std::string, std::string> unopened_;          // spec → last open error (loop thread)
+  std::map<std::string, drivers::StreamHealth> health_;  // serial → its stream's health (loop thread)
   std::vector<drivers::Sample> buffer_;
   runtime::TimerId timer_ = 0;
   std::unique_ptr<drivers::DeviceDiscovery> discovery_;
