@@ -16,10 +16,11 @@
 namespace calib::drivers::witmotion {
 namespace {
 
-constexpr std::array<OptionSpec, 3> kOptions = {{
+constexpr std::array<OptionSpec, 4> kOptions = {{
     {"serial", OptionType::kString, "", "serial number (the protocol carries none; discovery uses the port's)"},
     {"offset_lsb_counts", OptionType::kNumber, "0", "counts per offset-register LSB, measured (0 = unknown)"},
     {"reply_ms", OptionType::kInteger, "500", "register-read reply timeout"},
+    {"rate", OptionType::kChoice, "max", "max: raise RRATE to the highest the baud carries (saved); keep", "max|keep"},
 }};
 
 bool listen_match(std::span<const std::uint8_t> received) {
@@ -44,6 +45,7 @@ Result<std::unique_ptr<Device>> open(std::unique_ptr<Transport> transport, const
   o.serial = options.text("serial");
   o.offset_lsb_counts = options.number("offset_lsb_counts");
   o.reply_ms = options.integer("reply_ms");
+  o.max_rate = options.text("rate") == "max";
   return open_witmotion_device(std::move(transport), std::move(o));
 }
 

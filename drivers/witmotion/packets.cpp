@@ -2,6 +2,7 @@
 // WitMotion packet parser, decoders and command builders (see packets.hpp).
 #include "witmotion/packets.hpp"
 
+#include <bit>
 #include <cmath>
 
 namespace calib::drivers::witmotion {
@@ -123,6 +124,19 @@ std::optional<double> rate_hz(std::uint8_t code) noexcept {
     if (c == code) return r;
   }
   return std::nullopt;
+}
+
+std::optional<std::uint8_t> highest_rate_code(std::uint16_t rsw, std::uint16_t baud_code) noexcept {
+  constexpr std::array<double, 9> kBaud{4800, 9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600};
+  if (baud_code < 1 || baud_code > kBaud.size()) return std::nullopt;
+  const int packets = std::popcount(static_cast<unsigned>(rsw & 0x07FF));  // 0x50..0x5A
+  if (packets == 0) return std::nullopt;
+  const double max_hz = 0.9 * kBaud[baud_code - 1] / 10.0 / (kPacketBytes * static_cast<double>(packets));
+  std::optional<std::uint8_t> best;
+  for (const auto& [code, hz] : kRates) {
+    if (hz <= max_hz) best = code;  // kRates ascends
+  }
+  return best;
 }
 
 std::optional<double> accel_range_g(std::uint16_t code) noexcept {

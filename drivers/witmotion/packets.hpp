@@ -107,6 +107,10 @@ std::vector<std::uint8_t> offset_write_sequence(const std::array<std::int16_t, 3
 // RRATE codes: 1 = 0.2 Hz … 6 = 10 Hz, 7 = 20, 8 = 50, 9 = 100, 0x0B = 200 Hz.
 std::optional<std::uint8_t> rate_code(double hz) noexcept;
 std::optional<double> rate_hz(std::uint8_t code) noexcept;
+// The highest RRATE code whose stream of the RSW-selected packets (11 bytes each) fits in
+// 90 % of the BAUD code's bytes/s (1 = 4800 … 9 = 921600 baud, 10 bits a byte), capped at
+// 200 Hz; none for an unknown baud code or no packet selected.
+std::optional<std::uint8_t> highest_rate_code(std::uint16_t rsw, std::uint16_t baud_code) noexcept;
 // ACCRANGE (0x21) code 0..3 → 2/4/8/16 g.
 std::optional<double> accel_range_g(std::uint16_t code) noexcept;
 

@@ -7,8 +7,11 @@
 // host (gaps are invisible in this family, as in text-stream) and hands 0x5F replies to the
 // one outstanding register read (reads are serialised; a late reply to a timed-out read is
 // dropped because every read first clears the slot). Identification at open: the version
-// register (0x2E) must answer within reply_ms; then RRATE (0x03), ACCRANGE (0x21) and the
-// accel offset registers (0x05–0x07) are read. Samples are raw counts, de-calibrated as
+// register (0x2E) must answer within reply_ms; then RSW, RRATE, BAUD (0x02–0x04), ACCRANGE
+// (0x21) and the accel offset registers (0x05–0x07) are read. Unless rate=keep, RRATE is
+// raised to highest_rate_code() of RSW and BAUD (unlock, RRATE, save, restart: the device
+// applies a rate only after a restart) and read back; a model that keeps a lower rate keeps
+// it (warnings() says so). Samples are raw counts, de-calibrated as
 // raw = output + offset·unit (the device outputs measured − offset), so the sample domain
 // never moves when the registers do. The register unit is the option offset_lsb_counts, or
 // measured on the device: at open when the registers already hold offsets (else the
@@ -55,8 +58,20 @@ class WitMotionDevice final : public StreamingDevice {
     if (auto r = start_reader(); !r) return r;
     auto version = read_registers(kRegVersion);
     if (!version) return fail(version.error().code, name() + ": identify: " + version.error().message);
-    auto rate = read_registers(kRegRrate);
-    if (!rate) return fail(rate.error().code, name() + ": read RRATE: " + rate.error().message);
+    auto config = read_registers(kRegRsw);  // RSW, RRATE, BAUD, AXOFFSET
+    if (!config) return fail(config.error().code, name() + ": read RRATE: " + config.error().message);
+    std::uint16_t rate_code_now = (*config)[1];
+    if (auto best = highest_rate_code((*config)[0], (*config)[2]);
+        options_.max_rate && best &&
+        rate_hz(*best).value_or(0) > rate_hz(static_cast<std::uint8_t>(rate_code_now)).value_or(0)) {
+      auto raised = raise_rate(*best);
+      if (!raised) return std::unexpected(raised.error());
+      if (*raised != *best) {
+        rate_note_ = "RRATE " + std::to_string(*best) +
+                     " (the highest the baud carries) was written, the device kept " + std::to_string(*raised);
+      }
+      rate_code_now = *raised;
+    }
     auto range = read_registers(kRegAccRange);
     if (!range) return fail(range.error().code, name() + ": read ACCRANGE: " + range.error().message);
     auto offsets = read_offsets();
@@ -69,7 +84,7 @@ class WitMotionDevice final : public StreamingDevice {
     caps_.flash_calibration = true;  // the offsets (plan_storage says what stays host-side)
     caps_.range_g = static_cast<std::uint16_t>(range_g);
     caps_.counts_per_g = 32768.0 / range_g;
-    if (auto hz = rate_hz(static_cast<std::uint8_t>((*rate)[0]))) {
+    if (auto hz = rate_hz(static_cast<std::uint8_t>(rate_code_now))) {
       caps_.rate_hz = static_cast<std::uint32_t>(*hz);
       caps_.rates_hz = {caps_.rate_hz};
     }
@@ -94,6 +109,7 @@ class WitMotionDevice final : public StreamingDevice {
   std::vector<std::string> warnings() const override {
     auto w = StreamingDevice::warnings();
     if (!unit_problem_.empty()) w.push_back(unit_problem_);
+    if (!rate_note_.empty()) w.push_back(rate_note_);
     return w;
   }
 
@@ -168,6 +184,7 @@ class WitMotionDevice final : public StreamingDevice {
   static constexpr std::uint64_t kUnitSamples = 8;  // packets averaged per step
   static constexpr int kSettleMs = 150;             // packets in flight after a write are skipped
   static constexpr int kWriteAttempts = 3;          // a write lost on the wire is re-sent
+  static constexpr int kRestartMs = 5000;           // a restarted device answers again within this
   // The output must move by −Δregister·unit on each axis within this share (or kEffectFloor
   // counts, the noise and motion of a held device).
   static constexpr double kEffectTolerance = 0.2;
@@ -181,6 +198,23 @@ class WitMotionDevice final : public StreamingDevice {
     Hold(const Hold&) = delete;
     Hold& operator=(const Hold&) = delete;
   };
+
+  // Unlock, RRATE, save, restart; then RRATE as read back once the device answers again.
+  Result<std::uint16_t> raise_rate(std::uint8_t code) {
+    std::vector<std::uint8_t> seq;
+    for (const auto& c : {unlock(), write_register(kRegRrate, code), save(), restart()}) {
+      seq.insert(seq.end(), c.begin(), c.end());
+    }
+    if (auto w = transport().write(seq, options_.reply_ms); !w) return std::unexpected(w.error());
+    Result<std::array<std::uint16_t, 4>> back = fail(ErrorCode::kTimeout, "no reply");
+    const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(kRestartMs);
+    while (!(back = read_registers(kRegRrate)) && !gone() && std::chrono::steady_clock::now() < end) {
+    }
+    if (!back)
+      return fail(back.error().code,
+                  name() + ": after the restart for RRATE " + std::to_string(code) + ": " + back.error().message);
+    return (*back)[0];
+  }
 
   double lsb_counts() {
     std::lock_guard lock(mutex_);
@@ -375,6 +409,7 @@ class WitMotionDevice final : public StreamingDevice {
   std::uint64_t n_ = 0;
   std::atomic<bool> holding_{false};  // registers move: samples are not pushed
   std::string unit_problem_;          // set at open, read-only afterwards
+  std::string rate_note_;             // set at open, read-only afterwards
 
   // Reader thread only.
   PacketParser parser_;

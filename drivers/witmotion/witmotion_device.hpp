@@ -17,6 +17,7 @@ struct WitMotionOptions {
   std::string serial;              // required: the protocol carries no serial number
   double offset_lsb_counts = 0.0;  // counts per offset-register LSB (0: not known, samples keep the device's offsets)
   int reply_ms = 500;              // a register read must be answered within this
+  bool max_rate = true;            // raise RRATE to the highest the baud carries (save + restart)
 };
 
 Result<std::unique_ptr<Device>> open_witmotion_device(std::unique_ptr<Transport> transport, WitMotionOptions options);

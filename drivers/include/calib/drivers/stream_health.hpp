@@ -21,7 +21,7 @@ namespace calib::drivers {
 class StreamHealth {
  public:
   static constexpr double kWindowS = 2.0;
-  static constexpr double kMissingShare = 0.2;   // of the samples the window should hold
+  static constexpr double kMissingShare = 0.2;    // of the samples the window should hold
   static constexpr double kPerRejectedFrame = 3;  // missing samples one rejected frame explains
   static constexpr std::uint64_t kMinExpected = 10;
   static constexpr int kBadWindows = 2;

@@ -28,7 +28,8 @@ TEST(WitMotionDevice, ProbedStreamsRawCountsAndReadsOffsets) {
   EXPECT_EQ(d.identity().serial, "WT-BENCH-1");
   EXPECT_FALSE(d.identity().firmware.empty());
   EXPECT_EQ(d.capabilities().counts_per_g, 2048.0);
-  EXPECT_EQ(d.capabilities().rate_hz, 10U);
+  // Raised from the power-on 10 Hz: 9600 baud carries 3 packet types × 11 bytes up to 26 Hz.
+  EXPECT_EQ(d.capabilities().rate_hz, 20U);
 
   auto st = d.read_calibration();
   ASSERT_TRUE(st) << st.error().message;

@@ -151,5 +151,15 @@ TEST(WitMotionProbe, GarbageTextAndMavlinkAreNot) {
   EXPECT_EQ(m.feed(hb).verdict, ProbeVerdict::kNotWitMotion);
 }
 
+// The highest rate the link carries: 90 % of baud/10 bytes/s over 11 bytes per selected packet.
+TEST(WitMotionPackets, HighestRateCodeFitsTheBaud) {
+  EXPECT_EQ(highest_rate_code(0x000E, 2), std::optional<std::uint8_t>(7));     // 9600, 3 types: 26 Hz → 20
+  EXPECT_EQ(highest_rate_code(0x0002, 2), std::optional<std::uint8_t>(8));     // 9600, accel only: 78 Hz → 50
+  EXPECT_EQ(highest_rate_code(0x000E, 1), std::optional<std::uint8_t>(6));     // 4800: 13 Hz → 10
+  EXPECT_EQ(highest_rate_code(0x0002, 6), std::optional<std::uint8_t>(0x0B));  // 115200: the 200 Hz cap
+  EXPECT_EQ(highest_rate_code(0x000E, 0), std::nullopt);                       // unknown baud code
+  EXPECT_EQ(highest_rate_code(0x0000, 2), std::nullopt);                       // nothing streamed
+}
+
 }  // namespace
 }  // namespace calib::drivers::witmotion
