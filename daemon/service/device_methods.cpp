@@ -67,6 +67,10 @@ json DeviceMethods::device_json(const pool::PoolDevice& d) const {
   }
   if (flash_.busy(d.serial)) state = "writing";
   if (d.device->gone()) state = "gone";
+  std::vector<std::string> warnings = d.device->warnings();
+  if (ctx_.pool != nullptr) {
+    if (auto w = ctx_.pool->stream_warning(d.serial)) warnings.push_back(*w);
+  }
   return {{"id", d.id},
           {"serial", d.serial},
           {"family", ident.family},
@@ -77,7 +81,7 @@ json DeviceMethods::device_json(const pool::PoolDevice& d) const {
           {"state", state},
           {"capabilities", caps_json(d.device->capabilities())},
           {"stats", stats_json(d.device->stats())},
-          {"warnings", d.device->warnings()},
+          {"warnings", warnings},
           {"stores", writes ? flash::stored_terms(plan) : std::string("nothing")},
           {"host_side", writes ? plan.host_side : std::string("everything (calibd stores nothing on this device)")},
           {"session", session_id}};
@@ -112,10 +116,13 @@ void DeviceMethods::list_devices(const VarlinkCall&, ReplyPtr reply) {
   }
   // Configured specs that can never open (device_pool.hpp): the operator sees why.
   json refused = json::array();
+  // Specs tried and not open (yet): a silent or unparsable port, with why.
+  json unrecognised = json::array();
   if (ctx_.pool != nullptr) {
     for (const auto& r : ctx_.pool->refused()) refused.push_back({{"spec", r.spec}, {"reason", r.reason}});
+    for (const auto& r : ctx_.pool->unrecognised()) unrecognised.push_back({{"spec", r.spec}, {"reason", r.reason}});
   }
-  reply->reply({{"devices", list}, {"refused", refused}});
+  reply->reply({{"devices", list}, {"refused", refused}, {"unrecognised", unrecognised}});
 }
 
 void DeviceMethods::queue(const VarlinkCall& call, const ReplyPtr& reply, const pool::PoolDevice& d,
