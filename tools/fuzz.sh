@@ -14,7 +14,8 @@
 #              CALIB_FUZZ_BUILD=DIR builds in DIR instead of build/fuzz;
 #              CALIB_FUZZ_BUILD_ONLY=1 builds the harnesses and runs none (CI builds them ahead);
 #              CALIB_FUZZ_NICE=N runs the harnesses at that niceness (default 0, 19 with --runs);
-#              CALIB_FUZZ_TIMEOUT=S is the time one input may take (default 10 s, 300 s with --runs).
+#              CALIB_FUZZ_TIMEOUT=S is the time one input may take (default 10 s, 300 s with --runs);
+#              CALIB_FUZZ_OWN_SESSION=1 nices the harnesses' own session too (see below).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 runs=${CALIB_FUZZ_RUNS:-0}
@@ -47,10 +48,11 @@ if [ -z "${CALIB_FUZZ_SESSION:-}" ]; then
   cmake --build "$build" -j "$(nproc)" --target "${harnesses[@]}"
 fi
 [ "${CALIB_FUZZ_BUILD_ONLY:-0}" = 0 ] || exit 0
-# With the scheduler's autogroups (sched_autogroup, on in most distributions' kernels) a nice value
-# only ranks processes inside one session; the harnesses (not their build) get a session of their own, niced
-# as a whole, so that they really take only the CPU the other sessions leave.
-if [ "$niceness" -gt 0 ] && [ -z "${CALIB_FUZZ_SESSION:-}" ] && [ -w /proc/self/autogroup ]; then
+# With the scheduler's autogroups (sched_autogroup, on in most distributions' kernels) a nice
+# value ranks a process only inside its own session: the harnesses yield to the caller's other
+# work, and the session as a whole keeps its fair share. CALIB_FUZZ_OWN_SESSION=1 runs them (not
+# their build) in a session of their own, niced as a whole, so they yield to every other session.
+if [ "${CALIB_FUZZ_OWN_SESSION:-0}" = 1 ] && [ -z "${CALIB_FUZZ_SESSION:-}" ] && [ -w /proc/self/autogroup ]; then
   CALIB_FUZZ_SESSION=1 CALIB_FUZZ_NICE=$niceness CALIB_FUZZ_RUNS=$runs CALIB_FUZZ_TIMEOUT=$timeout exec setsid -w bash "$0" "$seconds" "$@"
 fi
 [ -n "${CALIB_FUZZ_SESSION:-}" ] && echo "$niceness" >/proc/self/autogroup 2>/dev/null || true
