@@ -1,13 +1,16 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
 # Lint: licence lines, formatting and clang-tidy over the project's own sources.
-# Usage: tools/lint.sh [--tidy | --tidy-only] [BUILD_DIR]  (BUILD_DIR holds compile_commands.json of a
-#                                                         finished build; default build/default)
+# Usage: tools/lint.sh [--tidy | --tidy-only | --tidy-errors] [BUILD_DIR]  (BUILD_DIR holds
+#                          compile_commands.json of a finished build; default build/default)
 #        tools/lint.sh --fix                              (rewrites the formatting in place)
 # Default: SPDX lines and clang-format-16. --tidy adds clang-tidy-16 over the project's own translation
 # units (not the tests) with the checks of .clang-tidy; --tidy-only runs clang-tidy alone. The checks
 # listed in WarningsAsErrors there are the ones the code passes: a finding of one of them fails the
-# lint, the others are reported as warnings. CI runs the format part and, in the background, --tidy-only.
+# lint, the others are reported as warnings. --tidy-errors (CI) runs clang-tidy alone with only those
+# error checks: the warning-only ones decide nothing, and they are the costly ones (the dataflow
+# checks took over 400 CPU-s on one calibctl batch that the error checks finish in 17 CPU-s).
+# CI runs the format part and --tidy-errors.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 fix=0
@@ -18,6 +21,7 @@ for arg in "$@"; do
     --fix) fix=1 ;;
     --tidy) tidy=1 ;;
     --tidy-only) tidy=2 ;;
+    --tidy-errors) tidy=3 ;;
     *) build=$arg ;;
   esac
 done
@@ -66,11 +70,18 @@ print(sum(1 for e in json.load(open(sys.argv[1])) if re.match(sys.argv[2], e["fi
   # The static analyzer looks only at functions of a unit's main file, which in a unity batch
   # holds none: on a unity database it is left out (and said); configure a tree with
   # -DCMAKE_UNITY_BUILD=OFF to run it.
-  local analyzer=()
+  local left_out=()
   if grep -q '/Unity/unity_' "$build/compile_commands.json"; then
-    analyzer=(-checks=-clang-analyzer-*)
+    left_out+=('clang-analyzer-*')
     echo "lint: unity build: clang-analyzer-* left out (it needs -DCMAKE_UNITY_BUILD=OFF)"
   fi
+  if [ $tidy -eq 3 ]; then
+    # The checks WarningsAsErrors excludes (its `-name` lines) are left out altogether.
+    mapfile -t -O ${#left_out[@]} left_out < <(sed -n '/^WarningsAsErrors:/,/^[A-Za-z]/s/^ *-\([a-z0-9*.-]*\),\{0,1\}$/\1/p' .clang-tidy)
+    echo "lint: error checks only (the checks WarningsAsErrors excludes are left out)"
+  fi
+  local analyzer=()
+  [ ${#left_out[@]} -eq 0 ] || analyzer=("-checks=$(printf -- '-%s,' "${left_out[@]}" | sed 's/,$//')")
   # C units (the firmware's store and record) get no C++ flags.
   run-clang-tidy-16 -quiet -p "$build" -j "$(nproc)" "${analyzer[@]}" -header-filter="$own" -extra-arg=-std=c++2b \
     -extra-arg=-D__cpp_concepts=202002L -extra-arg=-Wno-macro-redefined \
@@ -78,7 +89,7 @@ print(sum(1 for e in json.load(open(sys.argv[1])) if re.match(sys.argv[2], e["fi
   run-clang-tidy-16 -quiet -p "$build" -j "$(nproc)" "${analyzer[@]}" -header-filter="$own" "$files.*\.c$" \
     >>"$log" 2>&1 || true
   errors=$(grep -E '^[^ ]+:[0-9]+:[0-9]+: error:' "$log" | sort -u || true)
-  warnings=$(grep -E '^[^ ]+:[0-9]+:[0-9]+: warning:' "$log" | sort -u | wc -l)
+  warnings=$(grep -E '^[^ ]+:[0-9]+:[0-9]+: warning:' "$log" | sort -u | wc -l || true)
   echo "lint: clang-tidy over $units translation units in $(($(date +%s) - start)) s:" \
     "$(printf '%s' "$errors" | grep -c . || true) errors, $warnings warnings (all in $log)"
   # Distinct findings per check, most first.
@@ -96,6 +107,6 @@ if [ $fix -eq 1 ]; then
   clang-format-16 -i "${sources[@]}"
   exit $status
 fi
-[ $tidy -eq 2 ] || { check_spdx; check_format; }
+[ $tidy -ge 2 ] || { check_spdx; check_format; }
 [ $tidy -eq 0 ] || check_tidy
 exit $status

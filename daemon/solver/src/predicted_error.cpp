@@ -19,10 +19,10 @@ namespace calib::solver::detail {
 
 WorstDirection worst_direction_error(const ModelLayout& l, const Eigen::VectorXd& theta, const Eigen::MatrixXd& cov,
                                      double floor_var, double g_mps2) {
-  const WorstDirection none{std::numeric_limits<double>::quiet_NaN(), Eigen::Vector3d::Zero()};
-  if (cov.rows() != l.size || !cov.allFinite() || !theta.allFinite()) return none;
+  const auto none = [] { return WorstDirection{std::numeric_limits<double>::quiet_NaN(), Eigen::Vector3d::Zero()}; };
+  if (cov.rows() != l.size || !cov.allFinite() || !theta.allFinite()) return none();
   const Eigen::Matrix3d k = k_matrix(l, theta.data());
-  if (!(std::abs(k.determinant()) > 0.0)) return none;
+  if (!(std::abs(k.determinant()) > 0.0)) return none();
   const Eigen::Matrix3d m = k.inverse();
   const Eigen::Vector3d b = theta.segment<3>(l.b_offset);
   constexpr int kDirections = 256;
