@@ -4,6 +4,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "calib/flash/calibration_value.hpp"
 #include "calib/flash/device_commit_target.hpp"
 #include "calib/runtime/clock.hpp"
 
@@ -31,7 +32,11 @@ void PendingRestores::attached(const pool::PoolDevice& d) {
   }
   if (!*row || running_.contains(d.serial)) return;
   flash::LostRecord lost{(*row)->unverified_generation, (*row)->previous_generation, std::nullopt};
-  if (auto it = previous_values_.find(d.serial); it != previous_values_.end()) lost.previous_value = it->second;
+  if (auto it = previous_values_.find(d.serial); it != previous_values_.end()) {
+    lost.previous_value = it->second;
+  } else {
+    lost.previous_value = archived_value(d.serial);
+  }
   spdlog::info("device {} is back: {}; restoring before anything else", d.serial, (*row)->text);
   running_.insert(d.serial);
   auto target = std::make_shared<flash::DeviceCommitTarget>(d.device);
@@ -42,6 +47,23 @@ void PendingRestores::attached(const pool::PoolDevice& d) {
       if (!alive.expired()) finished(r, report);
     };
   });
+}
+
+// After a restart the previous values are known only from the archive row the flow wrote
+// before its write (the newest for the serial: the device has been busy since).
+std::optional<drivers::Calibration> PendingRestores::archived_value(const std::string& serial) {
+  auto row = ctx_.store.latest_archived_calibration(serial);
+  if (!row || !*row) {
+    if (!row) spdlog::error("store: reading the archived calibration of {}: {}", serial, row.error().message);
+    return std::nullopt;
+  }
+  auto state = flash::calibration_state_from_json((**row).value("calibration", nlohmann::json()));
+  if (!state) {
+    spdlog::error("store: the archived calibration of {}: {}", serial, state.error().message);
+    return std::nullopt;
+  }
+  if (!state->has_calibration) return std::nullopt;
+  return state->value;
 }
 
 void PendingRestores::finished(const store::PendingRestoreRow& row, const flash::RestoreReport& report) {

@@ -39,11 +39,13 @@ class PendingRestores {
 
  private:
   void finished(const store::PendingRestoreRow& row, const flash::RestoreReport& report);
+  std::optional<drivers::Calibration> archived_value(const std::string& serial);
 
   ServiceContext& ctx_;
   Done done_;
   std::set<std::string> running_;
-  // The previous parameters of this run's losses (for targets that cannot revert).
+  // The previous parameters of this run's losses (for targets that cannot revert); after a
+  // restart they come from the store's calibration_archive.
   std::map<std::string, drivers::Calibration> previous_values_;
   std::shared_ptr<bool> alive_ = std::make_shared<bool>(true);
 };

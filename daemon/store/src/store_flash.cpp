@@ -169,6 +169,18 @@ Result<void> Store::archive_calibration(const std::string& session, const std::s
   return s.run();
 }
 
+Result<std::optional<nlohmann::json>> Store::latest_archived_calibration(const std::string& serial) {
+  Stmt s(db_, "SELECT record FROM calibration_archive WHERE serial=?1 ORDER BY id DESC LIMIT 1");
+  if (!s.ok()) return s.error("prepare");
+  s.text(1, serial);
+  const int rc = s.step();
+  if (rc == SQLITE_DONE) return std::optional<nlohmann::json>{};
+  if (rc != SQLITE_ROW) return s.error("select archived calibration");
+  auto record = detail::parse_json(s.col_text(0));
+  if (!record) return std::unexpected(record.error());
+  return std::optional<nlohmann::json>(std::move(*record));
+}
+
 Result<std::optional<nlohmann::json>> Store::host_calibration(const std::string& serial) {
   Stmt s(db_, "SELECT record FROM host_calibrations WHERE serial=?1");
   if (!s.ok()) return s.error("prepare");

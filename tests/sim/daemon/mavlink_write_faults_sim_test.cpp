@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "sim_harness.hpp"
+#include "sim_store.hpp"
 
 using namespace calib::simtest;
 
@@ -145,5 +146,45 @@ TEST(MavlinkWriteFaultsSim, AbortDuringVerificationRestoresTheOldParameters) {
       },
       20))
       << board.calibd->output();
+  expect_old_parameters(dir);
+}
+
+// The board reboots at the 3rd PARAM_SET and the whole bench loses power before it is back
+// (board and calibd killed): ArduPilot kept the first two new offsets. The next calibd finds
+// the restore pending in its store and the board's old parameters only in the archive row
+// written before the write; with them it puts the old parameters back.
+TEST(MavlinkWriteFaultsSim, RebootWithTheDaemonDownIsRestoredFromTheArchiveAfterARestart) {
+  if (::geteuid() != 0) GTEST_SKIP() << "write: true needs admin rights (root)";
+  TempDir dir;
+  auto board = start_board(dir, "mavlink-ardupilot", {"--reset-at-write", "3"});
+  ASSERT_EQ(board.serials.size(), 1U) << board.mock->output();
+  const json started = start_detached_session(dir, board.serials, {{"write", true}});
+  ASSERT_TRUE(started.contains("parameters")) << started.dump();
+  Process driver({Binaries{}.calibctl, "attach", "--socket", dir / "calibd.sock",
+                  started["parameters"]["session"].get<std::string>(), "--rig", "unix:" + (dir / "rig.sock")},
+                 dir / "attach.out");
+  const std::string db = dir / "calibd.db";
+  // The board is away for 1.5 s after the reset: the power cut comes inside that window.
+  ASSERT_TRUE(wait_for([&] { return !query_rows(db, "SELECT serial FROM pending_restores").empty(); }, 120))
+      << board.calibd->output();
+  board.mock->kill(SIGKILL);
+  board.calibd->kill(SIGKILL);
+  driver.kill(SIGKILL);
+  const json stored = json::parse(read_file(dir / "params.json"), nullptr, false);
+  const json old = json::parse(read_file(dir / "truth.json"), nullptr, false)["family"]["old_calibration"];
+  ASSERT_TRUE(stored.is_object() && old.is_object());
+  EXPECT_NE(static_cast<float>(stored["params"]["INS_ACCOFFS_X"].get<double>()),
+            static_cast<float>(old["INS_ACCOFFS_X"].get<double>()))
+      << "the board kept a new offset over its reboot";
+
+  Process mock({Binaries{}.mock, "--family", "mavlink-ardupilot", "--pty", dir / "imu", "--rig", dir / "rig.sock",
+                "--seed", "7", "--flash", dir / "params.json", "--truth-out", dir / "truth-after.json"},
+               dir / "mock-after.log");
+  ASSERT_TRUE(wait_for([&] { return mock.output().find("ready") != std::string::npos; }, 10.0)) << mock.output();
+  auto calibd = start_calibd(dir, {dir / "imu" + "?family=mavlink"}, "calibd-after.log");
+  ASSERT_TRUE(wait_for([&] { return query_rows(db, "SELECT serial FROM pending_restores").empty(); }, 30))
+      << calibd->output();
+  const std::string log = calibd->output();
+  EXPECT_NE(log.find("rewrite of the previous parameters"), std::string::npos) << log;
   expect_old_parameters(dir);
 }

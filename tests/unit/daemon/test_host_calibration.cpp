@@ -10,6 +10,7 @@
 #include <filesystem>
 
 #include "calib/flash/board_fit.hpp"
+#include "calib/flash/calibration_value.hpp"
 #include "calib/flash/host_calibration.hpp"
 #include "calib/solver/solve.hpp"
 #include "calib/store/store.hpp"
@@ -263,4 +264,53 @@ TEST(BoardFit, FittedOnlyWhenThePlanNamesAPoorerModelThanTheSessions) {
   EXPECT_EQ(board.method, solver::pair_is_valid(solver::Model::kM6, solver::Method::kMle, false)
                               ? solver::Method::kMle
                               : solver::Method::kAutocal);
+}
+
+// What a restore after a restart reads: the archived io.calibd Calibration object comes back
+// as the state it was made from, and the store returns the newest archive row of a serial.
+TEST(CalibrationArchive, TheNewestArchivedCalibrationReadsBackAsTheStateItWasMadeFrom) {
+  drivers::CalibrationState before;
+  before.has_calibration = true;
+  before.generation = 4;
+  before.value = flash::probe_model();
+  before.value.model = "m12q+t";
+  before.value.quadratic = {1e-6, -2e-6, 3e-6};
+  before.value.ref_temp_c = 24.5;
+  before.value.bias_tc = {1e-4, 2e-4, 3e-4};
+  before.value.scale_tc = {-1e-5, 0, 1e-5};
+  before.value.calibrated_unix_s = 1700000000;
+  const nlohmann::json j = flash::calibration_json(before);
+  auto back = flash::calibration_state_from_json(nlohmann::json::parse(j.dump()));
+  ASSERT_TRUE(back) << back.error().message;
+  EXPECT_TRUE(back->has_calibration);
+  EXPECT_EQ(back->generation, 4U);
+  EXPECT_EQ(back->value, before.value);
+  auto none = flash::calibration_state_from_json(nullptr);
+  ASSERT_TRUE(none);
+  EXPECT_FALSE(none->has_calibration);
+  nlohmann::json broken = j;
+  broken["matrix"][1] = {1.0, "x", 0.0};
+  EXPECT_FALSE(flash::calibration_state_from_json(broken));
+  broken = j;
+  broken.erase("bias");
+  EXPECT_FALSE(flash::calibration_state_from_json(broken));
+
+  HostStoreDir dir;
+  auto st = store::Store::open((dir.path / "calibd.db").string());
+  ASSERT_TRUE(st);
+  auto never = (*st)->latest_archived_calibration("IMU-1");
+  ASSERT_TRUE(never);
+  EXPECT_FALSE(*never);
+  drivers::CalibrationState older = before;
+  older.generation = 3;
+  ASSERT_TRUE((*st)->archive_calibration("", "IMU-1", 1.0, {{"calibration", flash::calibration_json(older)}}));
+  ASSERT_TRUE((*st)->archive_calibration("s", "IMU-1", 2.0, {{"calibration", j}, {"location", "parameters"}}));
+  ASSERT_TRUE((*st)->archive_calibration("s", "IMU-2", 3.0, {{"calibration", nullptr}}));
+  auto newest = (*st)->latest_archived_calibration("IMU-1");
+  ASSERT_TRUE(newest);
+  ASSERT_TRUE(*newest);
+  EXPECT_EQ((**newest)["location"], "parameters");
+  auto newest_state = flash::calibration_state_from_json((**newest)["calibration"]);
+  ASSERT_TRUE(newest_state);
+  EXPECT_EQ(newest_state->generation, 4U);
 }

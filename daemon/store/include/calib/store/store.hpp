@@ -167,6 +167,8 @@ class Store {
   // Before a write: the device's active calibration, {calibration, location} (session empty: a direct write).
   Result<void> archive_calibration(const std::string& session, const std::string& serial, double time_s,
                                    const nlohmann::json& record);
+  // The newest archived record of the serial ({calibration, location}); none when never archived.
+  Result<std::optional<nlohmann::json>> latest_archived_calibration(const std::string& serial);
 
   Result<void> add_event(const std::string& session, std::uint64_t seq, const nlohmann::json& event);
   Result<std::vector<nlohmann::json>> events(const std::string& session, std::uint64_t after_seq);
