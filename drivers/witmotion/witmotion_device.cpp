@@ -28,10 +28,12 @@
 // streams: no sample reaches the ring from the first register write until the check ends.
 #include "witmotion/witmotion_device.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <limits>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -180,11 +182,14 @@ class WitMotionDevice final : public StreamingDevice {
   }
 
  private:
-  static constexpr std::int16_t kUnitStep = 400;    // register LSB moved each way
-  static constexpr std::uint64_t kUnitSamples = 8;  // packets averaged per step
-  static constexpr int kSettleMs = 150;             // packets in flight after a write are skipped
-  static constexpr int kWriteAttempts = 3;          // a write lost on the wire is re-sent
-  static constexpr int kRestartMs = 5000;           // a restarted device answers again within this
+  // The unit's error becomes a bias error of old offset × error in every de-calibrated
+  // sample, outside the fit's 1σ: a wide step and 16 packets keep it well below that 1σ
+  // (±400 LSB and 8 packets gave 1.2 counts on X with offset 300, 4.7σ of the fit).
+  static constexpr std::int16_t kUnitStep = 1600;    // register LSB moved each way (±1.6 g at 2.048 counts/LSB)
+  static constexpr std::uint64_t kUnitSamples = 16;  // packets averaged per step
+  static constexpr int kSettleMs = 150;              // packets in flight after a write are skipped
+  static constexpr int kWriteAttempts = 3;           // a write lost on the wire is re-sent
+  static constexpr int kRestartMs = 5000;            // a restarted device answers again within this
   // The output must move by −Δregister·unit on each axis within this share (or kEffectFloor
   // counts, the noise and motion of a held device).
   static constexpr double kEffectTolerance = 0.2;
@@ -262,10 +267,14 @@ class WitMotionDevice final : public StreamingDevice {
       std::lock_guard lock(mutex_);
       base = offsets_;
     }
+    // Within the register's range: the step shrinks on the side of a limit.
+    const std::array<std::int16_t, 2> at = {
+        static_cast<std::int16_t>(std::min<int>(base[0] + kUnitStep, std::numeric_limits<std::int16_t>::max())),
+        static_cast<std::int16_t>(std::max<int>(base[0] - kUnitStep, std::numeric_limits<std::int16_t>::min()))};
     std::array<double, 2> x{};
     for (std::size_t k = 0; k < 2; ++k) {
       Offsets moved = base;
-      moved[0] = static_cast<std::int16_t>(base[0] + (k == 0 ? kUnitStep : -kUnitStep));
+      moved[0] = at[k];
       auto w = write_offsets(moved, false);
       auto m = w ? mean_output() : Result<Means>(std::unexpected(w.error()));
       if (!m) {
@@ -275,7 +284,7 @@ class WitMotionDevice final : public StreamingDevice {
       x[k] = (*m)[0];
     }
     if (auto w = write_offsets(base, false); !w) return std::unexpected(w.error());
-    return offset_counts_per_lsb(2 * kUnitStep, x[0] - x[1]);
+    return offset_counts_per_lsb(at[0] - at[1], x[0] - x[1]);
   }
 
   // Unlock, the three offset registers (and save when `persist`), then a read back; re-sent
