@@ -54,7 +54,7 @@ struct Options {
   std::uint64_t reset_at_write = 0;            // families: reset at the N-th write (0: never)
   std::uint64_t lost_param_echo = 0;           // mavlink: the N-th PARAM_SET's parameter never echoes a set (0: never)
   double witmotion_offset_lsb_counts = 2.048;  // WitMotion: counts per offset-register LSB
-  std::uint64_t ximu3_lost_echoes_at_write = 0;  // x-IMU3: the echoes of writes N and N+1 are lost (0: never)
+  std::uint64_t ximu3_lost_echoes_at_write = 0;   // x-IMU3: the echoes of writes N and N+1 are lost (0: never)
   std::vector<int> witmotion_offsets;             // WitMotion: initial offset registers (empty: near the bias)
   double witmotion_z_offset_lsb_counts = 0.0;     // WitMotion: the Z register's unit when it differs (0: same)
   std::uint64_t witmotion_lose_offset_write = 0;  // WitMotion: the N-th offset-register write is lost

@@ -166,15 +166,10 @@ TEST(FlashCommitSim, CalibrateWriteWithAFailedVerificationKeepsThePreviousState)
   auto calibd = start_calibd(dir, {dir / "imu"});
   auto serials = wait_devices(dir, 1);
   ASSERT_EQ(serials.size(), 1U) << calibd->output();
-  auto [rc, out] =
-      run_calibctl(dir,
-                   {"calibrate", "--socket", dir / "calibd.sock", serials[0], "--plan", "12", "--collect-s", "0.5",
-                    "--rig", "unix:" + (dir / "rig.sock"), "--write", "--yes", "--json"},
-                   120, "calibrate.out");
-  EXPECT_NE(rc, 0) << out;
-  const json r = json::parse(out.substr(out.find('{')), nullptr, false);
-  ASSERT_TRUE(r.is_object()) << out;
-  const json& d = r["devices"][0];
+  const CalibrateRun run = run_rig_calibration(dir, serials[0], {"--write", "--yes"});
+  EXPECT_NE(run.rc, 0) << run.out;
+  ASSERT_TRUE(run.result.contains("devices")) << run.out;
+  const json& d = run.result["devices"][0];
   EXPECT_TRUE(d["written"].get<bool>());
   EXPECT_FALSE(d["verified"].get<bool>());
   EXPECT_TRUE(d["generation"].is_null()) << d.dump();
