@@ -78,7 +78,8 @@ if(CALIB_BUILD_FUZZ)
     calib_add_fuzzer(fuzz_options SOURCES harness/fuzz_options.cpp ${_ses}/src/options_codec.cpp
       ${_ses}/src/pose_plan.cpp ${_ses}/src/session_types.cpp ${_calib_root}/daemon/solver/src/names.cpp
       ${_calib_root}/daemon/solver/src/gravity.cpp
-      INCLUDES ${_ses}/include ${_calib_root}/daemon/solver/include LIBS nlohmann_json::nlohmann_json Eigen3::Eigen)
+      INCLUDES ${_ses}/include ${_calib_root}/daemon/solver/include ${_calib_root}/daemon/flash/include
+      ${_calib_root}/drivers/include LIBS nlohmann_json::nlohmann_json Eigen3::Eigen)
     # The harnesses only, without the rest of the project: tools/fuzz.sh builds this target.
     add_custom_target(calib_fuzzers)
     add_dependencies(calib_fuzzers ${_calib_fuzz_targets})
