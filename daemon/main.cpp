@@ -61,6 +61,7 @@ struct Options {
   std::string db;
   std::vector<std::string> devices;
   bool no_discover = false;
+  std::vector<std::string> discover_dirs;  // empty: the default device directories
   std::string config;
   std::string log_level = "info";
   std::string cli_log_level;  // --log-level, which wins over the config file, also on reload
@@ -110,6 +111,7 @@ bool apply_config(const std::string& path, Options& o) {
     o.db = j.value("db", o.db);
     if (j.contains("devices")) o.devices = j["devices"].get<std::vector<std::string>>();
     if (j.contains("discover")) o.no_discover = !j["discover"].get<bool>();
+    if (j.contains("discover_dirs")) o.discover_dirs = j["discover_dirs"].get<std::vector<std::string>>();
     o.log_level = j.value("log_level", o.log_level);
     o.socket_group = j.value("socket_group", o.socket_group);
     o.admin_group = j.value("admin_group", o.admin_group);
@@ -294,6 +296,7 @@ int run(Options& o) {
   pool::DevicePoolOptions po;
   po.specs = o.devices;
   po.discover = !o.no_discover;
+  for (const auto& dir : o.discover_dirs) po.discover_dirs.push_back({dir, "", false, ""});
   auto* svc = calibd.get();
   pool::DevicePool pool(
       loop, po,
@@ -387,6 +390,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> devices;
   std::string level;
   bool no_discover = false;
+  std::vector<std::string> discover_dirs;
   app.add_option("--socket", socket,
                  "varlink socket path (default: $XDG_RUNTIME_DIR/calibd/calibd.sock, "
                  "/run/calibd/calibd.sock as root)");
@@ -397,6 +401,9 @@ int main(int argc, char** argv) {
                  "device spec, repeatable: /dev/ttyACM0, usb:VID:PID[:SERIAL], hid:PATH, "
                  "text:PATH?...");
   app.add_flag("--no-discover", no_discover, "only use the --device specs");
+  app.add_option("--discover-dir", discover_dirs,
+                 "repeatable: watch this directory's entries instead of the default device directories "
+                 "(/dev/serial/by-id, /dev/ttyACM*, /dev/ttyUSB*, /dev/hidraw*)");
   app.add_option("--config", o.config, "JSON configuration file (docs/daemon.md)");
   std::optional<double> retention_days;
   app.add_option("--event-retention-days", retention_days,
@@ -411,6 +418,7 @@ int main(int argc, char** argv) {
     if (!db.empty()) o.db = db;
     if (!devices.empty()) o.devices = devices;
     if (no_discover) o.no_discover = true;
+    if (!discover_dirs.empty()) o.discover_dirs = discover_dirs;
     if (retention_days) o.event_retention_days = *retention_days;
     if (!level.empty()) o.log_level = o.cli_log_level = level;
     if (o.socket.empty()) o.socket = default_socket();

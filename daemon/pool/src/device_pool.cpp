@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <exception>
+#include <filesystem>
 
 #include "calib/drivers/device_spec.hpp"
 #include "calib/drivers/discovery.hpp"
@@ -48,25 +49,15 @@ Result<void> DevicePool::start() {
     refused_.push_back({spec, ok.error().message});
   }
   if (options_.discover) {
-    auto discovery = drivers::DeviceDiscovery::create(drivers::HotplugOptions{});
+    drivers::HotplugOptions hotplug;
+    hotplug.dirs = options_.discover_dirs;
+    auto discovery = drivers::DeviceDiscovery::create(hotplug);
     if (!discovery) {
       spdlog::warn("device discovery unavailable: {}", discovery.error().message);
     } else {
       discovery_ = std::move(*discovery);
       auto added = loop_.add_fd(discovery_->fd(), EPOLLIN, [this](std::uint32_t) {
-        for (auto& ev : discovery_->drain()) {
-          if (ev.kind == drivers::DeviceEventKind::kAttached && ev.device) {
-            {
-              std::lock_guard lock(mutex_);
-              to_start_.push_back(ev.device);
-            }
-            cv_.notify_one();
-          } else if (ev.kind == drivers::DeviceEventKind::kDetached) {
-            detach(ev.serial);
-          } else if (ev.kind == drivers::DeviceEventKind::kProbeFailed) {
-            spdlog::debug("discovery: {} is not a calibd device: {}", ev.spec, ev.error);
-          }
-        }
+        for (const auto& ev : discovery_->drain()) on_discovery_event(ev);
       });
       if (!added) return std::unexpected(added.error());
     }
@@ -109,9 +100,37 @@ const PoolDevice* DevicePool::find(const std::string& id_or_serial) const {
   return nullptr;
 }
 
+void DevicePool::on_discovery_event(const drivers::DeviceEvent& ev) {
+  switch (ev.kind) {
+    case drivers::DeviceEventKind::kAttached:
+      unidentified_.erase(ev.spec);
+      if (!ev.device) return;
+      {
+        std::lock_guard lock(mutex_);
+        to_start_.push_back(ev.device);
+      }
+      cv_.notify_one();
+      return;
+    case drivers::DeviceEventKind::kDetached:
+      detach(ev.serial);
+      return;
+    case drivers::DeviceEventKind::kProbeFailed:
+    case drivers::DeviceEventKind::kUnidentified:
+      if (unidentified_[ev.spec] != ev.error) spdlog::info("discovery: {}", ev.error);
+      unidentified_[ev.spec] = ev.error;
+      return;
+  }
+}
+
 std::vector<RefusedSpec> DevicePool::unrecognised() const {
   std::vector<RefusedSpec> out;
   for (const auto& [spec, reason] : unopened_) out.push_back({spec, reason});
+  for (const auto& [spec, reason] : unidentified_) {
+    // A port that went away is no longer news (a usb: spec has no node to look at).
+    const std::string node = spec.starts_with("hid:") ? spec.substr(4) : spec;
+    std::error_code ec;
+    if (spec.starts_with("usb:") || std::filesystem::exists(node, ec)) out.push_back({spec, reason});
+  }
   return out;
 }
 

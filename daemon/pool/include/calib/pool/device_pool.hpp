@@ -15,7 +15,9 @@
 // refused at start with the reason — logged once, listed by refused(), never retried. A spec
 // whose port is missing or silent may work later and is retried; until it opens,
 // unrecognised() lists it with the last reason (e.g. the text-stream parser's "no parsable
-// sample line …" with its units hint), so the operator sees it beside the devices.
+// sample line …" with its units hint), so the operator sees it beside the devices; it also
+// lists the discovered ports no family recognised (or whose open failed) while their node
+// exists.
 #pragma once
 
 #include <condition_variable>
@@ -32,12 +34,9 @@
 #include <vector>
 
 #include "calib/drivers/device.hpp"
+#include "calib/drivers/discovery.hpp"
 #include "calib/drivers/stream_health.hpp"
 #include "calib/runtime/event_loop.hpp"
-
-namespace calib::drivers {
-class DeviceDiscovery;
-}
 
 namespace calib::pool {
 
@@ -58,6 +57,7 @@ struct RefusedSpec {
 struct DevicePoolOptions {
   std::vector<std::string> specs;
   bool discover = true;
+  std::vector<drivers::WatchDir> discover_dirs;  // empty: the default device directories
   std::size_t ring_capacity = 1 << 14;
   int poll_ms = 10;
   int reopen_ms = 500;
@@ -84,7 +84,8 @@ class DevicePool {
   const std::map<std::string, PoolDevice>& devices() const noexcept { return devices_; }
   const PoolDevice* find(const std::string& id_or_serial) const;
   const std::vector<RefusedSpec>& refused() const noexcept { return refused_; }
-  // Loop thread: the specs tried and not open, with the last open error.
+  // Loop thread: the specs tried and not open, with the last open error, and the discovered
+  // ports present and not identified.
   std::vector<RefusedSpec> unrecognised() const;
   // Loop thread: "samples are going elsewhere: …" while the device's stream says so
   // (drivers::StreamHealth, judged at each drain).
@@ -102,6 +103,7 @@ class DevicePool {
   void drain();
   void on_opened(std::shared_ptr<Opened> opened);
   void detach(const std::string& serial);
+  void on_discovery_event(const drivers::DeviceEvent& ev);
   void bury(std::shared_ptr<drivers::Device> device);
 
   runtime::EventLoop& loop_;
@@ -111,6 +113,7 @@ class DevicePool {
   std::vector<RefusedSpec> refused_;                     // the others, with their reasons
   std::map<std::string, PoolDevice> devices_;            // serial → device (loop thread)
   std::map<std::string, std::string> unopened_;          // spec → last open error (loop thread)
+  std::map<std::string, std::string> unidentified_;      // discovered port → why it is not a device (loop thread)
   std::map<std::string, drivers::StreamHealth> health_;  // serial → its stream's health (loop thread)
   std::vector<drivers::Sample> buffer_;
   runtime::TimerId timer_ = 0;
