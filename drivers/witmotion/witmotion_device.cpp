@@ -235,8 +235,15 @@ class WitMotionDevice final : public StreamingDevice {
   }
 
   // Writes the old registers back after a failed write; the suffix says how that went.
+  // A device that reset behind its USB-UART bridge is deaf for a while: a timeout is tried
+  // again for as long as a restart may take.
   std::string restore_old(const Offsets& old) {
-    if (auto w = write_offsets(old, true); !w) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(kRestartMs);
+    Result<void> w = write_offsets(old, true);
+    while (!w && w.error().code == ErrorCode::kTimeout && !gone() && std::chrono::steady_clock::now() < end) {
+      w = write_offsets(old, true);
+    }
+    if (!w) {
       return "; putting back the previous registers " + offsets_text(old) + " failed: " + w.error().message;
     }
     return "; the previous registers " + offsets_text(old) + " are back";

@@ -7,7 +7,8 @@
 // lost register write (no ACK) is caught by the read back and re-sent. Faults: a Z register
 // whose unit differs from X's — a little (the write passes the driver's effect check, the
 // verification pose fails, calibd reverts) or a lot (the driver's effect check fails) —
-// leave the registers at the old offsets, never at 0.
+// leave the registers at the old offsets, never at 0; so does a device that resets in the
+// middle of the session's register writes.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -74,14 +75,8 @@ WitSession run_witmotion_session(const TempDir& dir, std::vector<std::string> ex
     ADD_FAILURE() << calibd->output();
     return s;
   }
-  auto [rc, out] =
-      run_calibctl(dir,
-                   {"calibrate", "--socket", dir / "calibd.sock", serials[0], "--plan", "12", "--collect-s", "0.5",
-                    "--rig", "unix:" + (dir / "rig.sock"), "--write", "--yes", "--json"},
-                   180, "calibrate.out");
-  const auto brace = out.find('{');
-  const json r = brace == std::string::npos ? json() : json::parse(out.substr(brace), nullptr, false);
-  if (r.is_object() && r["devices"].is_array() && !r["devices"].empty()) s.device = r["devices"][0];
+  const CalibrateRun run = run_rig_calibration(dir, serials[0], {"--write", "--yes"});
+  if (run.result.contains("devices") && !run.result["devices"].empty()) s.device = run.result["devices"][0];
   auto [irc, iout] =
       run_calibctl(dir, {"device-info", "--socket", dir / "calibd.sock", serials[0], "--json"}, 20, "info.out");
   s.info = json::parse(iout, nullptr, false);
@@ -90,7 +85,7 @@ WitSession run_witmotion_session(const TempDir& dir, std::vector<std::string> ex
   wait_for([&] { return std::filesystem::exists(dir.path / "stats.json"); }, 3.0);
   std::this_thread::sleep_for(std::chrono::milliseconds(1200));  // the next periodic stats write
   s.stats = json::parse(read_file(dir.path / "stats.json"), nullptr, false);
-  s.log = "rc " + std::to_string(rc) + "\n" + out + "\n" + calibd->output();
+  s.log = "rc " + std::to_string(run.rc) + "\n" + run.out + "\n" + calibd->output();
   return s;
 }
 
@@ -170,6 +165,25 @@ TEST(WitMotionSessionSim, WrongEffectOfTheRegistersRestoresTheOldOffsets) {
   EXPECT_FALSE(s.device["written"].get<bool>()) << s.device.dump() << s.log;
   EXPECT_NE(s.device.value("error", std::string()).find("axis 2"), std::string::npos) << s.device.dump();
   expect_old_offsets(s, old);
+}
+
+// The device resets behind its USB-UART bridge at the session's second register write (AY):
+// the port stays, the device is deaf for 1.5 s and forgets the unsaved AX write. The read
+// back cannot confirm the write; the driver keeps putting the old registers back until the
+// device answers again (up to a restart's 5 s), and the session ends without a write.
+TEST(WitMotionSessionSim, ResetDuringTheRegisterWritesEndsWithTheOldOffsets) {
+  if (::geteuid() != 0) GTEST_SKIP() << "write: true needs admin rights (root)";
+  TempDir dir;
+  // Unlocked writes before the session's: the rate (RRATE, save, restart) and the unit's
+  // measurement at open (3 × the three offset registers); then AX (13) and AY (14).
+  const WitSession s = run_witmotion_session(dir, {"--reset-at-write", "14"});
+  ASSERT_TRUE(s.device.is_object()) << s.log;
+  EXPECT_EQ(s.stats["devices"][0]["resets"], 2) << s.stats.dump();  // the restart after the rate write, the fault
+  EXPECT_FALSE(s.device["verified"].get<bool>()) << s.device.dump() << s.log;
+  const std::string error = s.device.value("error", std::string());
+  EXPECT_NE(error.find("the previous registers 300 -250 400 are back"), std::string::npos) << error;
+  expect_old_offsets(s);
+  std::printf("[ figures  ] witmotion reset during the register writes: %s\n", error.c_str());
 }
 
 }  // namespace
