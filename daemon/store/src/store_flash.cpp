@@ -29,6 +29,16 @@ Result<void> insert_flash_write(sqlite3* db, const FlashWriteRow& w) {
   return s.run();
 }
 
+// The JSON in column 0 of the statement's one row; none when there is no row.
+Result<std::optional<nlohmann::json>> optional_json_column(Stmt& s, const char* what) {
+  const int rc = s.step();
+  if (rc == SQLITE_DONE) return std::optional<nlohmann::json>{};
+  if (rc != SQLITE_ROW) return s.error(what);
+  auto j = detail::parse_json(s.col_text(0));
+  if (!j) return std::unexpected(j.error());
+  return std::optional<nlohmann::json>(std::move(*j));
+}
+
 }  // namespace
 
 Result<void> Store::begin_flash_write(const std::string& session, const std::string& serial, std::uint32_t uid,
@@ -173,24 +183,14 @@ Result<std::optional<nlohmann::json>> Store::latest_archived_calibration(const s
   Stmt s(db_, "SELECT record FROM calibration_archive WHERE serial=?1 ORDER BY id DESC LIMIT 1");
   if (!s.ok()) return s.error("prepare");
   s.text(1, serial);
-  const int rc = s.step();
-  if (rc == SQLITE_DONE) return std::optional<nlohmann::json>{};
-  if (rc != SQLITE_ROW) return s.error("select archived calibration");
-  auto record = detail::parse_json(s.col_text(0));
-  if (!record) return std::unexpected(record.error());
-  return std::optional<nlohmann::json>(std::move(*record));
+  return optional_json_column(s, "select archived calibration");
 }
 
 Result<std::optional<nlohmann::json>> Store::host_calibration(const std::string& serial) {
   Stmt s(db_, "SELECT record FROM host_calibrations WHERE serial=?1");
   if (!s.ok()) return s.error("prepare");
   s.text(1, serial);
-  const int rc = s.step();
-  if (rc == SQLITE_DONE) return std::optional<nlohmann::json>{};
-  if (rc != SQLITE_ROW) return s.error("select host calibration");
-  auto j = detail::parse_json(s.col_text(0));
-  if (!j) return std::unexpected(j.error());
-  return std::optional<nlohmann::json>(std::move(*j));
+  return optional_json_column(s, "select host calibration");
 }
 
 }  // namespace calib::store

@@ -18,14 +18,6 @@ using namespace calib::simtest;
 
 namespace {
 
-json host_side_device_info(const TempDir& dir, const std::string& serial, const std::string& tag) {
-  auto [rc, out] = run_calibctl(dir, {"device-info", "--socket", dir / "calibd.sock", serial, "--json"}, 20,
-                                "device-info-" + tag + ".out");
-  EXPECT_EQ(rc, 0) << out;
-  const json j = json::parse(out, nullptr, false);
-  return j.is_object() ? j : json::object();
-}
-
 // The board's part (m6, as read back: K_d diagonal, b_d) composed with the host-side remainder
 // (a = K_h·(y − b_h)) is the recovered model K = K_h·K_d, b = b_d + K_d⁻¹·b_h in the driver's
 // counts (counts_per_g 1e6); the truth is in the simulator's counts (counts_per_raw_unit per
@@ -65,7 +57,7 @@ TEST_P(HostSideSim, MavlinkSessionWriteKeepsTheRemainderHostSideAcrossARestart) 
   auto calibd = start_calibd(dir, {dir / "imu" + "?family=mavlink"});
   auto serials = wait_devices(dir, 1);
   ASSERT_EQ(serials.size(), 1U) << calibd->output();
-  EXPECT_TRUE(host_side_device_info(dir, serials[0], "before")["host_calibration"].is_null());
+  EXPECT_TRUE(device_info_json(dir, serials[0], "before")["host_calibration"].is_null());
   // `calibctl devices` says what goes on the board and what stays host-side.
   auto [drc, devices] = run_calibctl(dir, {"devices", "--socket", dir / "calibd.sock"}, 20, "devices.out");
   EXPECT_EQ(drc, 0) << devices;
@@ -82,7 +74,7 @@ TEST_P(HostSideSim, MavlinkSessionWriteKeepsTheRemainderHostSideAcrossARestart) 
   const std::string session = r.value("session", std::string());
   ASSERT_FALSE(session.empty()) << run.out;
 
-  const json info = host_side_device_info(dir, serials[0], "after");
+  const json info = device_info_json(dir, serials[0], "after");
   const json& host = info["host_calibration"];
   ASSERT_TRUE(host.is_object()) << info.dump();
   EXPECT_NE(host["host_side"].get<std::string>().find("misalignment"), std::string::npos);
@@ -128,7 +120,7 @@ TEST_P(HostSideSim, MavlinkSessionWriteKeepsTheRemainderHostSideAcrossARestart) 
   calibd.reset();
   calibd = start_calibd(dir, {dir / "imu" + "?family=mavlink"}, "calibd2.log");
   ASSERT_EQ(wait_devices(dir, 1).size(), 1U) << calibd->output();
-  const json again = host_side_device_info(dir, serials[0], "restart");
+  const json again = device_info_json(dir, serials[0], "restart");
   EXPECT_EQ(again["host_calibration"], host) << again.dump();
 
   auto [trc, text] = run_calibctl(dir, {"device-info", "--socket", dir / "calibd.sock", serials[0]}, 20, "info.txt");
@@ -159,7 +151,7 @@ TEST(HostSideOffsetsOnlySim, WitMotionSessionWriteKeepsKHostSide) {
   const json& d = run.result["devices"][0];
   EXPECT_TRUE(d["written"].get<bool>()) << d.dump();
   EXPECT_TRUE(d["verified"].get<bool>()) << d.dump();
-  const json info = host_side_device_info(dir, serials[0], "after");
+  const json info = device_info_json(dir, serials[0], "after");
   const json& host = info["host_calibration"];
   ASSERT_TRUE(host.is_object()) << info.dump();
   EXPECT_NE(host["host_side"].get<std::string>().find("offset registers only"), std::string::npos);
@@ -195,7 +187,7 @@ TEST(HostSideStoresNothingSim, XImu3SessionKeepsTheWholeFitHostSide) {
   const json& r = run.result;
   ASSERT_TRUE(r.contains("devices")) << run.out;
   const json& res = r["devices"][0]["result"];
-  const json host = host_side_device_info(dir, serials[0], "after")["host_calibration"];
+  const json host = device_info_json(dir, serials[0], "after")["host_calibration"];
   ASSERT_TRUE(host.is_object()) << run.out;
   EXPECT_TRUE(host["on_device"].is_null());
   EXPECT_EQ(host["session"], r["session"]);

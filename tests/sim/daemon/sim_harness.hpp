@@ -345,6 +345,15 @@ inline json start_detached_session(const TempDir& dir, const std::vector<std::st
 
 // The device's active calibration as `calibctl device-info --json` shows it (null when it
 // has none, "unreadable" when the output is not JSON); `tag` names the output file.
+// `calibctl device-info SERIAL --json` (its output kept as device-info-TAG.out); {} on failure.
+inline json device_info_json(const TempDir& dir, const std::string& serial, const std::string& tag) {
+  auto [rc, out] = run_calibctl(dir, {"device-info", "--socket", dir / "calibd.sock", serial, "--json"}, 20,
+                                "device-info-" + tag + ".out");
+  EXPECT_EQ(rc, 0) << out;
+  const json j = json::parse(out, nullptr, false);
+  return j.is_object() ? j : json::object();
+}
+
 inline json device_calibration(const TempDir& dir, const std::string& serial, const std::string& tag) {
   auto [rc, out] = run_calibctl(dir, {"device-info", "--socket", dir / "calibd.sock", serial, "--json"}, 20,
                                 "device-info-" + tag + ".out");

@@ -24,14 +24,6 @@ namespace {
 constexpr double kG = 9.80665;
 constexpr double kCountsPerG = 1e6;  // the driver's fixed point (counts_per_g default)
 
-json x_info(const TempDir& dir, const std::string& serial, const std::string& tag) {
-  auto [rc, out] = run_calibctl(dir, {"device-info", "--socket", dir / "calibd.sock", serial, "--json"}, 20,
-                                "device-info-" + tag + ".out");
-  EXPECT_EQ(rc, 0) << out;
-  const json j = json::parse(out, nullptr, false);
-  return j.is_object() ? j : json::object();
-}
-
 std::unique_ptr<Process> start_ximu3(const TempDir& dir, std::vector<std::string> extra, const std::string& log) {
   std::vector<std::string> args = {
       Binaries{}.mock,   "--family", "x-imu3", "--pty",   dir / "imu",        "--rig",
@@ -100,7 +92,7 @@ TEST(XImu3WriteSim, FactoryOptInSessionWritesTheFitAndKeepsTheRoundingHostSide) 
                          "the float rounding of M, s and b"),
             std::string::npos)
       << devices;
-  const json cal_before = x_info(dir, serials[0], "before")["calibration"];
+  const json cal_before = device_info_json(dir, serials[0], "before")["calibration"];
   ASSERT_TRUE(cal_before.is_object());
 
   auto [rc, out] = run_calibctl(
@@ -137,7 +129,7 @@ TEST(XImu3WriteSim, FactoryOptInSessionWritesTheFitAndKeepsTheRoundingHostSide) 
   }
 
   // Host-side: only the float rounding (no quadratic or temperature terms in an m9 fit).
-  const json info = x_info(dir, serials[0], "after");
+  const json info = device_info_json(dir, serials[0], "after");
   const json& host = info["host_calibration"];
   ASSERT_TRUE(host.is_object()) << info.dump();
   EXPECT_EQ(host["session"], r["session"]);
@@ -210,7 +202,7 @@ TEST_P(XImu3WriteFaultSim, ThePreviousSettingsStayOnTheDevice) {
   auto serials = wait_devices(dir, 1);
   ASSERT_EQ(serials.size(), 1U) << calibd->output();
   const json before = settings_file(dir);
-  const json cal_before = x_info(dir, serials[0], "before")["calibration"];
+  const json cal_before = device_info_json(dir, serials[0], "before")["calibration"];
   ASSERT_TRUE(cal_before.is_object());
   std::ofstream(dir / "moved.json") << moved_solve(cal_before).dump();
   auto [rc, out] = run_calibctl(
@@ -222,11 +214,11 @@ TEST_P(XImu3WriteFaultSim, ThePreviousSettingsStayOnTheDevice) {
   // The device (back, after a disconnect) holds and applies the previous settings.
   ASSERT_EQ(wait_devices(dir, 1, 20.0).size(), 1U) << calibd->output();
   EXPECT_EQ(settings_file(dir), before);
-  EXPECT_EQ(x_info(dir, serials[0], "after")["calibration"], cal_before);
+  EXPECT_EQ(device_info_json(dir, serials[0], "after")["calibration"], cal_before);
   const auto rows = ximu3_audit(dir);
   ASSERT_FALSE(rows.empty());
   EXPECT_NE(rows.back().find(f.error), std::string::npos) << joined_rows(rows);
-  EXPECT_TRUE(x_info(dir, serials[0], "host")["host_calibration"].is_null());
+  EXPECT_TRUE(device_info_json(dir, serials[0], "host")["host_calibration"].is_null());
   const auto archive = archived(dir, serials[0]);
   ASSERT_EQ(archive.size(), 1U);
   EXPECT_EQ(archive[0]["calibration"], cal_before) << archive[0].dump();
