@@ -57,6 +57,7 @@ add_library(calib_solver STATIC
   src/solve.cpp
   src/result_json.cpp
   src/static_detector.cpp
+  src/sample_array.cpp
   src/verify.cpp)
 target_include_directories(calib_solver PUBLIC include)
 target_link_libraries(calib_solver PUBLIC calib_common Eigen3::Eigen nlohmann_json::nlohmann_json

@@ -1,26 +1,17 @@
 // SPDX-License-Identifier: MIT
 // Fisher information of the pose-mean model (see crlb.hpp):
 //   known directions:  F = Σ J_iᵀ C_i⁻¹ J_i,   unknown: F = Σ ∇r_i ∇r_iᵀ / (d_iᵀ C_i d_i)
-// with J_i = ∂a_i/∂θ (forward-mode Jets), C_i = A_i Σ_i A_iᵀ / n_i + σ_p² I, A_i = ∂a/∂u.
+// with J_i = ∂a_i/∂θ (closed form, apply_model_jacobian), C_i = A_i Σ_i A_iᵀ / n_i + σ_p² I, A_i = ∂a/∂u.
 #include "calib/solver/crlb.hpp"
-
-#include <ceres/jet.h>
 
 #include <Eigen/Eigenvalues>
 #include <limits>
 
 namespace calib::solver {
-namespace {
-using Jet = ceres::Jet<double, kMaxParameters>;
-}  // namespace
-
 Eigen::MatrixXd jacobian_theta(const ModelLayout& l, const Eigen::VectorXd& theta, const Eigen::Vector3d& u,
                                double dtemp) {
-  std::vector<Jet> t(static_cast<std::size_t>(l.size));
-  for (int i = 0; i < l.size; ++i) t[static_cast<std::size_t>(i)] = Jet(theta(i), i);
-  const Eigen::Matrix<Jet, 3, 1> a = apply_model<Jet>(l, t.data(), u, dtemp);
-  Eigen::MatrixXd j(3, l.size);
-  for (int r = 0; r < 3; ++r) j.row(r) = a(r).v.head(l.size).transpose();
+  ModelJacobian j;
+  (void)apply_model_jacobian(l, theta.data(), u, dtemp, j);
   return j;
 }
 

@@ -28,12 +28,30 @@ struct NormResidual {
   double dtemp;
   double g;
   double weight;
-  template <typename T>
-  bool operator()(T const* const* params, T* residual) const {
-    const Eigen::Matrix<T, 3, 1> a = apply_model<T>(*layout, params[0], u, dtemp);
-    residual[0] = T(weight) * (a.norm() - T(g));
+};
+
+// weight·(‖a(θ)‖ − g) and its gradient weight·(a/‖a‖)ᵀ ∂a/∂θ, in closed form (apply_model_jacobian):
+// the autocal fits evaluate it for every pose at every iteration, and Jets of the parameter
+// count cost several times as much.
+class NormCost final : public ceres::CostFunction {
+ public:
+  explicit NormCost(const NormResidual& r) : r_(r) {
+    set_num_residuals(1);
+    mutable_parameter_block_sizes()->push_back(r.layout->size);
+  }
+  bool Evaluate(double const* const* params, double* residual, double** jacobians) const override {
+    ModelJacobian j;
+    const Eigen::Vector3d a = apply_model_jacobian(*r_.layout, params[0], r_.u, r_.dtemp, j);
+    const double norm = a.norm();
+    if (!(norm > 0.0) || !std::isfinite(norm)) return false;  // no gradient at a = 0: Ceres backs off
+    residual[0] = r_.weight * (norm - r_.g);
+    if (jacobians != nullptr && jacobians[0] != nullptr)
+      Eigen::Map<Eigen::RowVectorXd>(jacobians[0], r_.layout->size).noalias() = (r_.weight / norm) * a.transpose() * j;
     return true;
   }
+
+ private:
+  NormResidual r_;
 };
 
 struct DirectionResidual {
@@ -71,16 +89,7 @@ ceres::CostFunction* cost_for_size(int size, Make&& make, std::integer_sequence<
   return cost;
 }
 
-// The residuals above with the parameter blocks as separate arguments (AutoDiffCostFunction's form).
-struct FixedNormResidual {
-  NormResidual r;
-  template <typename T>
-  bool operator()(const T* theta, T* residual) const {
-    const T* const params[] = {theta};
-    return r(params, residual);
-  }
-};
-
+// The residual above with the parameter blocks as separate arguments (AutoDiffCostFunction's form).
 struct FixedDirectionResidual {
   DirectionResidual r;
   template <typename T>
@@ -89,15 +98,6 @@ struct FixedDirectionResidual {
     return r(params, residual);
   }
 };
-
-ceres::CostFunction* norm_cost(const NormResidual& r, int size) {
-  return cost_for_size(
-      size,
-      [&]<int kN>(std::integral_constant<int, kN>) -> ceres::CostFunction* {
-        return new ceres::AutoDiffCostFunction<FixedNormResidual, 1, kN>(new FixedNormResidual{r});
-      },
-      FittedSizes{});
-}
 
 ceres::CostFunction* direction_cost(const DirectionResidual& r, int size) {
   return cost_for_size(
@@ -145,9 +145,7 @@ Result<FitOutput> fit_autocal(const FitProblem& p, const Eigen::VectorXd& theta0
     ceres::Problem problem;
     for (std::size_t i = 0; i < p.poses.size(); ++i) {
       if (!(p.use.empty() || p.use[i])) continue;
-      ceres::CostFunction* cost =
-          norm_cost(NormResidual{&p.layout, p.poses[i].mean, p.dtemp[i], p.g_mps2, 1.0 / sigma[i]}, p.layout.size);
-      if (cost == nullptr) return std::unexpected(unsupported_size(p.layout.size).error());
+      auto* cost = new NormCost(NormResidual{&p.layout, p.poses[i].mean, p.dtemp[i], p.g_mps2, 1.0 / sigma[i]});
       problem.AddResidualBlock(cost, cauchy_scale > 0.0 ? new ceres::CauchyLoss(cauchy_scale) : nullptr,
                                out.theta.data());
     }

@@ -82,6 +82,39 @@ Eigen::Matrix3d model_du(const ModelLayout& l, const Eigen::VectorXd& theta, con
   return k * d.asDiagonal();
 }
 
+// With ũ = u − b − bias_tc·dt, f = ũ + q∘ũ², s_c = 1 + scale_tc_c·dt and K' = K·diag(s), a = K' f:
+//   ∂a/∂K_rc = s_c f_c e_r          ∂a/∂b_c = −K'_:c (1 + 2 q_c ũ_c)    ∂a/∂bias_tc_c = dt ∂a/∂b_c
+//   ∂a/∂q_c = K'_:c ũ_c²            ∂a/∂scale_tc_c = K_:c f_c dt
+Eigen::Vector3d apply_model_jacobian(const ModelLayout& l, const double* theta, const Eigen::Vector3d& u, double dtemp,
+                                     ModelJacobian& j) {
+  j.setZero(3, l.size);
+  const Eigen::Matrix3d k = k_matrix(l, theta);
+  Eigen::Vector3d ut, f, s = Eigen::Vector3d::Ones();
+  for (int c = 0; c < 3; ++c) {
+    double b = theta[l.b_offset + c];
+    if (l.btc_offset >= 0) b += theta[l.btc_offset + c] * dtemp;
+    ut(c) = u(c) - b;
+    f(c) = l.q_offset >= 0 ? ut(c) + theta[l.q_offset + c] * ut(c) * ut(c) : ut(c);
+    if (l.stc_offset >= 0) s(c) = 1.0 + theta[l.stc_offset + c] * dtemp;
+  }
+  const Eigen::Matrix3d ks = k * s.asDiagonal();
+  static constexpr int kRow6[] = {0, 1, 1, 2, 2, 2};
+  static constexpr int kCol6[] = {0, 0, 1, 0, 1, 2};
+  for (int e = 0; e < l.k_count; ++e) {
+    const int r = l.k_count == 3 ? e : l.k_count == 6 ? kRow6[e] : e / 3;
+    const int c = l.k_count == 3 ? e : l.k_count == 6 ? kCol6[e] : e % 3;
+    j(r, e) = s(c) * f(c);
+  }
+  for (int c = 0; c < 3; ++c) {
+    const double df_db = l.q_offset >= 0 ? -(1.0 + 2.0 * theta[l.q_offset + c] * ut(c)) : -1.0;
+    j.col(l.b_offset + c) = ks.col(c) * df_db;
+    if (l.q_offset >= 0) j.col(l.q_offset + c) = ks.col(c) * (ut(c) * ut(c));
+    if (l.btc_offset >= 0) j.col(l.btc_offset + c) = ks.col(c) * (df_db * dtemp);
+    if (l.stc_offset >= 0) j.col(l.stc_offset + c) = k.col(c) * (f(c) * dtemp);
+  }
+  return ks * f;
+}
+
 Eigen::Vector3d apply_model(const ModelLayout& l, const Eigen::VectorXd& theta, const Eigen::Vector3d& u,
                             double dtemp) {
   return apply_model<double>(l, theta.data(), u, dtemp);

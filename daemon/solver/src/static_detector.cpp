@@ -39,7 +39,7 @@ Result<void> check_recording(const Recording& rec) {
 }
 
 // The q-quantile of v; reorders v.
-double quantile_in_place(std::vector<double>& v, double q) {
+double quantile_in_place(SampleArray<double>& v, double q) {
   if (v.empty()) return 0.0;
   const auto k = static_cast<std::size_t>(std::clamp(q, 0.0, 1.0) * static_cast<double>(v.size() - 1));
   std::nth_element(v.begin(), v.begin() + static_cast<long>(k), v.end());
@@ -180,7 +180,7 @@ Result<DetectionReport> detect_static(const Recording& input, const StaticDetect
   // whole detector (docs/solver.md, "Speed").
   auto spacing = [&rec](std::size_t i) { return rec.t_s[i] - rec.t_s[i - 1]; };
   const auto spacings = static_cast<double>(n - 1);
-  std::vector<double> scratch;
+  SampleArray<double> scratch;
   scratch.reserve(n - 1);
   for (std::size_t i = 1; i < n; ++i) scratch.push_back(spacing(i));
   rep.median_dt_s = quantile_in_place(scratch, 0.5);
@@ -220,8 +220,8 @@ Result<DetectionReport> detect_static(const Recording& input, const StaticDetect
   s1[0].setZero();
   s2[0].setZero();
   sd[0] = 0.0;
-  std::vector<double> var(n, std::numeric_limits<double>::infinity());
-  std::vector<double>& noise = scratch;
+  SampleArray<double> var(n, std::numeric_limits<double>::infinity());
+  SampleArray<double>& noise = scratch;
   noise.clear();
   std::size_t seg = 0;  // segment of the window's first sample a
   for (std::size_t i = 0; i < n; ++i) {

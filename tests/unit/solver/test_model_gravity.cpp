@@ -2,6 +2,9 @@
 // Model layout/evaluation and WGS-84 gravity.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include "calib/solver/gravity.hpp"
 #include "calib/solver/model.hpp"
 
@@ -15,6 +18,39 @@ TEST(Model, LayoutSizes) {
   EXPECT_EQ(ModelLayout::make(Model::kM9q, false).size, 12);
   EXPECT_EQ(ModelLayout::make(Model::kM12q, true).size, 21);
   EXPECT_EQ(ModelLayout::make(Model::kM9, true).names().back(), "scale_tc2");
+}
+
+// The closed-form ∂a/∂θ the fits use, against central differences of apply_model, for every
+// layout (each K shape, quadratic, temperature terms) at parameters of counts-like magnitudes.
+TEST(Model, ClosedFormJacobianMatchesFiniteDifferences) {
+  for (Model m : {Model::kM6, Model::kM9, Model::kM9q, Model::kM12, Model::kM12q}) {
+    for (bool temperature : {false, true}) {
+      const ModelLayout l = ModelLayout::make(m, temperature);
+      Eigen::Matrix3d k;
+      k << 6.1e-4, 2e-6, -3e-6, 4e-6, 5.9e-4, 1e-6, -2e-6, 3e-6, 6.0e-4;
+      Eigen::VectorXd th = l.pack(k, Eigen::Vector3d(32768.0, 32700.0, 32900.0));
+      if (l.q_offset >= 0) th.segment<3>(l.q_offset) << 2e-6, -1e-6, 3e-6;
+      if (l.btc_offset >= 0) {
+        th.segment<3>(l.btc_offset) << 1.5, -0.7, 2.0;
+        th.segment<3>(l.stc_offset) << 1e-4, -2e-4, 5e-5;
+      }
+      const Eigen::Vector3d u(33108.0, 16329.0, 36437.0);
+      const double dt = 3.5;
+      ModelJacobian j;
+      const Eigen::Vector3d a = apply_model_jacobian(l, th.data(), u, dt, j);
+      EXPECT_LT((a - apply_model(l, th, u, dt)).norm(), 1e-12) << model_name(m);
+      ASSERT_EQ(j.cols(), l.size);
+      for (int c = 0; c < l.size; ++c) {
+        const double h = 1e-6 * std::max(1.0, std::abs(th(c)));
+        Eigen::VectorXd plus = th, minus = th;
+        plus(c) += h;
+        minus(c) -= h;
+        const Eigen::Vector3d fd = (apply_model(l, plus, u, dt) - apply_model(l, minus, u, dt)) / (2.0 * h);
+        EXPECT_LT((j.col(c) - fd).norm(), 1e-6 * std::max(1.0, fd.norm()))
+            << model_name(m) << (temperature ? "+t" : "") << " parameter " << l.names()[static_cast<std::size_t>(c)];
+      }
+    }
+  }
 }
 
 TEST(Model, AppliesCanonicalFormWithQuadraticAndTemperature) {

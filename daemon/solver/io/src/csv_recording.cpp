@@ -1,12 +1,11 @@
 // SPDX-License-Identifier: MIT
 // CSV recording reader (see csv_recording.hpp for the formats and the failures it survives).
-// One pass over the text, mapped (or read in one go): lines found with memchr, fields split in
-// place up to the last column used, numbers parsed with std::from_chars (no locale, no
-// allocation per field).
+// One pass over the text, read in one go: lines found with memchr, the columns up to the last
+// one used read where they stand (plain decimals by hand, the rest with std::from_chars: no
+// locale, no allocation per field).
 #include "calib/solver_io/csv_recording.hpp"
 
 #include <fmt/format.h>
-#include <sys/mman.h>
 #include <sys/stat.h>
 
 #include <algorithm>
@@ -32,11 +31,11 @@ using namespace detail;
 // at most 15 digits the mantissa m is an exact double below 2^53 and 10^k (k ≤ 15) is exact, so
 // m / 10^k is one correctly rounded division, the very double from_chars returns (Clinger's fast
 // path). Anything else (exponents, more digits, nan) is left to from_chars.
-bool parse_plain_decimal(std::string_view s, double& v) {
+// Reads a plain decimal from p on; returns where it ends (the first character that is not part
+// of it), or nullptr when there is none or it is not plain (more than 15 digits, "5.").
+const char* scan_plain_decimal(const char* p, const char* const end, double& v) {
   static constexpr double kPow10[] = {1e0, 1e1, 1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
                                       1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15};
-  const char* p = s.data();
-  const char* const end = p + s.size();
   const bool negative = p < end && *p == '-';
   p += negative ? 1 : 0;
   std::uint64_t m = 0;  // wraps harmlessly past 19 digits: more than 15 are refused below
@@ -50,12 +49,17 @@ bool parse_plain_decimal(std::string_view s, double& v) {
   if (p < end && *p == '.') {
     ++p;
     fraction = digits();
-    if (fraction == 0) return false;
+    if (fraction == 0) return nullptr;
   }
-  if (p != end || whole == 0 || whole + fraction > 15) return false;
+  if (whole == 0 || whole + fraction > 15) return nullptr;
   const double x = static_cast<double>(m) / kPow10[fraction];
   v = negative ? -x : x;
-  return true;
+  return p;
+}
+
+bool parse_plain_decimal(std::string_view s, double& v) {
+  const char* const end = s.data() + s.size();
+  return scan_plain_decimal(s.data(), end, v) == end;
 }
 
 bool parse_double(std::string_view s, double& v) {
@@ -96,6 +100,7 @@ class Lines {
     return false;
   }
   int number() const { return number_; }
+  std::size_t remaining_bytes() const { return text_.size() - std::min(pos_, text_.size()); }
   std::size_t remaining_newlines() const {
     std::size_t n = 0;
     for (std::size_t p = std::min(pos_, text_.size()); p < text_.size(); ++n) {
@@ -112,20 +117,28 @@ class Lines {
   int number_ = 0;
 };
 
-// A data row split and converted in one walk, without a field list: the columns up to the last
-// one used (column_of[c] = the kColumns slot of column c, −1 unused), at a one-character
-// separator. false sends the row down the general path (split_fields: fields to trim or unquote,
-// short rows, non-numbers), which reads the same values and words any error.
+// A data row converted in one walk, without a field list: the columns up to the last one used
+// (column_of[c] = the kColumns slot of column c, −1 unused), at a one-character separator. A used
+// field is read where it starts and must end at the separator (or the line's end); an unused one
+// is skipped to the next separator. false sends the row down the general path (split_fields:
+// fields to trim or unquote, exponents, short rows, non-numbers), which reads the same values and
+// words any error.
 bool read_row(std::string_view line, char sep, const std::vector<int>& column_of, std::array<double, kColumns>& v) {
   auto untrimmed = [](char c) { return c != ' ' && c != '\t' && c != '\r' && c != '"' && c != '\''; };
-  std::size_t start = 0;
+  const char* p = line.data();
+  const char* const end = p + line.size();
   for (std::size_t c = 0; c < column_of.size(); ++c) {
-    const std::size_t end = std::min(line.find(sep, start), line.size());
-    if (end == line.size() && c + 1 < column_of.size()) return false;  // short row
-    const std::string_view field = line.substr(start, end - start);
-    if (!field.empty() && !(untrimmed(field.front()) && untrimmed(field.back()))) return false;
-    if (column_of[c] >= 0 && !parse_double(field, v[static_cast<std::size_t>(column_of[c])])) return false;
-    start = end + 1;
+    const char* field_end = nullptr;
+    if (column_of[c] >= 0) {
+      field_end = scan_plain_decimal(p, end, v[static_cast<std::size_t>(column_of[c])]);
+      if (field_end == nullptr || (field_end != end && *field_end != sep)) return false;
+    } else {
+      const void* at = std::memchr(p, sep, static_cast<std::size_t>(end - p));
+      field_end = at != nullptr ? static_cast<const char*>(at) : end;
+      if (field_end > p && !(untrimmed(*p) && untrimmed(field_end[-1]))) return false;
+    }
+    if (field_end == end && c + 1 < column_of.size()) return false;  // short row
+    p = field_end + (field_end == end ? 0 : 1);
   }
   return true;
 }
@@ -161,7 +174,7 @@ double unit_seconds(const std::string& u) {
 }
 
 // The time unit that puts the median spacing at a rate between 2 Hz and 20 kHz.
-std::string infer_time_unit(const std::vector<double>& t) {
+std::string infer_time_unit(const solver::SampleArray<double>& t) {
   if (t.size() < 3) return "s";
   std::vector<double> dt;
   dt.reserve(t.size() - 1);
@@ -236,7 +249,14 @@ Result<CsvRead> parse_csv(std::string_view text, const CsvOptions& opt) {
   info.accel_from_mg = h.accel_unit == "mg";
   const std::size_t needed = static_cast<std::size_t>(*std::max_element(h.col.begin(), h.col.end())) + 1;
   solver::Recording& rec = out.rec;
-  const std::size_t rows = lines.remaining_newlines() + 1;
+  // Room for as many rows as the rest of the text can hold (each used field at least one
+  // character, its separators and a line end): reserved, not touched, so the arrays never move
+  // and the text is not read twice. Past 64 MiB of text, where that bound could ask for
+  // gigabytes of address space, the rows are counted instead.
+  const auto used = static_cast<std::size_t>(std::count_if(h.col.begin(), h.col.end(), [](int c) { return c >= 0; }));
+  constexpr std::size_t kBoundedUpTo = std::size_t{64} << 20;
+  const std::size_t rows = lines.remaining_bytes() <= kBoundedUpTo ? lines.remaining_bytes() / (used + needed) + 2
+                                                                   : lines.remaining_newlines() + 1;
   rec.t_s.reserve(rows);
   rec.accel.reserve(rows);
   if (h.col[kTemp] >= 0) rec.temp_c.reserve(rows);
@@ -290,32 +310,19 @@ Result<CsvRead> parse_csv(std::string_view text, const CsvOptions& opt) {
 Result<CsvRead> read_csv(const std::string& path, const CsvOptions& opt) {
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), std::fclose);
   if (!f) return fail(ErrorCode::kNotFound, fmt::format("cannot open '{}': {}", path, calib::errno_message(errno)));
-  // A regular file is mapped, its pages populated in one call: reading it into a fresh buffer
-  // faults that buffer in page by page, which on a virtual machine costs several times the
-  // parse itself (docs/solver.md, "Speed"). Pipes and the like are read.
+  // Read in one go into sample storage (huge pages for a large file, sample_array.hpp), sized
+  // from the file so it never moves: mapping the file instead costs a page fault per 16 pages
+  // of page cache, and a fresh buffer of small pages one per page, on a virtual machine each
+  // more than the copy (docs/solver.md, "Speed"). Pipes and the like grow it as they go.
+  solver::SampleArray<char> text;
   struct stat st {};
-  if (::fstat(::fileno(f.get()), &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
-    const auto size = static_cast<std::size_t>(st.st_size);
-    void* map = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, ::fileno(f.get()), 0);
-    if (map != MAP_FAILED) {
-      auto read = parse_csv(std::string_view(static_cast<const char*>(map), size), opt);
-      ::munmap(map, size);
-      return read;
-    }
-  }
-  std::string text;
-  if (std::fseek(f.get(), 0, SEEK_END) == 0) {
-    const long size = std::ftell(f.get());
-    std::rewind(f.get());
-    if (size > 0) {
-      text.resize(static_cast<std::size_t>(size));
-      text.resize(std::fread(text.data(), 1, text.size(), f.get()));
-    }
-  }
-  char buf[1 << 16];  // pipes and files whose size is unknown
-  while (std::size_t n = std::fread(buf, 1, sizeof buf, f.get())) text.append(buf, n);
+  if (::fstat(::fileno(f.get()), &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0)
+    text.reserve(static_cast<std::size_t>(st.st_size));
+  std::array<char, std::size_t{1} << 16> buf{};
+  while (std::size_t n = std::fread(buf.data(), 1, buf.size(), f.get()))
+    text.insert(text.end(), buf.data(), buf.data() + n);
   if (std::ferror(f.get())) return fail(ErrorCode::kIo, fmt::format("reading '{}' failed", path));
-  return parse_csv(text, opt);
+  return parse_csv(std::string_view(text.data(), text.size()), opt);
 }
 
 Result<solver::Recording> parse_csv_recording(std::string_view text) {

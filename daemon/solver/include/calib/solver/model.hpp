@@ -93,6 +93,14 @@ Eigen::Matrix<T, 3, 1> apply_model(const ModelLayout& l, const T* theta, const E
   return k_matrix_at(l, theta, dtemp) * pre_k(l, theta, u, dtemp);
 }
 
+// 3 × P Jacobian of a with respect to θ, on the stack (P ≤ kMaxParameters).
+using ModelJacobian = Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::ColMajor, 3, kMaxParameters>;
+
+// a(θ) at u, and ∂a/∂θ into j (resized to 3 × l.size), in closed form: the fits evaluate it for
+// every pose at every iteration, where forward-mode Jets cost several times as much.
+Eigen::Vector3d apply_model_jacobian(const ModelLayout& l, const double* theta, const Eigen::Vector3d& u, double dtemp,
+                                     ModelJacobian& j);
+
 // ∂a/∂u at u: K(T)·diag(1 + 2 q ũ).
 Eigen::Matrix3d model_du(const ModelLayout& l, const Eigen::VectorXd& theta, const Eigen::Vector3d& u, double dtemp);
 Eigen::Vector3d apply_model(const ModelLayout& l, const Eigen::VectorXd& theta, const Eigen::Vector3d& u, double dtemp);

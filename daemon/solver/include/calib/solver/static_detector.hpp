@@ -25,14 +25,15 @@
 #include <vector>
 
 #include "calib/result.hpp"
+#include "calib/solver/sample_array.hpp"
 #include "calib/solver/types.hpp"
 
 namespace calib::solver {
 
 struct Recording {
-  std::vector<double> t_s;             // seconds, increasing
-  std::vector<Eigen::Vector3d> accel;  // input units
-  std::vector<double> temp_c;          // empty or one per sample
+  SampleArray<double> t_s;             // seconds, increasing
+  SampleArray<Eigen::Vector3d> accel;  // input units
+  SampleArray<double> temp_c;          // empty or one per sample
 };
 
 struct StaticDetectorOptions {
