@@ -25,7 +25,9 @@ PlannedPose make_pose(const Eigen::Vector3d& v, std::string hint) {
   PlannedPose p;
   // A vector already of unit length (within rounding) is kept as given: normalising it again
   // moves its last bit, so a stored plan would not reload identically (found by fuzz_options).
-  p.up = std::abs(v.norm() - 1.0) <= 1e-12 ? v : v.normalized();
+  // The stable norm: a component past 1e154 squares to infinity, and v / ∞ is the zero vector
+  // (found by fuzz_options: [4.4e219, 0, 1] was accepted, stored as [0, 0, 0] and refused on reload).
+  p.up = std::abs(v.stableNorm() - 1.0) <= 1e-12 ? v : v.stableNormalized();
   p.label = label_for(p.up);
   p.hint = std::move(hint);
   return p;
@@ -145,7 +147,7 @@ Result<PosePlan> plan_from_json(const nlohmann::json& j) {
       if (!c.is_number()) return fail(ErrorCode::kInvalidArgument, where + ": non-numeric direction");
       v[k] = c.get<double>();
     }
-    if (!v.allFinite() || v.norm() < 1e-9) {
+    if (!v.allFinite() || !(v.stableNorm() >= 1e-9)) {
       return fail(ErrorCode::kInvalidArgument, where + ": direction must be finite and non-zero");
     }
     PlannedPose p = make_pose(v, "custom");

@@ -2,6 +2,7 @@
 // Pose plans: sizes, unit directions, distinctness, labels, custom plans.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <nlohmann/json.hpp>
 #include <set>
 
@@ -90,4 +91,20 @@ TEST(PosePlan, StoredPlanReloadsBitIdentically) {
     EXPECT_NEAR((*again)[i].up.norm(), 1.0, 1e-12);
   }
   EXPECT_EQ(plan_to_json(*again), plan_to_json(*first));
+}
+
+// Found by fuzz_options (tests/fuzz/corpus/fuzz_options/regress_huge_custom_direction): a
+// direction with a component past 1e154 overflowed the norm, was normalised to [0, 0, 0] and
+// stored, and the stored plan was refused on reload.
+TEST(PosePlan, HugeDirectionsNormaliseToUnitVectors) {
+  auto plan = plan_from_json(nlohmann::json::parse(R"([{"up": [4.4e219, 0, 1]}, {"up": [1e300, -1e300, 0]}])"));
+  ASSERT_TRUE(plan);
+  EXPECT_EQ((*plan)[0].up.x(), 1.0);
+  EXPECT_LT((*plan)[0].up.z(), 1e-200);
+  EXPECT_EQ((*plan)[0].label, "+X up");
+  EXPECT_NEAR((*plan)[1].up.x(), std::sqrt(0.5), 1e-15);
+  EXPECT_NEAR((*plan)[1].up.y(), -std::sqrt(0.5), 1e-15);
+  auto again = plan_from_json(plan_to_json(*plan));
+  ASSERT_TRUE(again);
+  EXPECT_EQ(plan_to_json(*again), plan_to_json(*plan));
 }
