@@ -41,7 +41,7 @@ KnownDirections known_directions(const FitProblem& p, const SolveOptions& opt) {
   bool all_given = true;
   for (std::size_t i = 0; i < p.poses.size(); ++i) {
     if (p.poses[i].gravity_dir)
-      k.dirs[i] = p.poses[i].gravity_dir->normalized();
+      k.dirs[i] = p.poses[i].gravity_dir->stableNormalized();
     else
       all_given = false;
   }

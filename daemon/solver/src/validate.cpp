@@ -52,7 +52,7 @@ Result<void> validate_inputs(std::span<const PoseWindow> poses, const SolveOptio
     if (p.n <= 0) return fail(ErrorCode::kInvalidArgument, "pose " + std::to_string(i) + " has n <= 0");
     if (!p.mean.allFinite() || !p.cov.allFinite())
       return fail(ErrorCode::kInvalidArgument, "pose " + std::to_string(i) + " has non-finite mean or covariance");
-    if (p.gravity_dir && (!p.gravity_dir->allFinite() || p.gravity_dir->norm() < 0.5))
+    if (p.gravity_dir && (!p.gravity_dir->allFinite() || !(p.gravity_dir->stableNorm() >= 0.5)))
       return fail(ErrorCode::kInvalidArgument, "pose " + std::to_string(i) + " has an invalid gravity_dir");
     if ((p.cov - p.cov.transpose()).cwiseAbs().maxCoeff() > 1e-6 * (p.cov.cwiseAbs().maxCoeff() + 1e-300))
       return fail(ErrorCode::kInvalidArgument, "pose " + std::to_string(i) + " covariance is not symmetric");

@@ -127,6 +127,32 @@ TEST(Methods, InvalidPairsAreClearErrors) {
   EXPECT_TRUE(pair_is_valid(Model::kM12q, Method::kKnown, true));
 }
 
+// A known orientation is a direction: its length does not matter, even past 1e154, where the
+// plain norm overflows and the direction would become the zero vector.
+TEST(Methods, KnownOrientationsOfAnyLengthGiveTheSameFit) {
+  std::mt19937_64 rng(17);
+  const Truth t = solver_sim::random_truth(rng, solver_sim::TruthSpread{}, kStandardGravityMps2);
+  std::vector<PoseWindow> unit, scaled;
+  for (const auto& d : solver_sim::pose_plan(12)) {
+    PoseWindow w;
+    w.mean = t.k.inverse() * (kStandardGravityMps2 * d) + t.b;
+    w.cov = Eigen::Matrix3d::Identity() * 1e-6;
+    w.n = 400;
+    w.gravity_dir = d;
+    unit.push_back(w);
+    w.gravity_dir = 1e200 * d;
+    scaled.push_back(w);
+  }
+  SolveOptions opt;
+  opt.model = Model::kM12;
+  opt.method = Method::kKnown;
+  auto a = solve(unit, opt), b = solve(scaled, opt);
+  ASSERT_TRUE(a.has_value()) << a.error().message;
+  ASSERT_TRUE(b.has_value()) << b.error().message;
+  EXPECT_LT((a->matrix - b->matrix).norm(), 1e-12 * a->matrix.norm());
+  EXPECT_LT((a->bias - b->bias).norm(), 1e-9 * (1.0 + a->bias.norm()));
+}
+
 // Quadratic model: a = K(ũ + q∘ũ²); simulate by inverting the quadratic per axis.
 TEST(Methods, QuadraticTermsAreRecovered) {
   std::mt19937_64 rng(9);
