@@ -176,8 +176,8 @@ Result<DetectionReport> detect_static(const Recording& input, const StaticDetect
   if (n < 3) return fail(ErrorCode::kInsufficientData, "the recording is too short");
   // The spacing before sample i, recomputed where needed: one scratch buffer serves the median
   // spacing and then the noise estimates. Every array of the recording's length is a fresh
-  // page-faulting allocation, which on a virtual machine costs more than the arithmetic of the
-  // whole detector (docs/solver.md, "Speed").
+  // allocation whose page faults, on a virtual machine, cost more than the arithmetic of the
+  // whole detector: as few as possible, and SampleArrays (huge pages; docs/solver.md, "Speed").
   auto spacing = [&rec](std::size_t i) { return rec.t_s[i] - rec.t_s[i - 1]; };
   const auto spacings = static_cast<double>(n - 1);
   SampleArray<double> scratch;
