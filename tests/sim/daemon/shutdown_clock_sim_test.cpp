@@ -6,7 +6,9 @@
 //    attached, so the next session collects;
 //  - steps of calibd's wall clock (an LD_PRELOAD shim shifts CLOCK_REALTIME of calibd only;
 //    the machine's clock is not touched) move neither the pose timeout, nor the
-//    verification window, nor a session's wall_s.
+//    verification window, nor a session's wall_s;
+//  - SIGHUP (finding 6) re-reads the config file: sessions started after it get the new
+//    session defaults, a broken file keeps the previous ones, and calibd keeps serving.
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
@@ -180,4 +182,56 @@ TEST_F(ClockSim, WallClockStepForwardDoesNotFailVerificationOrStretchWallTime) {
   std::printf("[ figure ] wall_s %.1f s across wall-clock steps of +1800 s and +3600 s\n", wall_s);
   EXPECT_GT(wall_s, 0.0);
   EXPECT_LT(wall_s, 300.0);
+}
+
+namespace {
+
+// The defaults a session started now gets, as StartSession's reply states them (idle_timeout_s
+// comes from the config's "session" object when the call does not give one); the session is
+// aborted again so the device is free for the next one.
+double idle_timeout_of_a_new_session(const TempDir& dir, const std::vector<std::string>& serials) {
+  Varlink ctl(dir / "calibd.sock");
+  const json started =
+      ctl.call("io.calibd.StartSession", {{"devices", serials}, {"plan", "6"}, {"model", "m6"}, {"detach", true}});
+  if (!started.contains("parameters")) {
+    ADD_FAILURE() << started.dump();
+    return -1.0;
+  }
+  const json& p = started["parameters"];
+  ctl.call("io.calibd.Abort", {{"session", p["session"]}});
+  return p.value("idle_timeout_s", -1.0);
+}
+
+void write_config(const TempDir& dir, const std::string& text) {
+  std::ofstream(dir / "calibd.json.tmp") << text;
+  std::filesystem::rename(dir / "calibd.json.tmp", dir / "calibd.json");
+}
+
+}  // namespace
+
+TEST(SighupSim, ReloadsTheSessionDefaultsAndKeepsThemWhenTheNewFileIsBroken) {
+  TempDir dir;
+  auto mock = start_mock_device(dir, {}, "mock.log");
+  write_config(dir, R"({"log_level": "info", "session": {"idle_timeout_s": 120}})");
+  auto calibd = start_calibd_args(dir,
+                                  {"--config", dir / "calibd.json", "--socket", dir / "calibd.sock", "--db",
+                                   dir / "calibd.db", "--no-discover", "--device", dir / "imu"},
+                                  "calibd.log");
+  const auto serials = wait_devices(dir, 1);
+  ASSERT_EQ(serials.size(), 1U) << calibd->output();
+  EXPECT_EQ(idle_timeout_of_a_new_session(dir, serials), 120.0);
+
+  write_config(dir, R"({"log_level": "info", "session": {"idle_timeout_s": 240}})");
+  calibd->signal(SIGHUP);
+  ASSERT_TRUE(wait_for([&] { return calibd->output().find("SIGHUP: reloaded") != std::string::npos; }, 10.0))
+      << calibd->output();
+  EXPECT_EQ(idle_timeout_of_a_new_session(dir, serials), 240.0);
+
+  write_config(dir, R"({"session": {"idle_timeout_s": "soon"}})");
+  calibd->signal(SIGHUP);
+  ASSERT_TRUE(wait_for([&] { return calibd->output().find("not reloaded") != std::string::npos; }, 10.0))
+      << calibd->output();
+  EXPECT_EQ(idle_timeout_of_a_new_session(dir, serials), 240.0) << "a broken file keeps the previous defaults";
+  EXPECT_TRUE(calibd->running()) << calibd->output();
+  EXPECT_EQ(wait_devices(dir, 1), serials) << "the device stays attached across both reloads";
 }
