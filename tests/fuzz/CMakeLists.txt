@@ -73,6 +73,7 @@ if(CALIB_BUILD_FUZZ)
       INCLUDES ${_calib_root}/daemon/control LIBS nlohmann_json::nlohmann_json)
     set(_sio ${_calib_root}/daemon/solver/io)
     calib_add_fuzzer(fuzz_csv SOURCES harness/fuzz_csv.cpp ${_sio}/src/csv_recording.cpp ${_sio}/src/csv_header.cpp
+      ${_calib_root}/daemon/solver/src/sample_array.cpp
       INCLUDES ${_sio}/include ${_calib_root}/daemon/solver/include LIBS Eigen3::Eigen fmt::fmt)
     set(_ses ${_calib_root}/daemon/session)
     calib_add_fuzzer(fuzz_options SOURCES harness/fuzz_options.cpp ${_ses}/src/options_codec.cpp
