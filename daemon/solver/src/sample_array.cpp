@@ -23,14 +23,13 @@ void* allocate_samples(std::size_t bytes) {
   // the unaligned head and the tail.
   const std::size_t length = round_up(bytes, kHugePage);
   if (length < bytes || length + kHugePage < length) throw std::bad_alloc();
-  void* raw = ::mmap(nullptr, length + kHugePage, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
-  if (raw == MAP_FAILED) throw std::bad_alloc();
-  const auto base = reinterpret_cast<std::uintptr_t>(raw);
-  const std::uintptr_t aligned = round_up(base, kHugePage);
-  if (aligned > base) ::munmap(raw, aligned - base);
-  if (const std::size_t tail = base + length + kHugePage - (aligned + length); tail > 0)
-    ::munmap(reinterpret_cast<void*>(aligned + length), tail);
-  void* p = reinterpret_cast<void*>(aligned);
+  void* map = ::mmap(nullptr, length + kHugePage, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (map == MAP_FAILED) throw std::bad_alloc();
+  char* const raw = static_cast<char*>(map);
+  const std::size_t head = (kHugePage - reinterpret_cast<std::uintptr_t>(raw) % kHugePage) % kHugePage;
+  char* const p = raw + head;
+  if (head > 0) ::munmap(raw, head);
+  if (const std::size_t tail = kHugePage - head; tail > 0) ::munmap(p + length, tail);
   (void)::madvise(p, length, MADV_HUGEPAGE);  // a hint: without it (or with THP off) the pages are small
   return p;
 }
